@@ -1,0 +1,23 @@
+//! Pure geometric primitives that every part of the server shares: vectors, poses, oriented boxes,
+//! footprint distances, 3D IoU, the camera models, and the metric definitions of
+//! `../shared/ARCHITECTURE.md` ("Metric definitions"). Nothing here does IO or keeps state.
+//!
+//! Frames follow the challenge: `map` is x forward at spawn, y left, z up; the `sensor` frame is the
+//! lidar at 0.75 m above the floor, yaw-only relative to `map` (roll and pitch are 0 on the platform).
+//!
+//! ```
+//! use embodied_nav_mcp::geometry::{OrientedBox, Vec3, footprint_distance};
+//! let table = OrientedBox::new(Vec3::new(2.0, 0.0, 0.4), Vec3::new(1.2, 0.6, 0.8), 0.0);
+//! assert!((footprint_distance(0.0, 0.0, &table) - 1.4).abs() < 1e-9);
+//! ```
+
+pub mod camera;
+pub mod metric;
+mod obb;
+mod vec;
+
+pub use metric::{
+    footprint_distance, object_distance, passage_segment, KeepOut, Passage, Segment2,
+};
+pub use obb::{iou_3d, OrientedBox};
+pub use vec::{wrap_angle, Pose, Vec2, Vec3};

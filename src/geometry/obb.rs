@@ -1,0 +1,225 @@
+//! Yaw-oriented boxes (the challenge's object boxes: centre, length along the heading, width, height,
+//! heading) and the 3D IoU of two of them.
+
+use serde::{Deserialize, Serialize};
+
+use super::vec::{Vec2, Vec3};
+
+/// A box rotated about +z. `size.x` is the length along `yaw_rad`, `size.y` the width across it,
+/// `size.z` the height; `centre.z` is the box's vertical centre (as in `object_list.txt`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OrientedBox {
+    pub centre: Vec3,
+    pub size: Vec3,
+    pub yaw_rad: f64,
+}
+
+impl OrientedBox {
+    pub const fn new(centre: Vec3, size: Vec3, yaw_rad: f64) -> Self {
+        Self { centre, size, yaw_rad }
+    }
+    pub fn z_min(&self) -> f64 {
+        self.centre.z - self.size.z / 2.0
+    }
+    pub fn z_max(&self) -> f64 {
+        self.centre.z + self.size.z / 2.0
+    }
+    /// Unit vector of the length axis.
+    pub fn axis_x(&self) -> Vec2 {
+        Vec2::new(self.yaw_rad.cos(), self.yaw_rad.sin())
+    }
+    /// A map-frame horizontal point in the box's own frame (origin at the centre).
+    pub fn to_local_xy(&self, p: Vec2) -> Vec2 {
+        (p - self.centre.xy()).rotated(-self.yaw_rad)
+    }
+    /// Footprint corners, counter-clockwise.
+    pub fn corners_xy(&self) -> [Vec2; 4] {
+        let (hl, hw) = (self.size.x / 2.0, self.size.y / 2.0);
+        let c = self.centre.xy();
+        [
+            Vec2::new(hl, hw),
+            Vec2::new(-hl, hw),
+            Vec2::new(-hl, -hw),
+            Vec2::new(hl, -hw),
+        ]
+        .map(|v| c + v.rotated(self.yaw_rad))
+    }
+    pub fn contains_xy(&self, p: Vec2) -> bool {
+        let l = self.to_local_xy(p);
+        l.x.abs() <= self.size.x / 2.0 && l.y.abs() <= self.size.y / 2.0
+    }
+    pub fn contains(&self, p: Vec3) -> bool {
+        self.contains_xy(p.xy()) && p.z >= self.z_min() && p.z <= self.z_max()
+    }
+    /// Horizontal distance from `p` to the footprint; 0 inside.
+    pub fn distance_xy(&self, p: Vec2) -> f64 {
+        let l = self.to_local_xy(p);
+        let dx = (l.x.abs() - self.size.x / 2.0).max(0.0);
+        let dy = (l.y.abs() - self.size.y / 2.0).max(0.0);
+        dx.hypot(dy)
+    }
+    /// Signed horizontal distance: negative inside (depth to the nearest edge).
+    pub fn signed_distance_xy(&self, p: Vec2) -> f64 {
+        let l = self.to_local_xy(p);
+        let dx = l.x.abs() - self.size.x / 2.0;
+        let dy = l.y.abs() - self.size.y / 2.0;
+        if dx <= 0.0 && dy <= 0.0 {
+            dx.max(dy)
+        } else {
+            dx.max(0.0).hypot(dy.max(0.0))
+        }
+    }
+    /// The nearest footprint point to `p` (p itself when inside).
+    pub fn closest_point_xy(&self, p: Vec2) -> Vec2 {
+        let l = self.to_local_xy(p);
+        let q = Vec2::new(
+            l.x.clamp(-self.size.x / 2.0, self.size.x / 2.0),
+            l.y.clamp(-self.size.y / 2.0, self.size.y / 2.0),
+        );
+        self.centre.xy() + q.rotated(self.yaw_rad)
+    }
+    /// The same box with its footprint grown by `margin_m` on every side (height unchanged).
+    pub fn grown_xy(&self, margin_m: f64) -> Self {
+        let mut b = *self;
+        b.size.x += 2.0 * margin_m;
+        b.size.y += 2.0 * margin_m;
+        b
+    }
+    pub fn volume(&self) -> f64 {
+        self.size.x * self.size.y * self.size.z
+    }
+    /// Ray-box intersection (slab test in the box frame). Returns the entry distance along `dir`
+    /// (which need not be unit length; distances are in units of `dir`), or `None` if the ray misses
+    /// or the box lies behind. A ray starting inside returns its exit distance.
+    pub fn ray_hit(&self, origin: Vec3, dir: Vec3) -> Option<f64> {
+        let o = self.to_local_xy(origin.xy());
+        let d = dir.xy().rotated(-self.yaw_rad);
+        let oz = origin.z - self.centre.z;
+        let half = [self.size.x / 2.0, self.size.y / 2.0, self.size.z / 2.0];
+        slab([o.x, o.y, oz], [d.x, d.y, dir.z], half)
+    }
+}
+
+/// Slab test against an axis-aligned box centred at the origin with half extents `half`.
+pub(crate) fn slab(o: [f64; 3], d: [f64; 3], half: [f64; 3]) -> Option<f64> {
+    let mut t0 = f64::NEG_INFINITY;
+    let mut t1 = f64::INFINITY;
+    for k in 0..3 {
+        if d[k].abs() < 1e-12 {
+            if o[k].abs() > half[k] {
+                return None;
+            }
+        } else {
+            let inv = 1.0 / d[k];
+            let (a, b) = ((-half[k] - o[k]) * inv, (half[k] - o[k]) * inv);
+            let (a, b) = if a < b { (a, b) } else { (b, a) };
+            t0 = t0.max(a);
+            t1 = t1.min(b);
+            if t0 > t1 {
+                return None;
+            }
+        }
+    }
+    if t1 < 0.0 {
+        None
+    } else if t0 >= 0.0 {
+        Some(t0)
+    } else {
+        Some(t1)
+    }
+}
+
+/// Area of a simple polygon (counter-clockwise positive).
+fn polygon_area(p: &[Vec2]) -> f64 {
+    let n = p.len();
+    (0..n).map(|i| p[i].cross(p[(i + 1) % n])).sum::<f64>() / 2.0
+}
+
+/// Sutherland-Hodgman clip of `subject` by the convex counter-clockwise polygon `clip`.
+fn clip_convex(subject: &[Vec2], clip: &[Vec2]) -> Vec<Vec2> {
+    let mut out: Vec<Vec2> = subject.to_vec();
+    for i in 0..clip.len() {
+        if out.is_empty() {
+            break;
+        }
+        let (a, b) = (clip[i], clip[(i + 1) % clip.len()]);
+        let edge = b - a;
+        let inside = |p: Vec2| edge.cross(p - a) >= -1e-12;
+        let input = std::mem::take(&mut out);
+        for j in 0..input.len() {
+            let (p, q) = (input[j], input[(j + 1) % input.len()]);
+            let (pi, qi) = (inside(p), inside(q));
+            if pi {
+                out.push(p);
+            }
+            if pi != qi {
+                let d = q - p;
+                let denom = edge.cross(d);
+                if denom.abs() > 1e-15 {
+                    let t = edge.cross(a - p) / denom;
+                    out.push(p + d * t);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Footprint intersection area of two oriented boxes.
+pub fn footprint_intersection_area(a: &OrientedBox, b: &OrientedBox) -> f64 {
+    let clipped = clip_convex(&a.corners_xy(), &b.corners_xy());
+    if clipped.len() < 3 { 0.0 } else { polygon_area(&clipped).abs() }
+}
+
+/// 3D IoU of yaw-oriented boxes: footprint polygon intersection times height overlap, over the union.
+pub fn iou_3d(a: &OrientedBox, b: &OrientedBox) -> f64 {
+    let h = (a.z_max().min(b.z_max()) - a.z_min().max(b.z_min())).max(0.0);
+    if h <= 0.0 {
+        return 0.0;
+    }
+    let inter = footprint_intersection_area(a, b) * h;
+    let union = a.volume() + b.volume() - inter;
+    if union <= 0.0 { 0.0 } else { (inter / union).clamp(0.0, 1.0) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit(x: f64, y: f64, yaw: f64) -> OrientedBox {
+        OrientedBox::new(Vec3::new(x, y, 0.5), Vec3::new(1.0, 1.0, 1.0), yaw)
+    }
+
+    #[test]
+    fn iou_of_identical_boxes_is_one_and_disjoint_zero() {
+        assert!((iou_3d(&unit(0.0, 0.0, 0.3), &unit(0.0, 0.0, 0.3)) - 1.0).abs() < 1e-9);
+        assert_eq!(iou_3d(&unit(0.0, 0.0, 0.0), &unit(3.0, 0.0, 0.0)), 0.0);
+    }
+
+    #[test]
+    fn iou_of_half_shifted_boxes_is_one_third() {
+        let v = iou_3d(&unit(0.0, 0.0, 0.0), &unit(0.5, 0.0, 0.0));
+        assert!((v - 1.0 / 3.0).abs() < 1e-9, "{v}");
+    }
+
+    #[test]
+    fn iou_is_invariant_to_a_quarter_turn_of_a_square() {
+        let v = iou_3d(&unit(0.0, 0.0, 0.0), &unit(0.0, 0.0, std::f64::consts::FRAC_PI_2));
+        assert!((v - 1.0).abs() < 1e-9);
+        // 45 degrees: intersection of a square and its rotated copy is a regular octagon.
+        let v = iou_3d(&unit(0.0, 0.0, 0.0), &unit(0.0, 0.0, std::f64::consts::FRAC_PI_4));
+        let octagon = 2.0 * (2.0f64.sqrt() - 1.0);
+        assert!((v - octagon / (2.0 - octagon)).abs() < 1e-9, "{v}");
+    }
+
+    #[test]
+    fn footprint_distance_and_ray_hit() {
+        let b = OrientedBox::new(Vec3::new(2.0, 0.0, 0.5), Vec3::new(1.0, 2.0, 1.0), 0.0);
+        assert!((b.distance_xy(Vec2::new(0.0, 0.0)) - 1.5).abs() < 1e-12);
+        assert_eq!(b.distance_xy(Vec2::new(2.1, 0.3)), 0.0);
+        let t = b.ray_hit(Vec3::new(0.0, 0.0, 0.5), Vec3::new(1.0, 0.0, 0.0));
+        assert!((t.unwrap_or(0.0) - 1.5).abs() < 1e-12);
+        assert!(b.ray_hit(Vec3::new(0.0, 0.0, 0.5), Vec3::new(-1.0, 0.0, 0.0)).is_none());
+        assert!(b.ray_hit(Vec3::new(0.0, 0.0, 2.0), Vec3::new(1.0, 0.0, 0.0)).is_none());
+    }
+}

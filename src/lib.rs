@@ -1,0 +1,14 @@
+//! embodied-nav-mcp: an MCP tool server that lets a vision-language model drive a robot to follow
+//! navigation instructions and find objects, under one rule: **the VLM proposes semantics; geometry
+//! decides metrics.** Every tool input is a phrase or a server-minted handle, never a number.
+//!
+//! The design, its layout and its invariants are in `../shared/ARCHITECTURE.md`. Modules:
+//!
+//! - [`geometry`]: pure primitives (poses, oriented boxes, 3D IoU, camera models, metric definitions);
+//! - [`contract`]: what crosses between platform and server (sensor frames, Pose2D, VLM box format);
+//! - [`sim`]: the simulated challenge platform (scenes, renderer, lidar, terrain, controller, sim VLM).
+//!   Architecture invariant 6: nothing outside `sim/` uses it except `main.rs` and `eval/`.
+
+pub mod contract;
+pub mod geometry;
+pub mod sim;

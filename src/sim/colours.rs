@@ -1,0 +1,1 @@
+//! Colours: per-class default colours, colour words, and reading VLA-3D attribute CSVs.

@@ -1,0 +1,1 @@
+//! The simulated world: the robot, the platform clock and the sensor schedule.
