@@ -6,7 +6,11 @@ use clap::{Parser, Subcommand};
 use embodied_nav_mcp::sim;
 
 #[derive(Parser)]
-#[command(name = "embodied-nav-mcp", version, about = "MCP tool server for vision-language robot navigation, with an embedded simulator of the CMU VLA challenge platform")]
+#[command(
+    name = "embodied-nav-mcp",
+    version,
+    about = "MCP tool server for vision-language robot navigation, with an embedded simulator of the CMU VLA challenge platform"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

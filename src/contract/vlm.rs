@@ -35,7 +35,12 @@ pub enum VlmFormatError {
     #[error("the answer is not the JSON box format: {0}")]
     Malformed(String),
     #[error("box {index} lies outside the {width}x{height} image or is inverted: {bbox:?}")]
-    OutOfImage { index: usize, bbox: [f64; 4], width: u32, height: u32 },
+    OutOfImage {
+        index: usize,
+        bbox: [f64; 4],
+        width: u32,
+        height: u32,
+    },
     #[error("box {index} has confidence {confidence} outside 0..1")]
     BadConfidence { index: usize, confidence: f64 },
 }
@@ -78,10 +83,18 @@ pub fn parse_answer(text: &str, width: u32, height: u32) -> Result<VlmAnswer, Vl
         let (w, h) = (width as f64, height as f64);
         let finite = b.bbox_2d.iter().all(|v| v.is_finite());
         if !finite || x0 < 0.0 || y0 < 0.0 || x1 > w || y1 > h || x1 <= x0 || y1 <= y0 {
-            return Err(VlmFormatError::OutOfImage { index, bbox: b.bbox_2d, width, height });
+            return Err(VlmFormatError::OutOfImage {
+                index,
+                bbox: b.bbox_2d,
+                width,
+                height,
+            });
         }
         if !(0.0..=1.0).contains(&b.confidence) {
-            return Err(VlmFormatError::BadConfidence { index, confidence: b.confidence });
+            return Err(VlmFormatError::BadConfidence {
+                index,
+                confidence: b.confidence,
+            });
         }
     }
     Ok(answer)
@@ -103,8 +116,21 @@ mod tests {
 {"boxes": [{"label": "chair", "bbox_2d": [1, 2, 30, 40], "confidence": 0.9}]}
 ```"#;
         assert_eq!(parse_answer(ok, 64, 64).map(|a| a.boxes.len()), Ok(1));
-        assert!(matches!(parse_answer("{\"boxes\": [{\"label\": \"x\", \"bbox_2d\": [0,0,70,10], \"confidence\": 1}]}", 64, 64), Err(VlmFormatError::OutOfImage { .. })));
-        assert!(matches!(parse_answer("I see a chair", 64, 64), Err(VlmFormatError::Malformed(_))));
-        assert!(matches!(parse_answer("{\"boxes\": [], \"extra\": 1}", 64, 64), Err(VlmFormatError::Malformed(_))));
+        assert!(matches!(
+            parse_answer(
+                "{\"boxes\": [{\"label\": \"x\", \"bbox_2d\": [0,0,70,10], \"confidence\": 1}]}",
+                64,
+                64
+            ),
+            Err(VlmFormatError::OutOfImage { .. })
+        ));
+        assert!(matches!(
+            parse_answer("I see a chair", 64, 64),
+            Err(VlmFormatError::Malformed(_))
+        ));
+        assert!(matches!(
+            parse_answer("{\"boxes\": [], \"extra\": 1}", 64, 64),
+            Err(VlmFormatError::Malformed(_))
+        ));
     }
 }

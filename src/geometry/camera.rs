@@ -23,7 +23,10 @@ pub struct Equirect {
 
 impl Equirect {
     /// The challenge camera: 1920x640.
-    pub const CHALLENGE: Equirect = Equirect { width: 1920, height: 640 };
+    pub const CHALLENGE: Equirect = Equirect {
+        width: 1920,
+        height: 640,
+    };
 
     pub fn pixels_per_rad(&self) -> f64 {
         self.width as f64 / std::f64::consts::TAU
@@ -55,7 +58,10 @@ impl Equirect {
     }
     /// Azimuth and elevation of a pixel's centre.
     pub fn pixel_bearing(&self, col: u32, row: u32) -> (f64, f64) {
-        (self.azimuth_of_u(col as f64 + 0.5), self.elevation_of_v(row as f64 + 0.5))
+        (
+            self.azimuth_of_u(col as f64 + 0.5),
+            self.elevation_of_v(row as f64 + 0.5),
+        )
     }
     /// Unit direction through a continuous image point.
     pub fn direction_of(&self, u: f64, v: f64) -> Vec3 {
@@ -157,9 +163,20 @@ mod tests {
     #[test]
     fn equirect_pixel_bearing_pixel_round_trip() {
         let cam = Equirect::CHALLENGE;
-        for &(col, row) in &[(0, 0), (959, 319), (960, 320), (1919, 639), (123, 456), (1500, 12)] {
+        for &(col, row) in &[
+            (0, 0),
+            (959, 319),
+            (960, 320),
+            (1919, 639),
+            (123, 456),
+            (1500, 12),
+        ] {
             let (az, el) = cam.pixel_bearing(col, row);
-            assert_eq!(cam.pixel(direction(az, el)), Some((col, row)), "pixel {col},{row}");
+            assert_eq!(
+                cam.pixel(direction(az, el)),
+                Some((col, row)),
+                "pixel {col},{row}"
+            );
         }
     }
 
@@ -177,13 +194,19 @@ mod tests {
 
     #[test]
     fn gnomonic_round_trip_and_axis() {
-        let f = Gnomonic { yaw_rad: 1.2, fov_rad: 100f64.to_radians(), size: 640 };
+        let f = Gnomonic {
+            yaw_rad: 1.2,
+            fov_rad: 100f64.to_radians(),
+            size: 640,
+        };
         let d = f.direction_of(320.0, 320.0).normalized();
         assert!((d.y.atan2(d.x) - 1.2).abs() < 1e-12 && d.z.abs() < 1e-12);
         let (x, y) = f.project(f.direction_of(100.25, 500.5)).unwrap_or_default();
         assert!((x - 100.25).abs() < 1e-9 && (y - 500.5).abs() < 1e-9);
         // Up in the world is up (smaller y) in the image.
-        let (_, y_up) = f.project(Vec3::new(1.2f64.cos(), 1.2f64.sin(), 0.3)).unwrap_or_default();
+        let (_, y_up) = f
+            .project(Vec3::new(1.2f64.cos(), 1.2f64.sin(), 0.3))
+            .unwrap_or_default();
         assert!(y_up < 320.0);
     }
 }

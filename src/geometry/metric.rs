@@ -53,8 +53,14 @@ impl Segment2 {
     /// Whether this segment and `other` properly cross or touch.
     pub fn intersects(&self, other: &Segment2) -> bool {
         let orient = |p: Vec2, q: Vec2, r: Vec2| (q - p).cross(r - p);
-        let (d1, d2) = (orient(other.a, other.b, self.a), orient(other.a, other.b, self.b));
-        let (d3, d4) = (orient(self.a, self.b, other.a), orient(self.a, self.b, other.b));
+        let (d1, d2) = (
+            orient(other.a, other.b, self.a),
+            orient(other.a, other.b, self.b),
+        );
+        let (d3, d4) = (
+            orient(self.a, self.b, other.a),
+            orient(self.a, self.b, other.b),
+        );
         if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
             && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
         {
@@ -85,46 +91,63 @@ impl Passage {
 /// The passage between A and B: the shortest segment joining their footprints. Overlapping
 /// footprints have no gap; the passage then degenerates to the point midway between the centres.
 pub fn passage_segment(a: &OrientedBox, b: &OrientedBox) -> Passage {
-    let (pa, pb) = (a.corners_xy(), b.corners_xy());
-    let mut best = (f64::INFINITY, Segment2::new(a.centre.xy(), b.centre.xy()));
-    let mut consider = |p: Vec2, q: Vec2| {
-        let d = p.distance(q);
-        if d < best.0 {
-            best = (d, Segment2::new(p, q));
-        }
-    };
-    for &p in &pa {
-        consider(p, b.closest_point_xy(p));
+    // Candidate closest pairs: every corner against the other footprint. For parallel facing edges
+    // several pairs tie; their mean is the middle of the overlap, which is where a robot passes.
+    let mut pairs: Vec<(f64, Vec2, Vec2)> = Vec::with_capacity(8);
+    for p in a.corners_xy() {
+        let q = b.closest_point_xy(p);
+        pairs.push((p.distance(q), p, q));
     }
-    for &q in &pb {
-        consider(a.closest_point_xy(q), q);
+    for q in b.corners_xy() {
+        let p = a.closest_point_xy(q);
+        pairs.push((p.distance(q), p, q));
     }
-    if best.0 <= 1e-9 {
+    let d_min = pairs.iter().map(|t| t.0).fold(f64::INFINITY, f64::min);
+    if d_min <= 1e-9 {
         let m = (a.centre.xy() + b.centre.xy()) * 0.5;
-        return Passage { segment: Segment2::new(m, m) };
+        return Passage {
+            segment: Segment2::new(m, m),
+        };
     }
-    Passage { segment: best.1 }
+    let ties: Vec<_> = pairs.iter().filter(|t| t.0 <= d_min + 1e-6).collect();
+    let k = 1.0 / ties.len() as f64;
+    let pa = ties.iter().fold(Vec2::default(), |s, t| s + t.1 * k);
+    let pb = ties.iter().fold(Vec2::default(), |s, t| s + t.2 * k);
+    Passage {
+        segment: Segment2::new(pa, pb),
+    }
 }
 
 /// A region the robot must stay out of.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum KeepOut {
     /// "Avoid the path between A and B": the passage segment widened by `half_width_m` each side.
-    Corridor { segment: Segment2, half_width_m: f64 },
+    Corridor {
+        segment: Segment2,
+        half_width_m: f64,
+    },
     /// "Avoid the path near X": X's footprint grown by a margin.
     Zone { footprint: OrientedBox },
 }
 
 impl KeepOut {
     pub fn corridor(passage: &Passage, half_width_m: f64) -> Self {
-        KeepOut::Corridor { segment: passage.segment, half_width_m }
+        KeepOut::Corridor {
+            segment: passage.segment,
+            half_width_m,
+        }
     }
     pub fn near(object: &OrientedBox, margin_m: f64) -> Self {
-        KeepOut::Zone { footprint: object.grown_xy(margin_m) }
+        KeepOut::Zone {
+            footprint: object.grown_xy(margin_m),
+        }
     }
     pub fn contains(&self, p: Vec2) -> bool {
         match self {
-            KeepOut::Corridor { segment, half_width_m } => segment.distance_to(p) <= *half_width_m,
+            KeepOut::Corridor {
+                segment,
+                half_width_m,
+            } => segment.distance_to(p) <= *half_width_m,
             KeepOut::Zone { footprint } => footprint.contains_xy(p),
         }
     }
@@ -142,9 +165,12 @@ mod tests {
         let p = passage_segment(&a, &b);
         assert!((p.segment.length() - 2.0).abs() < 1e-9);
         assert!((p.segment.midpoint().x - 1.5).abs() < 1e-9);
-        assert!(p.crossed_by(Vec2::new(1.5, -2.0), Vec2::new(1.5, 2.0)) == false);
-        assert!(Passage { segment: Segment2::new(Vec2::new(1.5, -1.0), Vec2::new(1.5, 1.0)) }
-            .crossed_by(Vec2::new(0.0, 0.0), Vec2::new(3.0, 0.0)));
+        assert!(
+            p.segment.midpoint().y.abs() < 1e-9,
+            "parallel edges: middle of the overlap"
+        );
+        assert!(p.crossed_by(Vec2::new(1.5, -2.0), Vec2::new(1.5, 2.0)));
+        assert!(!p.crossed_by(Vec2::new(1.5, 1.0), Vec2::new(1.5, 2.0)));
     }
 
     #[test]

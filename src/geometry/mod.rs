@@ -17,7 +17,7 @@ mod obb;
 mod vec;
 
 pub use metric::{
-    footprint_distance, object_distance, passage_segment, KeepOut, Passage, Segment2,
+    KeepOut, Passage, Segment2, footprint_distance, object_distance, passage_segment,
 };
-pub use obb::{iou_3d, OrientedBox};
-pub use vec::{wrap_angle, Pose, Vec2, Vec3};
+pub use obb::{OrientedBox, iou_3d};
+pub use vec::{Pose, Vec2, Vec3, wrap_angle};

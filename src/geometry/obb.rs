@@ -16,7 +16,11 @@ pub struct OrientedBox {
 
 impl OrientedBox {
     pub const fn new(centre: Vec3, size: Vec3, yaw_rad: f64) -> Self {
-        Self { centre, size, yaw_rad }
+        Self {
+            centre,
+            size,
+            yaw_rad,
+        }
     }
     pub fn z_min(&self) -> f64 {
         self.centre.z - self.size.z / 2.0
@@ -168,7 +172,11 @@ fn clip_convex(subject: &[Vec2], clip: &[Vec2]) -> Vec<Vec2> {
 /// Footprint intersection area of two oriented boxes.
 pub fn footprint_intersection_area(a: &OrientedBox, b: &OrientedBox) -> f64 {
     let clipped = clip_convex(&a.corners_xy(), &b.corners_xy());
-    if clipped.len() < 3 { 0.0 } else { polygon_area(&clipped).abs() }
+    if clipped.len() < 3 {
+        0.0
+    } else {
+        polygon_area(&clipped).abs()
+    }
 }
 
 /// 3D IoU of yaw-oriented boxes: footprint polygon intersection times height overlap, over the union.
@@ -179,7 +187,11 @@ pub fn iou_3d(a: &OrientedBox, b: &OrientedBox) -> f64 {
     }
     let inter = footprint_intersection_area(a, b) * h;
     let union = a.volume() + b.volume() - inter;
-    if union <= 0.0 { 0.0 } else { (inter / union).clamp(0.0, 1.0) }
+    if union <= 0.0 {
+        0.0
+    } else {
+        (inter / union).clamp(0.0, 1.0)
+    }
 }
 
 #[cfg(test)]
@@ -204,10 +216,16 @@ mod tests {
 
     #[test]
     fn iou_is_invariant_to_a_quarter_turn_of_a_square() {
-        let v = iou_3d(&unit(0.0, 0.0, 0.0), &unit(0.0, 0.0, std::f64::consts::FRAC_PI_2));
+        let v = iou_3d(
+            &unit(0.0, 0.0, 0.0),
+            &unit(0.0, 0.0, std::f64::consts::FRAC_PI_2),
+        );
         assert!((v - 1.0).abs() < 1e-9);
         // 45 degrees: intersection of a square and its rotated copy is a regular octagon.
-        let v = iou_3d(&unit(0.0, 0.0, 0.0), &unit(0.0, 0.0, std::f64::consts::FRAC_PI_4));
+        let v = iou_3d(
+            &unit(0.0, 0.0, 0.0),
+            &unit(0.0, 0.0, std::f64::consts::FRAC_PI_4),
+        );
         let octagon = 2.0 * (2.0f64.sqrt() - 1.0);
         assert!((v - octagon / (2.0 - octagon)).abs() < 1e-9, "{v}");
     }
@@ -219,7 +237,13 @@ mod tests {
         assert_eq!(b.distance_xy(Vec2::new(2.1, 0.3)), 0.0);
         let t = b.ray_hit(Vec3::new(0.0, 0.0, 0.5), Vec3::new(1.0, 0.0, 0.0));
         assert!((t.unwrap_or(0.0) - 1.5).abs() < 1e-12);
-        assert!(b.ray_hit(Vec3::new(0.0, 0.0, 0.5), Vec3::new(-1.0, 0.0, 0.0)).is_none());
-        assert!(b.ray_hit(Vec3::new(0.0, 0.0, 2.0), Vec3::new(1.0, 0.0, 0.0)).is_none());
+        assert!(
+            b.ray_hit(Vec3::new(0.0, 0.0, 0.5), Vec3::new(-1.0, 0.0, 0.0))
+                .is_none()
+        );
+        assert!(
+            b.ray_hit(Vec3::new(0.0, 0.0, 2.0), Vec3::new(1.0, 0.0, 0.0))
+                .is_none()
+        );
     }
 }

@@ -7,14 +7,8 @@ use crate::geometry::Pose;
 use super::scene::Scene;
 
 /// Lidar parameters.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct LidarParams {}
-
-impl Default for LidarParams {
-    fn default() -> Self {
-        LidarParams {}
-    }
-}
 
 /// A seeded lidar.
 #[derive(Debug, Clone)]

@@ -8,7 +8,11 @@ use super::scene::Scene;
 
 /// Render the camera image seen from sensor pose `pose` (the camera sits 0.235 m above it).
 pub fn render_panorama(_scene: &Scene, _palette: &Palette, _pose: &Pose) -> Image {
-    Image { width: 1920, height: 640, rgb: vec![0; 1920 * 640 * 3] }
+    Image {
+        width: 1920,
+        height: 640,
+        rgb: vec![0; 1920 * 640 * 3],
+    }
 }
 /// Arguments of `sim render`.
 #[derive(clap::Args, Debug)]

@@ -89,7 +89,11 @@ pub struct Spawn {
 
 impl Default for Spawn {
     fn default() -> Self {
-        Self { x: 0.0, y: 0.0, yaw_rad: 0.0 }
+        Self {
+            x: 0.0,
+            y: 0.0,
+            yaw_rad: 0.0,
+        }
     }
 }
 
@@ -153,7 +157,12 @@ impl Scene {
             .iter()
             .filter(|o| o.is_obstacle())
             .map(SceneObject::bbox)
-            .chain(self.structures.iter().filter(|s| s.is_obstacle()).map(Structure::bbox))
+            .chain(
+                self.structures
+                    .iter()
+                    .filter(|s| s.is_obstacle())
+                    .map(Structure::bbox),
+            )
             .collect()
     }
     pub fn object(&self, id: u32) -> Option<&SceneObject> {

@@ -14,5 +14,8 @@ pub enum SceneError {
 
 /// Load a scene JSON or an `object_list.txt` (by extension `.txt`).
 pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
-    Err(SceneError::Invalid { path: path.display().to_string(), message: "scene loading is not built yet".into() })
+    Err(SceneError::Invalid {
+        path: path.display().to_string(),
+        message: "scene loading is not built yet".into(),
+    })
 }
