@@ -46,8 +46,8 @@ pub fn colour_of_word(word: &str) -> Option<Rgb> {
     COLOUR_WORDS.iter().find(|(n, _)| *n == w).map(|(_, c)| *c)
 }
 
-/// The colour word nearest an sRGB value (Euclidean in RGB, with greys judged by saturation first so
-/// a dark blue is not called black).
+/// The colour word nearest an sRGB value (greys judged by saturation first, so a dark blue is not
+/// called black).
 pub fn nearest_colour_word(c: Rgb) -> &'static str {
     let (r, g, b) = (c.0 as f64, c.1 as f64, c.2 as f64);
     let max = r.max(g).max(b);
@@ -69,9 +69,23 @@ pub fn nearest_colour_word(c: Rgb) -> &'static str {
         .unwrap_or("grey")
 }
 
+/// Distance that weighs hue over lightness: both colours scaled to full brightness, plus a smaller
+/// term for the brightness difference (so dark blue stays blue, and brown differs from orange).
 fn dist2(a: Rgb, b: Rgb) -> f64 {
-    let d = |x: u8, y: u8| (x as f64 - y as f64).powi(2);
-    d(a.0, b.0) + d(a.1, b.1) + d(a.2, b.2)
+    let scaled = |c: Rgb| {
+        let m = (c.0.max(c.1).max(c.2) as f64).max(1.0);
+        (
+            [
+                c.0 as f64 * 255.0 / m,
+                c.1 as f64 * 255.0 / m,
+                c.2 as f64 * 255.0 / m,
+            ],
+            m,
+        )
+    };
+    let ((sa, ma), (sb, mb)) = (scaled(a), scaled(b));
+    let hue: f64 = (0..3).map(|k| (sa[k] - sb[k]).powi(2)).sum();
+    hue + 0.5 * (ma - mb).powi(2)
 }
 
 #[cfg(test)]
