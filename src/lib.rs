@@ -11,4 +11,5 @@
 
 pub mod contract;
 pub mod geometry;
+pub mod handle;
 pub mod sim;
