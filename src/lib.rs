@@ -13,3 +13,4 @@ pub mod contract;
 pub mod geometry;
 pub mod handle;
 pub mod sim;
+pub mod world;
