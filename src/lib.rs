@@ -12,5 +12,6 @@
 pub mod contract;
 pub mod geometry;
 pub mod handle;
+pub mod perception;
 pub mod sim;
 pub mod world;

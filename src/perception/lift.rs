@@ -1,0 +1,484 @@
+//! Ground -> lift -> gate: a 2D box on a gnomonic face becomes a bearing in the map frame; the
+//! **median** range of scan returns in a narrow cone about that bearing becomes its depth; three
+//! gates refuse a lift that two measurements no model sees contradict (paper, Methodology
+//! "Perception"); a measured candidate's box is fitted to the scan points inside the 2D box's frustum
+//! near the cone median, never a cube sized from a prior.
+//!
+//! The gates, each a named reason:
+//! - *elevation floor*: the bearing points below the scanner's lowest ray (-15 degrees on a VLP-16),
+//!   where a cone would only sample floor;
+//! - *empty cone*: too few returns in the cone to trust a median;
+//! - *implied size*: the box's angular extent at the measured range implies a size the noun cannot
+//!   have (a "cup" 2 m wide, a "sofa" 5 cm long).
+//!
+//! A gated lift keeps its bearing, so the caller can still make an unmeasured handle of it.
+
+use crate::geometry::camera::Gnomonic;
+use crate::geometry::{OrientedBox, Pose, Vec2, Vec3};
+use crate::world::scan_map::{ConeQuery, ScanMap};
+
+use super::size_prior::SizePriors;
+
+/// Thresholds of the lift. The paper names the gates but not their numbers; these defaults are
+/// ours and documented here.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiftParams {
+    /// Half-angle of the range cone about the box-centre bearing (rad). 1.5 degrees: narrow enough to
+    /// stay on a chair at 8 m (0.2 m radius), wide enough to span the VLP-16's 2 degree ring spacing
+    /// together with returns accumulated from other poses.
+    pub cone_half_angle_rad: f64,
+    /// Fewest cone returns for a median (the empty-cone gate).
+    pub min_cone_returns: usize,
+    /// Lowest bearing elevation accepted (rad): the VLP-16's lowest ring, -15 degrees.
+    pub elevation_floor_rad: f64,
+    /// The implied-size gate accepts a largest dimension in [min / slack, max * slack].
+    pub size_slack: f64,
+    /// Farthest return considered (m).
+    pub max_range_m: f64,
+    /// Points within this distance of the cone median (along the range) belong to the object when
+    /// fitting its box (m).
+    pub depth_window_m: f64,
+    /// Points less than this above the floor are floor: never a range sample nor part of a box (m).
+    pub floor_clearance_m: f64,
+    /// Height of the sensor above the floor (m): the floor lies at `sensor z - this` (0.75 m).
+    pub sensor_height_m: f64,
+    /// A gap along the range larger than this splits the cone's returns into surfaces (m).
+    pub surface_gap_m: f64,
+    /// Fewest frustum points for a fitted box.
+    pub min_fit_points: usize,
+}
+
+impl Default for LiftParams {
+    fn default() -> Self {
+        Self {
+            cone_half_angle_rad: 1.5f64.to_radians(),
+            min_cone_returns: 5,
+            elevation_floor_rad: (-15f64).to_radians(),
+            size_slack: 2.0,
+            max_range_m: 30.0,
+            depth_window_m: 0.6,
+            floor_clearance_m: 0.05,
+            sensor_height_m: 0.75,
+            surface_gap_m: 0.3,
+            min_fit_points: 4,
+        }
+    }
+}
+
+/// One candidate to lift: a VLM box on a face, with the sensor pose at the image's stamp.
+#[derive(Debug, Clone, Copy)]
+pub struct LiftInput<'a> {
+    pub face: &'a Gnomonic,
+    /// `[x_min, y_min, x_max, y_max]` in face pixels.
+    pub bbox_px: [f64; 4],
+    /// Pose of the sensor (lidar) when the panorama was taken.
+    pub sensor_pose: Pose,
+    /// Camera height above the sensor (0.235 m on the challenge robot).
+    pub camera_offset_z_m: f64,
+    /// The noun, for the size prior.
+    pub label: &'a str,
+}
+
+/// A bearing in the map frame from the camera.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bearing {
+    pub origin: Vec3,
+    pub azimuth_rad: f64,
+    pub elevation_rad: f64,
+}
+
+impl Bearing {
+    pub fn direction(&self) -> Vec3 {
+        crate::geometry::camera::direction(self.azimuth_rad, self.elevation_rad)
+    }
+}
+
+/// Why a lift was refused.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Gate {
+    ElevationFloor {
+        elevation_rad: f64,
+        floor_rad: f64,
+    },
+    EmptyCone {
+        returns: usize,
+        needed: usize,
+    },
+    ImpliedSize {
+        implied_m: f64,
+        min_m: f64,
+        max_m: f64,
+    },
+}
+
+impl Gate {
+    /// Stable reason code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            Gate::ElevationFloor { .. } => "elevation_floor",
+            Gate::EmptyCone { .. } => "empty_cone",
+            Gate::ImpliedSize { .. } => "implied_size",
+        }
+    }
+}
+
+/// A measured candidate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measured {
+    /// Cone-median range from the camera (m).
+    pub range_m: f64,
+    /// The bearing at the median range.
+    pub point: Vec3,
+    /// Returns on the nearest surface in the cone (the median's sample).
+    pub cone_returns: usize,
+    /// Box fitted to the frustum points near the median; `None` when too few points support one.
+    pub bbox: Option<OrientedBox>,
+    /// The points the box was fitted to.
+    pub support: Vec<Vec3>,
+}
+
+/// The outcome of a lift.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LiftOutcome {
+    Measured(Measured),
+    Gated(Gate),
+}
+
+/// A lift: always a bearing, and either a measurement or the gate that refused it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lift {
+    pub bearing: Bearing,
+    pub outcome: LiftOutcome,
+}
+
+fn to_map(pose: &Pose, d_cam: Vec3) -> Vec3 {
+    d_cam.rotated_z(pose.yaw_rad).normalized()
+}
+
+fn angle_between(a: Vec3, b: Vec3) -> f64 {
+    (a.normalized().dot(b.normalized())).clamp(-1.0, 1.0).acos()
+}
+
+/// Lift one candidate against the accumulated scan.
+pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &LiftInput) -> Lift {
+    let [x0, y0, x1, y1] = input.bbox_px;
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let face = input.face;
+    let pose = &input.sensor_pose;
+    let origin = pose.position() + Vec3::new(0.0, 0.0, input.camera_offset_z_m);
+    let axis = to_map(pose, face.direction_of(cx, cy));
+    let bearing = Bearing {
+        origin,
+        azimuth_rad: axis.y.atan2(axis.x),
+        elevation_rad: axis.z.clamp(-1.0, 1.0).asin(),
+    };
+    let gated = |g: Gate| Lift {
+        bearing,
+        outcome: LiftOutcome::Gated(g),
+    };
+
+    if bearing.elevation_rad < params.elevation_floor_rad {
+        return gated(Gate::ElevationFloor {
+            elevation_rad: bearing.elevation_rad,
+            floor_rad: params.elevation_floor_rad,
+        });
+    }
+    let cone = map.cone_returns(&ConeQuery {
+        origin,
+        azimuth_rad: bearing.azimuth_rad,
+        elevation_rad: bearing.elevation_rad,
+        half_angle_rad: params.cone_half_angle_rad,
+        max_range_m: params.max_range_m,
+    });
+    // An accumulated map holds what lies behind the object too (seen from other poses), and the cone
+    // runs on into the floor: drop floor returns, split the rest into surfaces along the range, and
+    // take the median of the nearest surface with enough returns.
+    let floor_z = pose.z - params.sensor_height_m + params.floor_clearance_m;
+    let mut ranges: Vec<f64> = cone
+        .points
+        .iter()
+        .zip(&cone.ranges_m)
+        .filter(|(p, _)| p.z >= floor_z)
+        .map(|(_, r)| *r)
+        .collect();
+    ranges.sort_by(f64::total_cmp);
+    let returns = ranges.len();
+    let Some(surface) = nearest_surface(&ranges, params.surface_gap_m, params.min_cone_returns)
+    else {
+        return gated(Gate::EmptyCone {
+            returns,
+            needed: params.min_cone_returns,
+        });
+    };
+    let range_m = surface[(surface.len() - 1) / 2];
+
+    // Implied size: angular extents across the box centre, at the measured range. A box cut by the
+    // face border may be truncated, so it is only judged too small when it lies wholly inside.
+    let dir = |x: f64, y: f64| face.direction_of(x, y);
+    let ang_w = angle_between(dir(x0, cy), dir(x1, cy));
+    let ang_h = angle_between(dir(cx, y0), dir(cx, y1));
+    let implied_m = 2.0 * range_m * (ang_w.max(ang_h) / 2.0).tan();
+    let prior = priors.range_for(input.label);
+    let n = face.size as f64;
+    let touches_border = x0 <= 1.0 || y0 <= 1.0 || x1 >= n - 1.0 || y1 >= n - 1.0;
+    let too_big = implied_m > prior.max_m * params.size_slack;
+    let too_small = !touches_border && implied_m < prior.min_m / params.size_slack;
+    if too_big || too_small {
+        return gated(Gate::ImpliedSize {
+            implied_m,
+            min_m: prior.min_m,
+            max_m: prior.max_m,
+        });
+    }
+
+    // Box fit: scan points whose direction projects inside the 2D box, near the median range.
+    let corners = [dir(x0, y0), dir(x1, y0), dir(x0, y1), dir(x1, y1)];
+    let frustum_half = corners
+        .iter()
+        .map(|c| angle_between(*c, face.direction_of(cx, cy)))
+        .fold(0.0, f64::max);
+    let wide = map.cone_returns(&ConeQuery {
+        origin,
+        azimuth_rad: bearing.azimuth_rad,
+        elevation_rad: bearing.elevation_rad,
+        half_angle_rad: frustum_half,
+        max_range_m: (range_m + params.depth_window_m).min(params.max_range_m),
+    });
+    let support: Vec<Vec3> = wide
+        .points
+        .iter()
+        .zip(&wide.ranges_m)
+        .filter(|(p, r)| {
+            if (**r - range_m).abs() > params.depth_window_m || p.z < floor_z {
+                return false;
+            }
+            let d_cam = (**p - origin).rotated_z(-pose.yaw_rad);
+            face.project(d_cam)
+                .is_some_and(|(x, y)| x >= x0 && x <= x1 && y >= y0 && y <= y1)
+        })
+        .map(|(p, _)| *p)
+        .collect();
+    let bbox = (support.len() >= params.min_fit_points).then(|| fit_box(&support));
+    Lift {
+        bearing,
+        outcome: LiftOutcome::Measured(Measured {
+            range_m,
+            point: origin + bearing.direction() * range_m,
+            cone_returns: surface.len(),
+            bbox,
+            support,
+        }),
+    }
+}
+
+/// The nearest run of sorted ranges with no gap over `gap_m` that has at least `min_len` returns.
+fn nearest_surface(sorted: &[f64], gap_m: f64, min_len: usize) -> Option<&[f64]> {
+    let mut start = 0;
+    for i in 1..=sorted.len() {
+        if i == sorted.len() || sorted[i] - sorted[i - 1] > gap_m {
+            if i - start >= min_len.max(1) {
+                return Some(&sorted[start..i]);
+            }
+            start = i;
+        }
+    }
+    None
+}
+
+/// Oriented box of a point set: yaw from the footprint's minimum-area rectangle (searched over
+/// 0..90 degrees in 1 degree steps, then refined to 0.1 degree), height from the points.
+pub fn fit_box(points: &[Vec3]) -> OrientedBox {
+    let extents = |yaw: f64| {
+        let (mut lo, mut hi) = (
+            Vec2::new(f64::INFINITY, f64::INFINITY),
+            Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        for p in points {
+            let q = p.xy().rotated(-yaw);
+            lo = Vec2::new(lo.x.min(q.x), lo.y.min(q.y));
+            hi = Vec2::new(hi.x.max(q.x), hi.y.max(q.y));
+        }
+        (lo, hi)
+    };
+    let area = |yaw: f64| {
+        let (lo, hi) = extents(yaw);
+        (hi.x - lo.x) * (hi.y - lo.y)
+    };
+    let coarse = (0..90)
+        .map(|d| (d as f64).to_radians())
+        .min_by(|a, b| area(*a).total_cmp(&area(*b)))
+        .unwrap_or(0.0);
+    let yaw = (-10..=10)
+        .map(|k| coarse + (k as f64 * 0.1).to_radians())
+        .min_by(|a, b| area(*a).total_cmp(&area(*b)))
+        .unwrap_or(coarse);
+    let (lo, hi) = extents(yaw);
+    let (zlo, zhi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.z), b.max(p.z))
+        });
+    let c = ((lo + hi) * 0.5).rotated(yaw);
+    // A face seen edge-on has no depth; give it the voxel size so volumes stay positive.
+    let min_extent = 0.05;
+    let (mut l, mut w) = ((hi.x - lo.x).max(min_extent), (hi.y - lo.y).max(min_extent));
+    let mut yaw = yaw;
+    if w > l {
+        // Keep the length along the heading, as object lists do.
+        std::mem::swap(&mut l, &mut w);
+        yaw += std::f64::consts::FRAC_PI_2;
+    }
+    OrientedBox::new(
+        Vec3::new(c.x, c.y, (zlo + zhi) / 2.0),
+        Vec3::new(l, w, (zhi - zlo).max(min_extent)),
+        crate::geometry::wrap_angle(yaw),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::iou_3d;
+    use crate::world::scan_map::ScanMapParams;
+
+    /// A scan of a box's visible surfaces from the origin, dense as an accumulated map.
+    fn sample_box(map: &mut ScanMap, b: &OrientedBox) {
+        let step = 0.03;
+        let (l, w, h) = (b.size.x, b.size.y, b.size.z);
+        let nx = (l / step) as i32;
+        let ny = (w / step) as i32;
+        let nz = (h / step) as i32;
+        for i in 0..=nx {
+            for j in 0..=ny {
+                for k in 0..=nz {
+                    let on_surface = i == 0 || i == nx || j == 0 || j == ny || k == nz;
+                    if !on_surface {
+                        continue;
+                    }
+                    let local = Vec2::new(
+                        -l / 2.0 + i as f64 * l / nx as f64,
+                        -w / 2.0 + j as f64 * w / ny as f64,
+                    );
+                    let p = b.centre.xy() + local.rotated(b.yaw_rad);
+                    let z = b.z_min() + k as f64 * h / nz as f64;
+                    map.insert([p.x as f32, p.y as f32, z as f32]);
+                }
+            }
+        }
+    }
+
+    fn floor(map: &mut ScanMap) {
+        for i in -100..100 {
+            for j in -100..100 {
+                map.insert([i as f32 * 0.1, j as f32 * 0.1, 0.0]);
+            }
+        }
+    }
+
+    fn setup(b: &OrientedBox) -> (ScanMap, Gnomonic, Pose) {
+        let mut map = ScanMap::new(ScanMapParams::default());
+        floor(&mut map);
+        sample_box(&mut map, b);
+        (
+            map,
+            Gnomonic {
+                yaw_rad: 0.0,
+                fov_rad: 90f64.to_radians(),
+                size: 640,
+            },
+            Pose::new(0.0, 0.0, 0.75, 0.0),
+        )
+    }
+
+    /// The pixel box of an oriented box seen through a face.
+    fn project_box(face: &Gnomonic, pose: &Pose, b: &OrientedBox, cam_z: f64) -> [f64; 4] {
+        let origin = pose.position() + Vec3::new(0.0, 0.0, cam_z);
+        let mut bb = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for c in b.corners_xy() {
+            for z in [b.z_min(), b.z_max()] {
+                if let Some((x, y)) = face.project(Vec3::new(c.x, c.y, z) - origin) {
+                    bb = [bb[0].min(x), bb[1].min(y), bb[2].max(x), bb[3].max(y)];
+                }
+            }
+        }
+        bb
+    }
+
+    #[test]
+    fn a_chair_is_measured_and_its_box_fitted() {
+        let chair = OrientedBox::new(Vec3::new(4.0, 0.5, 0.48), Vec3::new(0.5, 0.5, 0.96), 0.3);
+        let (map, face, pose) = setup(&chair);
+        let bbox_px = project_box(&face, &pose, &chair, 0.235);
+        let input = LiftInput {
+            face: &face,
+            bbox_px,
+            sensor_pose: pose,
+            camera_offset_z_m: 0.235,
+            label: "chair",
+        };
+        let l = lift(&map, &SizePriors::builtin(), &LiftParams::default(), &input);
+        let LiftOutcome::Measured(m) = l.outcome else {
+            panic!("gated: {:?}", l.outcome)
+        };
+        assert!(
+            chair.distance_xy(m.point.xy()) < 0.25,
+            "lifted point {:?}",
+            m.point
+        );
+        let fitted = m.bbox.expect("a box");
+        assert!(
+            iou_3d(&fitted, &chair) > 0.5,
+            "iou {} fitted {fitted:?}",
+            iou_3d(&fitted, &chair)
+        );
+    }
+
+    #[test]
+    fn gates_fire_and_stay_quiet() {
+        let chair = OrientedBox::new(Vec3::new(4.0, 0.0, 0.48), Vec3::new(0.5, 0.5, 0.96), 0.0);
+        let (map, face, pose) = setup(&chair);
+        let priors = SizePriors::builtin();
+        let p = LiftParams::default();
+        let bbox_px = project_box(&face, &pose, &chair, 0.235);
+        let run = |bbox_px: [f64; 4], label: &str, map: &ScanMap| {
+            lift(
+                map,
+                &priors,
+                &p,
+                &LiftInput {
+                    face: &face,
+                    bbox_px,
+                    sensor_pose: pose,
+                    camera_offset_z_m: 0.235,
+                    label,
+                },
+            )
+            .outcome
+        };
+        // Quiet: the right noun at the right size.
+        assert!(matches!(
+            run(bbox_px, "chair", &map),
+            LiftOutcome::Measured(_)
+        ));
+        // Implied size: the same box called a cup is far too big.
+        assert!(matches!(
+            run(bbox_px, "cup", &map),
+            LiftOutcome::Gated(Gate::ImpliedSize { .. })
+        ));
+        // Elevation floor: a box low in the image, below -15 degrees.
+        assert!(matches!(
+            run([300.0, 560.0, 340.0, 600.0], "chair", &map),
+            LiftOutcome::Gated(Gate::ElevationFloor { .. })
+        ));
+        // Empty cone: nothing in the map along that bearing (upwards, no ceiling).
+        assert!(matches!(
+            run([300.0, 60.0, 340.0, 100.0], "chair", &map),
+            LiftOutcome::Gated(Gate::EmptyCone { .. })
+        ));
+    }
+}

@@ -1,0 +1,82 @@
+//! Size priors: for each class, the plausible range of its largest dimension. One data file,
+//! `data/size_priors.json`, compiled in; a deployment can load its own with [`SizePriors::from_json`].
+
+use std::collections::BTreeMap;
+
+use serde::Deserialize;
+
+/// Plausible largest dimension of one class, metres.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+pub struct SizeRange {
+    pub min_m: f64,
+    pub max_m: f64,
+}
+
+#[derive(Debug, Deserialize)]
+struct File {
+    default: SizeRange,
+    classes: BTreeMap<String, SizeRange>,
+}
+
+/// The class -> size table.
+#[derive(Debug, Clone)]
+pub struct SizePriors {
+    default: SizeRange,
+    classes: BTreeMap<String, SizeRange>,
+}
+
+/// The priors shipped with the server.
+pub const BUILTIN_JSON: &str = include_str!("../../data/size_priors.json");
+
+impl SizePriors {
+    pub fn from_json(text: &str) -> Result<SizePriors, serde_json::Error> {
+        let f: File = serde_json::from_str(text)?;
+        Ok(SizePriors {
+            default: f.default,
+            classes: f.classes,
+        })
+    }
+
+    /// The built-in table. It is compiled in and checked by a test, so parsing cannot fail at run
+    /// time; a broken file would fall back to the default range alone.
+    pub fn builtin() -> SizePriors {
+        SizePriors::from_json(BUILTIN_JSON).unwrap_or(SizePriors {
+            default: SizeRange {
+                min_m: 0.05,
+                max_m: 3.0,
+            },
+            classes: BTreeMap::new(),
+        })
+    }
+
+    /// The range for a label: exact (case-insensitive), then its last word ("coffee table" ->
+    /// "table"), then a trailing plural 's' removed, then the default.
+    pub fn range_for(&self, label: &str) -> SizeRange {
+        let l = label.trim().to_lowercase();
+        let last = l.split_whitespace().last().unwrap_or("").to_string();
+        [
+            l.clone(),
+            last.clone(),
+            l.trim_end_matches('s').to_string(),
+            last.trim_end_matches('s').to_string(),
+        ]
+        .iter()
+        .find_map(|k| self.classes.get(k).copied())
+        .unwrap_or(self.default)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtin_parses_and_looks_up() {
+        assert!(SizePriors::from_json(BUILTIN_JSON).is_ok());
+        let p = SizePriors::builtin();
+        assert_eq!(p.range_for("Chair").max_m, 1.2);
+        assert_eq!(p.range_for("dining table").min_m, 0.5);
+        assert_eq!(p.range_for("chairs").min_m, 0.7);
+        assert_eq!(p.range_for("spaceship").max_m, 3.0);
+    }
+}
