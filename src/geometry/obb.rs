@@ -104,6 +104,56 @@ impl OrientedBox {
     }
 }
 
+/// Oriented box of a point set: yaw from the footprint's minimum-area rectangle (searched over
+/// 0..90 degrees in 1 degree steps, then refined to 0.1 degree), height from the points.
+pub fn fit_box(points: &[Vec3]) -> OrientedBox {
+    let extents = |yaw: f64| {
+        let (mut lo, mut hi) = (
+            Vec2::new(f64::INFINITY, f64::INFINITY),
+            Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        for p in points {
+            let q = p.xy().rotated(-yaw);
+            lo = Vec2::new(lo.x.min(q.x), lo.y.min(q.y));
+            hi = Vec2::new(hi.x.max(q.x), hi.y.max(q.y));
+        }
+        (lo, hi)
+    };
+    let area = |yaw: f64| {
+        let (lo, hi) = extents(yaw);
+        (hi.x - lo.x) * (hi.y - lo.y)
+    };
+    let coarse = (0..90)
+        .map(|d| (d as f64).to_radians())
+        .min_by(|a, b| area(*a).total_cmp(&area(*b)))
+        .unwrap_or(0.0);
+    let yaw = (-10..=10)
+        .map(|k| coarse + (k as f64 * 0.1).to_radians())
+        .min_by(|a, b| area(*a).total_cmp(&area(*b)))
+        .unwrap_or(coarse);
+    let (lo, hi) = extents(yaw);
+    let (zlo, zhi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.z), b.max(p.z))
+        });
+    let c = ((lo + hi) * 0.5).rotated(yaw);
+    // A face seen edge-on has no depth; give it the voxel size so volumes stay positive.
+    let min_extent = 0.05;
+    let (mut l, mut w) = ((hi.x - lo.x).max(min_extent), (hi.y - lo.y).max(min_extent));
+    let mut yaw = yaw;
+    if w > l {
+        // Keep the length along the heading, as object lists do.
+        std::mem::swap(&mut l, &mut w);
+        yaw += std::f64::consts::FRAC_PI_2;
+    }
+    OrientedBox::new(
+        Vec3::new(c.x, c.y, (zlo + zhi) / 2.0),
+        Vec3::new(l, w, (zhi - zlo).max(min_extent)),
+        super::vec::wrap_angle(yaw),
+    )
+}
+
 /// Slab test against an axis-aligned box centred at the origin with half extents `half`.
 pub(crate) fn slab(o: [f64; 3], d: [f64; 3], half: [f64; 3]) -> Option<f64> {
     let mut t0 = f64::NEG_INFINITY;

@@ -14,7 +14,7 @@
 //! A gated lift keeps its bearing, so the caller can still make an unmeasured handle of it.
 
 use crate::geometry::camera::Gnomonic;
-use crate::geometry::{OrientedBox, Pose, Vec2, Vec3};
+use crate::geometry::{Bearing, OrientedBox, Pose, Vec3, fit_box};
 use crate::world::scan_map::{ConeQuery, ScanMap};
 
 use super::size_prior::SizePriors;
@@ -77,20 +77,6 @@ pub struct LiftInput<'a> {
     pub camera_offset_z_m: f64,
     /// The noun, for the size prior.
     pub label: &'a str,
-}
-
-/// A bearing in the map frame from the camera.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Bearing {
-    pub origin: Vec3,
-    pub azimuth_rad: f64,
-    pub elevation_rad: f64,
-}
-
-impl Bearing {
-    pub fn direction(&self) -> Vec3 {
-        crate::geometry::camera::direction(self.azimuth_rad, self.elevation_rad)
-    }
 }
 
 /// Why a lift was refused.
@@ -285,60 +271,10 @@ fn nearest_surface(sorted: &[f64], gap_m: f64, min_len: usize) -> Option<&[f64]>
     None
 }
 
-/// Oriented box of a point set: yaw from the footprint's minimum-area rectangle (searched over
-/// 0..90 degrees in 1 degree steps, then refined to 0.1 degree), height from the points.
-pub fn fit_box(points: &[Vec3]) -> OrientedBox {
-    let extents = |yaw: f64| {
-        let (mut lo, mut hi) = (
-            Vec2::new(f64::INFINITY, f64::INFINITY),
-            Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
-        );
-        for p in points {
-            let q = p.xy().rotated(-yaw);
-            lo = Vec2::new(lo.x.min(q.x), lo.y.min(q.y));
-            hi = Vec2::new(hi.x.max(q.x), hi.y.max(q.y));
-        }
-        (lo, hi)
-    };
-    let area = |yaw: f64| {
-        let (lo, hi) = extents(yaw);
-        (hi.x - lo.x) * (hi.y - lo.y)
-    };
-    let coarse = (0..90)
-        .map(|d| (d as f64).to_radians())
-        .min_by(|a, b| area(*a).total_cmp(&area(*b)))
-        .unwrap_or(0.0);
-    let yaw = (-10..=10)
-        .map(|k| coarse + (k as f64 * 0.1).to_radians())
-        .min_by(|a, b| area(*a).total_cmp(&area(*b)))
-        .unwrap_or(coarse);
-    let (lo, hi) = extents(yaw);
-    let (zlo, zhi) = points
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.z), b.max(p.z))
-        });
-    let c = ((lo + hi) * 0.5).rotated(yaw);
-    // A face seen edge-on has no depth; give it the voxel size so volumes stay positive.
-    let min_extent = 0.05;
-    let (mut l, mut w) = ((hi.x - lo.x).max(min_extent), (hi.y - lo.y).max(min_extent));
-    let mut yaw = yaw;
-    if w > l {
-        // Keep the length along the heading, as object lists do.
-        std::mem::swap(&mut l, &mut w);
-        yaw += std::f64::consts::FRAC_PI_2;
-    }
-    OrientedBox::new(
-        Vec3::new(c.x, c.y, (zlo + zhi) / 2.0),
-        Vec3::new(l, w, (zhi - zlo).max(min_extent)),
-        crate::geometry::wrap_angle(yaw),
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::iou_3d;
+    use crate::geometry::{Vec2, iou_3d};
     use crate::world::scan_map::ScanMapParams;
 
     /// A scan of a box's visible surfaces from the origin, dense as an accumulated map.

@@ -1,0 +1,404 @@
+//! The object graph: persistent records of the objects the server has seen, the only things object
+//! handles name. A new measurement of an object already held updates that record (3D overlap or
+//! centroid proximity, and label agreement); otherwise it mints a new record and handle. A merged
+//! record's handle resolves to the survivor through the registry.
+//!
+//! ```
+//! use embodied_nav_mcp::geometry::Vec3;
+//! use embodied_nav_mcp::world::graph::{FusionParams, ObjectGraph, Observation, Provenance};
+//! let mut g = ObjectGraph::new(FusionParams::default());
+//! let pts = vec![Vec3::new(2.0, 0.0, 0.5), Vec3::new(2.4, 0.3, 0.9), Vec3::new(2.2, 0.1, 0.1), Vec3::new(2.1, 0.25, 0.7)];
+//! let a = g.observe(Observation::measured("chair", 0.9, pts.clone(), 1, Provenance::Ground));
+//! let b = g.observe(Observation::measured("chair", 0.8, pts, 2, Provenance::Ground));
+//! assert_eq!(a, b);
+//! assert_eq!(g.get(a).map(|r| r.observations), Some(2));
+//! ```
+
+use std::collections::{BTreeMap, BTreeSet, HashSet};
+
+use crate::geometry::{Bearing, OrientedBox, Vec3, fit_box, iou_3d};
+use crate::handle::{Handle, HandleError, HandleKind, Registry};
+
+/// Where a record's evidence came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Provenance {
+    /// The perception loop's detector.
+    Detector,
+    /// A `ground` call's VLM box, lifted.
+    Ground,
+    /// Views taken by `orbit`.
+    Orbit,
+}
+
+/// Fusion thresholds. Defaults follow the open-vocabulary mapping literature: ConceptGraphs merges
+/// at a spatial-overlap ratio of about 0.1 to 0.2 together with semantic agreement; we take 3D IoU
+/// 0.1 or a centroid within 0.5 m, with the labels agreeing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FusionParams {
+    pub min_iou: f64,
+    pub max_centroid_m: f64,
+    /// Supporting points are voxel-downsampled at this edge (m) ...
+    pub support_voxel_m: f64,
+    /// ... and capped at this many (oldest dropped first).
+    pub max_support_points: usize,
+}
+
+impl Default for FusionParams {
+    fn default() -> Self {
+        Self {
+            min_iou: 0.1,
+            max_centroid_m: 0.5,
+            support_voxel_m: 0.03,
+            max_support_points: 4000,
+        }
+    }
+}
+
+/// One observation of an object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    pub label: String,
+    pub confidence: f64,
+    /// Scan points on the object (empty for an unmeasured candidate).
+    pub support: Vec<Vec3>,
+    /// The bearing it was seen along (always known, measured or not).
+    pub bearing: Option<Bearing>,
+    pub stamp_ns: u64,
+    pub provenance: Provenance,
+}
+
+impl Observation {
+    pub fn measured(
+        label: &str,
+        confidence: f64,
+        support: Vec<Vec3>,
+        stamp_ns: u64,
+        provenance: Provenance,
+    ) -> Self {
+        Self {
+            label: label.to_string(),
+            confidence,
+            support,
+            bearing: None,
+            stamp_ns,
+            provenance,
+        }
+    }
+    pub fn unmeasured(
+        label: &str,
+        confidence: f64,
+        bearing: Bearing,
+        stamp_ns: u64,
+        provenance: Provenance,
+    ) -> Self {
+        Self {
+            label: label.to_string(),
+            confidence,
+            support: Vec::new(),
+            bearing: Some(bearing),
+            stamp_ns,
+            provenance,
+        }
+    }
+}
+
+/// What the server believes about one object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectRecord {
+    pub handle: Handle,
+    pub label: String,
+    /// Best confidence seen for the label.
+    pub confidence: f64,
+    /// The fitted box, when measured.
+    pub bbox: Option<OrientedBox>,
+    /// The last bearing it was seen along (for unmeasured records, all we know).
+    pub bearing: Option<Bearing>,
+    pub support: Vec<Vec3>,
+    pub observations: u32,
+    pub first_seen_ns: u64,
+    pub last_seen_ns: u64,
+    pub provenance: BTreeSet<Provenance>,
+}
+
+impl ObjectRecord {
+    pub fn measured(&self) -> bool {
+        self.bbox.is_some()
+    }
+}
+
+/// Normalised label for agreement: lower case, trimmed, a plural 's' removed.
+pub fn normalise_label(label: &str) -> String {
+    let l = label.trim().to_lowercase();
+    let l = l.split_whitespace().collect::<Vec<_>>().join(" ");
+    match l.strip_suffix('s') {
+        Some(stem) if !stem.ends_with('s') && stem.len() > 2 => stem.to_string(),
+        _ => l,
+    }
+}
+
+/// The graph.
+#[derive(Debug, Clone)]
+pub struct ObjectGraph {
+    params: FusionParams,
+    registry: Registry,
+    records: BTreeMap<Handle, ObjectRecord>,
+}
+
+impl ObjectGraph {
+    pub fn new(params: FusionParams) -> Self {
+        Self {
+            params,
+            registry: Registry::default(),
+            records: BTreeMap::new(),
+        }
+    }
+
+    pub fn registry(&self) -> &Registry {
+        &self.registry
+    }
+
+    /// Mint a passage handle (passages live outside the graph but share the registry).
+    pub fn mint_passage(&mut self) -> Handle {
+        self.registry.mint(HandleKind::Passage)
+    }
+
+    /// Resolve object handle text to its live record.
+    pub fn resolve(&self, text: &str) -> Result<&ObjectRecord, HandleError> {
+        let h = self.registry.resolve_kind(text, HandleKind::Object)?;
+        self.records
+            .get(&h)
+            .ok_or_else(|| HandleError::Stale(text.to_string()))
+    }
+
+    pub fn get(&self, h: Handle) -> Option<&ObjectRecord> {
+        self.registry
+            .resolve(h)
+            .ok()
+            .and_then(|h| self.records.get(&h))
+    }
+
+    /// Every live record, in handle order.
+    pub fn records(&self) -> impl Iterator<Item = &ObjectRecord> {
+        self.records.values()
+    }
+
+    pub fn len(&self) -> usize {
+        self.records.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.records.is_empty()
+    }
+
+    /// The record a measured observation belongs to: same label, and overlapping or near.
+    fn match_record(&self, label: &str, bbox: &OrientedBox) -> Option<Handle> {
+        let want = normalise_label(label);
+        self.records
+            .values()
+            .filter(|r| normalise_label(&r.label) == want)
+            .filter_map(|r| {
+                let b = r.bbox.as_ref()?;
+                let iou = iou_3d(b, bbox);
+                let d = (b.centre - bbox.centre).norm();
+                let inside = b.contains(bbox.centre) || bbox.contains(b.centre);
+                (iou >= self.params.min_iou || d <= self.params.max_centroid_m || inside)
+                    .then_some((r.handle, iou, d))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1).then(b.2.total_cmp(&a.2)))
+            .map(|t| t.0)
+    }
+
+    fn downsample(&self, points: &mut Vec<Vec3>) {
+        let v = self.params.support_voxel_m;
+        let mut seen = HashSet::new();
+        // Keep the newest point of each voxel: iterate from the end, then restore order.
+        points.reverse();
+        points.retain(|p| {
+            seen.insert((
+                (p.x / v).floor() as i64,
+                (p.y / v).floor() as i64,
+                (p.z / v).floor() as i64,
+            ))
+        });
+        points.reverse();
+        if points.len() > self.params.max_support_points {
+            let drop = points.len() - self.params.max_support_points;
+            points.drain(..drop);
+        }
+    }
+
+    /// Fold in an observation; returns the handle of the record it updated or created.
+    pub fn observe(&mut self, obs: Observation) -> Handle {
+        let mut support = obs.support.clone();
+        self.downsample(&mut support);
+        let bbox = (support.len() >= 4).then(|| fit_box(&support));
+        if let Some(b) = &bbox {
+            if let Some(h) = self.match_record(&obs.label, b) {
+                let mut merged = self
+                    .records
+                    .get(&h)
+                    .map(|r| r.support.clone())
+                    .unwrap_or_default();
+                merged.extend(support);
+                self.downsample(&mut merged);
+                let fitted = fit_box(&merged);
+                if let Some(r) = self.records.get_mut(&h) {
+                    r.support = merged;
+                    r.bbox = Some(fitted);
+                    r.observations += 1;
+                    r.confidence = r.confidence.max(obs.confidence);
+                    r.last_seen_ns = r.last_seen_ns.max(obs.stamp_ns);
+                    r.first_seen_ns = r.first_seen_ns.min(obs.stamp_ns);
+                    r.provenance.insert(obs.provenance);
+                    if obs.bearing.is_some() {
+                        r.bearing = obs.bearing;
+                    }
+                }
+                return h;
+            }
+        }
+        let handle = self.registry.mint(HandleKind::Object);
+        self.records.insert(
+            handle,
+            ObjectRecord {
+                handle,
+                label: obs.label,
+                confidence: obs.confidence,
+                bbox,
+                bearing: obs.bearing,
+                support,
+                observations: 1,
+                first_seen_ns: obs.stamp_ns,
+                last_seen_ns: obs.stamp_ns,
+                provenance: BTreeSet::from([obs.provenance]),
+            },
+        );
+        handle
+    }
+
+    /// Merge `loser` into `survivor`: points pooled, box refitted, the loser's handle resolving to
+    /// the survivor from now on.
+    pub fn merge(&mut self, loser: Handle, survivor: Handle) -> Result<Handle, HandleError> {
+        let (loser, survivor) = (
+            self.registry.resolve(loser)?,
+            self.registry.resolve(survivor)?,
+        );
+        if loser == survivor {
+            return Ok(survivor);
+        }
+        let Some(l) = self.records.remove(&loser) else {
+            return Err(HandleError::Stale(loser.to_string()));
+        };
+        self.registry.merge(loser, survivor)?;
+        let mut pooled = self
+            .records
+            .get(&survivor)
+            .map(|r| r.support.clone())
+            .unwrap_or_default();
+        pooled.extend(l.support);
+        self.downsample(&mut pooled);
+        let fitted = (pooled.len() >= 4).then(|| fit_box(&pooled));
+        if let Some(r) = self.records.get_mut(&survivor) {
+            r.support = pooled;
+            r.bbox = fitted.or(r.bbox);
+            r.observations += l.observations;
+            r.confidence = r.confidence.max(l.confidence);
+            r.first_seen_ns = r.first_seen_ns.min(l.first_seen_ns);
+            r.last_seen_ns = r.last_seen_ns.max(l.last_seen_ns);
+            r.provenance.extend(l.provenance);
+        }
+        Ok(survivor)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube(x: f64, y: f64, s: f64) -> Vec<Vec3> {
+        let mut v = Vec::new();
+        for i in 0..=5 {
+            for j in 0..=5 {
+                for k in 0..=5 {
+                    v.push(Vec3::new(
+                        x + s * i as f64 / 5.0,
+                        y + s * j as f64 / 5.0,
+                        s * k as f64 / 5.0,
+                    ));
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn same_object_updates_and_different_labels_or_places_mint() {
+        let mut g = ObjectGraph::new(FusionParams::default());
+        let a = g.observe(Observation::measured(
+            "chair",
+            0.9,
+            cube(2.0, 0.0, 0.5),
+            1,
+            Provenance::Ground,
+        ));
+        assert_eq!(
+            g.observe(Observation::measured(
+                "Chairs",
+                0.7,
+                cube(2.1, 0.05, 0.5),
+                2,
+                Provenance::Detector
+            )),
+            a
+        );
+        let t = g.observe(Observation::measured(
+            "table",
+            0.9,
+            cube(2.0, 0.0, 0.5),
+            3,
+            Provenance::Ground,
+        ));
+        assert_ne!(t, a);
+        let far = g.observe(Observation::measured(
+            "chair",
+            0.9,
+            cube(6.0, 0.0, 0.5),
+            4,
+            Provenance::Ground,
+        ));
+        assert_ne!(far, a);
+        let r = g.get(a).expect("record");
+        assert_eq!(r.observations, 2);
+        assert_eq!(r.provenance.len(), 2);
+        assert!(
+            r.bbox.is_some_and(|b| b.size.x > 0.55),
+            "extent grew with the shifted view"
+        );
+    }
+
+    #[test]
+    fn merged_handles_resolve_to_the_survivor() {
+        let mut g = ObjectGraph::new(FusionParams::default());
+        let a = g.observe(Observation::measured(
+            "lamp",
+            0.9,
+            cube(0.0, 0.0, 0.3),
+            1,
+            Provenance::Detector,
+        ));
+        let b = g.observe(Observation::measured(
+            "lamp",
+            0.9,
+            cube(3.0, 0.0, 0.3),
+            1,
+            Provenance::Detector,
+        ));
+        assert_eq!(g.merge(b, a), Ok(a));
+        assert_eq!(g.resolve(&b.to_string()).map(|r| r.handle), Ok(a));
+        assert_eq!(g.len(), 1);
+        assert_eq!(
+            g.resolve("obj_77").map(|r| r.handle).map_err(|e| e.code()),
+            Err("unknown_handle")
+        );
+    }
+}
