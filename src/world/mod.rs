@@ -5,6 +5,7 @@
 pub mod comparative;
 pub mod graph;
 pub mod scan_map;
+pub mod state;
 pub mod traversable;
 
 pub use scan_map::{ConeQuery, ConeReturns, ScanMap, ScanMapParams};
