@@ -9,9 +9,12 @@
 //! - [`sim`]: the simulated challenge platform (scenes, renderer, lidar, terrain, controller, sim VLM).
 //!   Architecture invariant 6: nothing outside `sim/` uses it except `main.rs` and `eval/`.
 
+pub mod config;
 pub mod contract;
 pub mod geometry;
 pub mod handle;
+pub mod mcp;
+pub mod motion;
 pub mod perception;
 pub mod sim;
 pub mod world;

@@ -1,0 +1,296 @@
+//! The server's configuration: every threshold a named field holding the paper's (or the
+//! platform's) value as its default. Loaded from a TOML file (`serve --config FILE`); absent fields
+//! keep their defaults, unknown fields are an error. `serve --help` prints [`Config::help_text`].
+//!
+//! Environment variables are used only for secrets (the VLM API key, named by `vlm.api_key_env`)
+//! and standard ones (`ROS_DOMAIN_ID`), never as hidden configuration.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::camera::CAMERA_OFFSET_Z_M;
+use crate::perception::lift::LiftParams;
+use crate::world::graph::FusionParams;
+
+/// Which HTTP dialect the VLM speaks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VlmDialect {
+    /// OpenAI-compatible chat completions (OpenAI, vLLM, Ollama, llama.cpp servers).
+    Openai,
+    /// Anthropic messages.
+    Anthropic,
+}
+
+/// Image encoding of the faces sent to the VLM.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaceFormat {
+    Png,
+    Jpeg,
+}
+
+/// `[vlm]`: the grounding model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VlmSection {
+    pub dialect: VlmDialect,
+    /// e.g. `http://127.0.0.1:8000/v1` (OpenAI dialect) or `https://api.anthropic.com` (Anthropic).
+    /// Ignored by `serve --sim`, which starts the simulated VLM on loopback.
+    pub base_url: String,
+    pub model: String,
+    /// Name of the environment variable that holds the API key (the key is never logged).
+    pub api_key_env: Option<String>,
+    pub timeout_s: f64,
+    /// Retries after a timeout, a connection error, 429 or 5xx (never after another 4xx).
+    pub max_retries: u32,
+    pub face_format: FaceFormat,
+    pub jpeg_quality: u8,
+    pub max_tokens: u32,
+}
+
+impl Default for VlmSection {
+    fn default() -> Self {
+        Self {
+            dialect: VlmDialect::Openai,
+            base_url: "http://127.0.0.1:8000/v1".into(),
+            model: "qwen2.5-vl-7b-instruct".into(),
+            api_key_env: None,
+            timeout_s: 60.0,
+            max_retries: 2,
+            face_format: FaceFormat::Png,
+            jpeg_quality: 90,
+            max_tokens: 1024,
+        }
+    }
+}
+
+/// `[faces]`: how the panorama is unwrapped for `ground`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FacesSection {
+    /// Gnomonic faces at equal spacing, the first facing forward (the paper: four).
+    pub count: u32,
+    /// Field of view of each face; above 360/count the faces overlap.
+    pub fov_deg: f64,
+    pub size_px: u32,
+}
+
+impl Default for FacesSection {
+    fn default() -> Self {
+        Self { count: 4, fov_deg: 110.0, size_px: 640 }
+    }
+}
+
+/// `[lift]`: ground -> lift -> gate (see `perception::lift`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LiftSection {
+    pub cone_half_angle_deg: f64,
+    pub min_cone_returns: usize,
+    /// The elevation-floor gate: the lidar's lowest ring (VLP-16: -15 degrees).
+    pub elevation_floor_deg: f64,
+    pub size_slack: f64,
+    pub max_range_m: f64,
+    pub depth_window_m: f64,
+    pub surface_gap_m: f64,
+    /// Height of the camera above the lidar (challenge: `cameraOffsetZ` 0.235 m).
+    pub camera_offset_z_m: f64,
+    /// Height of the lidar above the floor (challenge: `vehicleHeight` 0.75 m).
+    pub sensor_height_m: f64,
+}
+
+impl Default for LiftSection {
+    fn default() -> Self {
+        let p = LiftParams::default();
+        Self {
+            cone_half_angle_deg: p.cone_half_angle_rad.to_degrees(),
+            min_cone_returns: p.min_cone_returns,
+            elevation_floor_deg: p.elevation_floor_rad.to_degrees(),
+            size_slack: p.size_slack,
+            max_range_m: p.max_range_m,
+            depth_window_m: p.depth_window_m,
+            surface_gap_m: p.surface_gap_m,
+            camera_offset_z_m: CAMERA_OFFSET_Z_M,
+            sensor_height_m: p.sensor_height_m,
+        }
+    }
+}
+
+impl LiftSection {
+    pub fn params(&self) -> LiftParams {
+        LiftParams {
+            cone_half_angle_rad: self.cone_half_angle_deg.to_radians(),
+            min_cone_returns: self.min_cone_returns,
+            elevation_floor_rad: self.elevation_floor_deg.to_radians(),
+            size_slack: self.size_slack,
+            max_range_m: self.max_range_m,
+            depth_window_m: self.depth_window_m,
+            surface_gap_m: self.surface_gap_m,
+            sensor_height_m: self.sensor_height_m,
+            ..LiftParams::default()
+        }
+    }
+}
+
+/// `[graph]`: fusion of observations into records.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GraphSection {
+    pub min_iou: f64,
+    pub max_centroid_m: f64,
+    pub support_voxel_m: f64,
+    pub max_support_points: usize,
+}
+
+impl Default for GraphSection {
+    fn default() -> Self {
+        let p = FusionParams::default();
+        Self {
+            min_iou: p.min_iou,
+            max_centroid_m: p.max_centroid_m,
+            support_voxel_m: p.support_voxel_m,
+            max_support_points: p.max_support_points,
+        }
+    }
+}
+
+impl GraphSection {
+    pub fn params(&self) -> FusionParams {
+        FusionParams {
+            min_iou: self.min_iou,
+            max_centroid_m: self.max_centroid_m,
+            support_voxel_m: self.support_voxel_m,
+            max_support_points: self.max_support_points,
+        }
+    }
+}
+
+/// `[drive]`: motion and arrival.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DriveSection {
+    /// Arrival: footprint distance from the sensor to the object (the paper's tolerance, 1.25 m).
+    pub arrival_tolerance_m: f64,
+    /// `stalled` when the robot made less than `stall_progress_m` in `stall_window_s`.
+    pub stall_window_s: f64,
+    pub stall_progress_m: f64,
+    /// `moved` when a drive has used this much platform time without arriving.
+    pub step_budget_s: f64,
+    /// How often a drive checks odometry (platform time).
+    pub poll_s: f64,
+    /// An unmeasured handle: step this far along its bearing.
+    pub unmeasured_step_m: f64,
+    /// Arrival at a point (a passage's midpoint), metres.
+    pub point_tolerance_m: f64,
+}
+
+impl Default for DriveSection {
+    fn default() -> Self {
+        Self {
+            arrival_tolerance_m: 1.25,
+            stall_window_s: 8.0,
+            stall_progress_m: 0.1,
+            step_budget_s: 90.0,
+            poll_s: 0.1,
+            unmeasured_step_m: 1.5,
+            point_tolerance_m: 0.5,
+        }
+    }
+}
+
+/// `[geometry]`: the metric definitions' widths.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GeometrySection {
+    /// "Avoid the path between A and B": the passage widened by this on each side.
+    pub corridor_half_width_m: f64,
+    /// "Avoid the path near X": X's footprint grown by this.
+    pub near_margin_m: f64,
+    /// `between`: how far from the passage's middle a traversable point may be.
+    pub midpoint_search_m: f64,
+}
+
+impl Default for GeometrySection {
+    fn default() -> Self {
+        Self { corridor_half_width_m: 0.5, near_margin_m: 1.0, midpoint_search_m: 2.5 }
+    }
+}
+
+/// `[output]`: what results carry besides their structured content.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputSection {
+    /// Attach the relevant camera face to `ground` and motion results as image content.
+    pub attach_images: bool,
+    pub thumbnail_px: u32,
+    pub thumbnail_jpeg_quality: u8,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        Self { attach_images: true, thumbnail_px: 384, thumbnail_jpeg_quality: 70 }
+    }
+}
+
+/// The whole configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    pub vlm: VlmSection,
+    pub faces: FacesSection,
+    pub lift: LiftSection,
+    pub graph: GraphSection,
+    pub drive: DriveSection,
+    pub geometry: GeometrySection,
+    pub output: OutputSection,
+}
+
+/// Why a configuration file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{path}: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("{path}: {message}")]
+    Parse { path: String, message: String },
+}
+
+impl Config {
+    pub fn load(path: &Path) -> Result<Config, ConfigError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ConfigError::Read { path: path.display().to_string(), source })?;
+        toml::from_str(&text).map_err(|e| ConfigError::Parse { path: path.display().to_string(), message: e.to_string() })
+    }
+
+    /// The defaults as a commented TOML file, for `serve --help` and as a starting point.
+    pub fn help_text() -> String {
+        let body = toml::to_string(&Config::default()).unwrap_or_default();
+        format!(
+            "Configuration (--config FILE, TOML). Every field is optional; these are the defaults.\n\
+             Thresholds follow the paper and the challenge platform; see src/config.rs for each field's meaning.\n\n{body}"
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_through_toml_and_unknown_fields_are_refused() {
+        let text = toml::to_string(&Config::default()).expect("serialise");
+        let back: Config = toml::from_str(&text).expect("parse");
+        assert_eq!(back, Config::default());
+        assert!(toml::from_str::<Config>("[drive]\narrival_tolerance_m = 1.0\n").is_ok_and(|c| c.drive.arrival_tolerance_m == 1.0));
+        assert!(toml::from_str::<Config>("[drive]\narival_tolerance_m = 1.0\n").is_err());
+        assert_eq!(Config::default().drive.arrival_tolerance_m, 1.25, "the paper's tolerance");
+    }
+
+    #[test]
+    fn lift_section_maps_to_the_lift_params() {
+        let p = LiftSection::default().params();
+        assert!((p.elevation_floor_rad.to_degrees() + 15.0).abs() < 1e-9);
+        assert_eq!(p, LiftParams::default());
+    }
+}
