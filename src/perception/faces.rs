@@ -81,6 +81,19 @@ impl FaceParams {
         d.z.atan2(d.x.hypot(d.y))
     }
 
+    /// Elevation (rad) up to which the faces' union covers every azimuth. A level face's vertical
+    /// reach shrinks away from its axis (`tan(el) = tan(fov/2) cos(offset)`), and is least at the
+    /// seams, `pi / count` from the nearest axis: 45.3 degrees for 4 faces of 110 degrees. Objects
+    /// higher or lower than this near a seam are cut; the scanner sees from -15 degrees up, and the
+    /// challenge's objects sit well inside.
+    pub fn covered_elevation_rad(&self) -> f64 {
+        let seam_offset_rad = std::f64::consts::PI / self.count.max(1) as f64;
+        if seam_offset_rad >= self.fov_rad / 2.0 {
+            return 0.0; // the faces leave gaps at the horizon
+        }
+        ((self.fov_rad / 2.0).tan() * seam_offset_rad.cos()).atan()
+    }
+
     /// Whether every face pixel samples inside the panorama's vertical field of view (no clamped
     /// edge rows). The panorama's outermost pixel centres lie half a pixel inside its +-limit.
     pub fn within(&self, pano: &Equirect) -> bool {
@@ -380,17 +393,19 @@ mod tests {
         let models = params.models();
         assert_eq!(models.len(), 4);
         assert!((models[1].yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        let covered = params.covered_elevation_rad();
+        assert!((covered.to_degrees() - 45.3).abs() < 0.1, "{}", covered.to_degrees());
         for step in 0..1440 {
             let az = wrap_angle((step as f64 * 0.25).to_radians());
-            for el_deg in [-50.0, -25.0, 0.0, 25.0, 50.0] {
-                let el = f64::to_radians(el_deg);
+            for el in [-covered + 1e-6, -0.4, 0.0, 0.4, covered - 1e-6] {
                 assert!(
                     models.iter().any(|m| inside(m, az, el, 0.0)),
-                    "azimuth {az} elevation {el_deg} is in no face"
+                    "azimuth {az} elevation {el} is in no face"
                 );
             }
-            // An object 20 degrees wide centred here lies whole in one face.
-            let half = 10f64.to_radians();
+            // An object just under 20 degrees wide centred here lies whole in one face (at a
+            // seam, exactly 20 degrees touches both faces' edges).
+            let half = 9.95f64.to_radians();
             assert!(
                 models
                     .iter()
@@ -398,6 +413,11 @@ mod tests {
                 "a 20 degree object at azimuth {az} is cut by every face"
             );
         }
+        // The bound is tight: just above it at a seam, no face sees.
+        let seam = std::f64::consts::FRAC_PI_4;
+        assert!(!models.iter().any(|m| inside(m, seam, covered + 0.01, 0.0)));
+        // Far from a seam a face reaches higher.
+        assert!(inside(&models[0], 0.0, 50f64.to_radians(), 0.0));
     }
 
     #[test]
