@@ -394,7 +394,11 @@ mod tests {
         assert_eq!(models.len(), 4);
         assert!((models[1].yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         let covered = params.covered_elevation_rad();
-        assert!((covered.to_degrees() - 45.3).abs() < 0.1, "{}", covered.to_degrees());
+        assert!(
+            (covered.to_degrees() - 45.3).abs() < 0.1,
+            "{}",
+            covered.to_degrees()
+        );
         for step in 0..1440 {
             let az = wrap_angle((step as f64 * 0.25).to_radians());
             for el in [-covered + 1e-6, -0.4, 0.0, 0.4, covered - 1e-6] {
@@ -438,7 +442,8 @@ mod tests {
             if !(3..BLOCK_PX - 3).contains(&bc) || !(3..BLOCK_PX - 3).contains(&br) {
                 continue;
             }
-            let want = colours[((row / BLOCK_PX) * (cam.width / BLOCK_PX) + col / BLOCK_PX) as usize];
+            let want =
+                colours[((row / BLOCK_PX) * (cam.width / BLOCK_PX) + col / BLOCK_PX) as usize];
             let (az, el) = cam.pixel_bearing(col, row);
             for face in &cut {
                 let n = face.width() as f64;
@@ -457,7 +462,10 @@ mod tests {
                 checked[face.index as usize] += 1;
             }
         }
-        assert!(checked.iter().all(|&c| c > 100), "checked per face: {checked:?}");
+        assert!(
+            checked.iter().all(|&c| c > 100),
+            "checked per face: {checked:?}"
+        );
     }
 
     #[test]
@@ -512,7 +520,11 @@ mod tests {
             let back = image::load_from_memory_with_format(&jpeg, image::ImageFormat::Jpeg)
                 .map(|i| i.to_rgb8())
                 .unwrap_or_default();
-            assert_eq!((back.width(), back.height()), (want, want), "max {max_side}");
+            assert_eq!(
+                (back.width(), back.height()),
+                (want, want),
+                "max {max_side}"
+            );
         }
     }
 
@@ -583,7 +595,10 @@ mod tests {
             model: FaceParams::default().models()[0],
             rgb: vec![1, 2, 3],
         };
-        assert!(matches!(encode_png(&broken), Err(FaceError::BadFace { .. })));
+        assert!(matches!(
+            encode_png(&broken),
+            Err(FaceError::BadFace { .. })
+        ));
         assert!(matches!(
             thumbnail_jpeg(&broken, 64, 80),
             Err(FaceError::BadFace { .. })

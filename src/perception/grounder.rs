@@ -46,7 +46,9 @@ pub enum GroundError {
         body_excerpt: String,
         attempts: u32,
     },
-    #[error("the VLM's answer is not the JSON box format: {detail}; answer began: {answer_excerpt}")]
+    #[error(
+        "the VLM's answer is not the JSON box format: {detail}; answer began: {answer_excerpt}"
+    )]
     Malformed {
         detail: String,
         answer_excerpt: String,
@@ -102,7 +104,9 @@ impl GroundError {
                 "The VLM is rate-limiting this server. Wait before calling ground again; meanwhile \
                  use tools over handles you already have."
             }
-            GroundError::Http { status: 401 | 403, .. } => {
+            GroundError::Http {
+                status: 401 | 403, ..
+            } => {
                 "The VLM rejected this server's credentials; retrying will not help. The operator \
                  must put a valid API key in the environment variable the VLM config names."
             }
@@ -233,7 +237,10 @@ mod tests {
         let mut codes: Vec<&str> = errors.iter().map(GroundError::code).collect();
         for c in &codes {
             assert!(c.starts_with("vlm_"), "{c}");
-            assert!(c.chars().all(|ch| ch.is_ascii_lowercase() || ch == '_'), "{c}");
+            assert!(
+                c.chars().all(|ch| ch.is_ascii_lowercase() || ch == '_'),
+                "{c}"
+            );
         }
         codes.sort();
         codes.dedup();
@@ -262,7 +269,10 @@ mod tests {
             width: 640,
             height: 640,
         };
-        assert_eq!(GroundError::from_format(out, "").code(), "vlm_box_out_of_image");
+        assert_eq!(
+            GroundError::from_format(out, "").code(),
+            "vlm_box_out_of_image"
+        );
         let conf = VlmFormatError::BadConfidence {
             index: 0,
             confidence: 3.0,

@@ -138,7 +138,9 @@ impl VlmConfig {
 /// Why a [`VlmClient`] could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum VlmConfigError {
-    #[error("the simulator's VLM reads PNG only: set the VLM image_format to PNG (it is {format:?})")]
+    #[error(
+        "the simulator's VLM reads PNG only: set the VLM image_format to PNG (it is {format:?})"
+    )]
     PngRequired { format: FaceFormat },
     #[error("the VLM base_url {url:?} is not usable: {detail}")]
     BadBaseUrl { url: String, detail: String },
@@ -315,7 +317,11 @@ impl VlmClient {
                 }
                 Err(failure) => {
                     let error = self.ground_error(failure, attempts, face);
-                    tracing::warn!(code = error.code(), attempts, "VLM grounding failed: {error}");
+                    tracing::warn!(
+                        code = error.code(),
+                        attempts,
+                        "VLM grounding failed: {error}"
+                    );
                     return Err(error);
                 }
             }
@@ -652,7 +658,11 @@ mod tests {
             ("https://api.anthropic.com", false),
             ("http://10.0.0.2/v1", false),
         ] {
-            assert_eq!(is_loopback(&Url::parse(url).unwrap_or_else(|e| panic!("{e}"))), want, "{url}");
+            assert_eq!(
+                is_loopback(&Url::parse(url).unwrap_or_else(|e| panic!("{e}"))),
+                want,
+                "{url}"
+            );
         }
     }
 
@@ -665,15 +675,26 @@ mod tests {
         );
         assert!(c.require_png().is_ok());
         c.image_format = FaceFormat::Jpeg { quality: 80 };
-        let err = c.require_png().err().map(|e| e.to_string()).unwrap_or_default();
+        let err = c
+            .require_png()
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
         assert!(err.contains("PNG"), "{err}");
-        let a = VlmConfig::new(VlmDialect::AnthropicMessages, "https://api.anthropic.com", "m");
+        let a = VlmConfig::new(
+            VlmDialect::AnthropicMessages,
+            "https://api.anthropic.com",
+            "m",
+        );
         assert_eq!(
             a.endpoint().map(|u| u.to_string()).ok().as_deref(),
             Some("https://api.anthropic.com/v1/messages")
         );
         let ftp = VlmConfig::new(VlmDialect::OpenAiChat, "ftp://x/v1", "m");
-        assert!(matches!(ftp.endpoint(), Err(VlmConfigError::BadBaseUrl { .. })));
+        assert!(matches!(
+            ftp.endpoint(),
+            Err(VlmConfigError::BadBaseUrl { .. })
+        ));
         let mut keyed = VlmConfig::new(VlmDialect::OpenAiChat, "http://127.0.0.1:1/v1", "m");
         keyed.api_key_env = Some("NO_SUCH_VAR_FOR_TEST".into());
         assert!(matches!(
