@@ -20,7 +20,7 @@
 //!
 //! ```no_run
 //! use embodied_nav_mcp::perception::vlm_client::{VlmClient, VlmConfig, VlmDialect};
-//! let mut config = VlmConfig::new(VlmDialect::OpenAiChat, "http://127.0.0.1:8080/v1", "qwen2.5-vl");
+//! let config = VlmConfig::new(VlmDialect::OpenAiChat, "http://127.0.0.1:8080/v1", "qwen2.5-vl");
 //! config.require_png()?; // the simulator's VLM reads PNG only
 //! let client = VlmClient::new(config)?;
 //! # Ok::<(), embodied_nav_mcp::perception::vlm_client::VlmConfigError>(())
