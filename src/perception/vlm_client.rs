@@ -644,6 +644,13 @@ mod tests {
         assert!(mentions_image_format(
             "cannot identify image file <_io.BytesIO object>"
         ));
+        // The simulator's VLM refusing a JPEG (its OpenAI-style error body).
+        assert!(mentions_image_format(
+            r#"{"error":{"message":"JPEG images are refused: send PNG (data:image/png;base64,...)","type":"invalid_request_error","param":null,"code":"unsupported_image_format"}}"#
+        ));
+        assert!(!mentions_image_format(
+            r#"{"error":{"message":"the request carries no text","type":"invalid_request_error","param":null,"code":"invalid_messages"}}"#
+        ));
         assert!(!mentions_image_format(
             r#"{"error":"max_tokens must be positive"}"#
         ));
