@@ -75,9 +75,9 @@ pub struct VlmParams {
     /// Probability per request of one false positive (another visible object labelled as the
     /// phrase). Default 0.05.
     pub false_positive_rate: f64,
-    /// Additive long bias of `distance_m` (m), calibrated on the fixture scenes. Default 2.3.
+    /// Additive long bias of `distance_m` (m), calibrated on the fixture scenes. Default 3.0.
     pub distance_bias_m: f64,
-    /// Log-normal spread of `distance_m` (multiplicative, sigma of ln). Default 0.3.
+    /// Log-normal spread of the apparent-size estimate (sigma of ln). Default 0.25.
     pub distance_log_sigma: f64,
     /// `distance_m` never goes below this (m). Default 0.3.
     pub distance_min_m: f64,
@@ -98,8 +98,8 @@ impl Default for VlmParams {
             miss_area_scale_px: 400.0,
             confusion_rate: 0.05,
             false_positive_rate: 0.05,
-            distance_bias_m: 2.3,
-            distance_log_sigma: 0.3,
+            distance_bias_m: 3.0,
+            distance_log_sigma: 0.25,
             distance_min_m: 0.3,
             max_body_bytes: 64 << 20,
         }
@@ -348,7 +348,7 @@ impl VlmModel {
         let apparent = apparent_distance_m(s, k, image, p.face_fov_rad);
         let distance_m = apparent.map(|a| {
             let m = if imperfect {
-                (a + p.distance_bias_m) * (p.distance_log_sigma * d.distance_z).exp()
+                a * (p.distance_log_sigma * d.distance_z).exp() + p.distance_bias_m
             } else {
                 a
             };
@@ -363,10 +363,14 @@ impl VlmModel {
     }
 }
 
-/// Range to an object judged from its apparent size: depth = focal x real size / pixel size, from
-/// the height and from the mean horizontal size, the nearer of the two (a box cut by the image edge
-/// or an occluder looks smaller, hence farther, in that direction only), then along the box centre's
-/// ray.
+/// Objects lower than this fraction of their mean horizontal size are flat: their height says
+/// nothing about their distance.
+const FLAT_HEIGHT_RATIO: f64 = 0.3;
+
+/// Range to an object's middle judged from its apparent size: depth = focal x real size / pixel
+/// size, from the height and from the mean horizontal size, the nearer of the two (a box cut by the
+/// image edge or an occluder looks smaller, hence farther, in that direction only), along the box
+/// centre's ray, plus half the mean width.
 fn apparent_distance_m(s: &Sighting, k: &Known, image: &RgbImage, fov_rad: f64) -> Option<f64> {
     let w = f64::from(image.width);
     let h = f64::from(image.height);
@@ -374,13 +378,19 @@ fn apparent_distance_m(s: &Sighting, k: &Known, image: &RgbImage, fov_rad: f64) 
     if !focal_px.is_finite() || focal_px <= 0.0 {
         return None;
     }
-    let by_height = focal_px * k.height_m / f64::from(s.height_px().max(1));
     let by_width = focal_px * k.mean_width_m / f64::from(s.width_px().max(1));
-    let depth_m = by_height.min(by_width);
+    // A flat thing (a rug, a book) seen from above shows its depth, not its height, vertically.
+    let depth_m = if k.height_m >= FLAT_HEIGHT_RATIO * k.mean_width_m {
+        let by_height = focal_px * k.height_m / f64::from(s.height_px().max(1));
+        by_height.min(by_width)
+    } else {
+        by_width
+    };
     let b = s.bbox_px.map(f64::from);
     let xr = ((b[0] + b[2]) / 2.0 - w / 2.0) / focal_px;
     let yr = ((b[1] + b[3]) / 2.0 - h / 2.0) / focal_px;
-    let range_m = depth_m * (1.0 + xr * xr + yr * yr).sqrt();
+    // The size gives the range to the visible face; the middle lies about half a width beyond.
+    let range_m = depth_m * (1.0 + xr * xr + yr * yr).sqrt() + k.mean_width_m / 2.0;
     range_m.is_finite().then_some(range_m)
 }
 
@@ -564,12 +574,12 @@ mod tests {
     #[test]
     fn apparent_size_gives_the_distance_without_imperfections() {
         // 90 degree face, 320 px: focal 160 px. A 1.0 m tall object 80 px tall at the centre is at
-        // depth 2 m.
+        // depth 2 m; its middle 1 m (half its 2 m width) beyond.
         let o = object(1, "cabinet", Rgb(10, 200, 10), [2.0, 2.0, 1.0]);
         let (model, img) = painted(&[(o, [120, 120, 200, 200])]);
         let a = model.answer("cabinet", &img);
         assert_eq!(a.boxes.len(), 1);
-        assert_eq!(a.boxes[0].distance_m, Some(2.0));
+        assert_eq!(a.boxes[0].distance_m, Some(3.0));
     }
 
     #[test]
