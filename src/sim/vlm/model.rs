@@ -77,7 +77,7 @@ pub struct VlmParams {
     pub false_positive_rate: f64,
     /// Additive long bias of `distance_m` (m), calibrated on the fixture scenes. Default 3.0.
     pub distance_bias_m: f64,
-    /// Log-normal spread of the apparent-size estimate (sigma of ln). Default 0.25.
+    /// Log-normal spread of the apparent-size estimate (sigma of ln). Default 0.35.
     pub distance_log_sigma: f64,
     /// `distance_m` never goes below this (m). Default 0.3.
     pub distance_min_m: f64,
@@ -99,7 +99,7 @@ impl Default for VlmParams {
             confusion_rate: 0.05,
             false_positive_rate: 0.05,
             distance_bias_m: 3.0,
-            distance_log_sigma: 0.25,
+            distance_log_sigma: 0.35,
             distance_min_m: 0.3,
             max_body_bytes: 64 << 20,
         }
