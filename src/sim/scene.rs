@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::{OrientedBox, Vec3};
+use crate::geometry::{OrientedBox, Vec2, Vec3};
 
 /// Boxes whose top is below this are floor: driven over (obstacleHeightThre 0.15 m).
 pub const FLOOR_TOP_MAX_M: f64 = 0.15;
@@ -150,6 +150,42 @@ pub fn is_obstacle_box(b: &OrientedBox) -> bool {
     b.z_max() >= FLOOR_TOP_MAX_M && b.z_min() <= OVERHEAD_BOTTOM_MIN_M
 }
 
+/// Whether two footprints overlap (separating-axis test on their edge normals; touching counts).
+pub fn footprints_overlap(a: &OrientedBox, b: &OrientedBox) -> bool {
+    let (ca, cb) = (a.corners_xy(), b.corners_xy());
+    let axes = [a.axis_x(), a.axis_x().perp(), b.axis_x(), b.axis_x().perp()];
+    axes.iter().all(|axis| {
+        let span = |c: &[Vec2; 4]| {
+            c.iter()
+                .map(|p| p.dot(*axis))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                })
+        };
+        let ((a0, a1), (b0, b1)) = (span(&ca), span(&cb));
+        a0 <= b1 && b0 <= a1
+    })
+}
+
+/// Horizontal clearance between two footprints, metres: 0 when they overlap. For disjoint convex
+/// polygons the nearest pair always includes a corner of one of them.
+pub fn footprint_gap_m(a: &OrientedBox, b: &OrientedBox) -> f64 {
+    if footprints_overlap(a, b) {
+        return 0.0;
+    }
+    let from_a = a
+        .corners_xy()
+        .iter()
+        .map(|p| b.distance_xy(*p))
+        .fold(f64::INFINITY, f64::min);
+    let from_b = b
+        .corners_xy()
+        .iter()
+        .map(|p| a.distance_xy(*p))
+        .fold(f64::INFINITY, f64::min);
+    from_a.min(from_b)
+}
+
 impl Scene {
     /// Footprints of every obstacle, objects and structure.
     pub fn obstacle_boxes(&self) -> Vec<OrientedBox> {
@@ -167,5 +203,53 @@ impl Scene {
     }
     pub fn object(&self, id: u32) -> Option<&SceneObject> {
         self.objects.iter().find(|o| o.id == id)
+    }
+    /// Structures of one kind.
+    pub fn structures_of(&self, kind: StructureKind) -> impl Iterator<Item = &Structure> {
+        self.structures.iter().filter(move |s| s.kind == kind)
+    }
+    /// Horizontal distance from a point to the nearest obstacle footprint (infinite when none).
+    pub fn obstacle_clearance_m(&self, p: Vec2) -> f64 {
+        self.obstacle_boxes()
+            .iter()
+            .map(|b| b.distance_xy(p))
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn b(x: f64, y: f64, l: f64, w: f64, yaw: f64) -> OrientedBox {
+        OrientedBox::new(Vec3::new(x, y, 0.5), Vec3::new(l, w, 1.0), yaw)
+    }
+
+    #[test]
+    fn gap_between_footprints() {
+        assert!(
+            (footprint_gap_m(&b(0.0, 0.0, 1.0, 1.0, 0.0), &b(1.5, 0.0, 1.0, 1.0, 0.0)) - 0.5).abs()
+                < 1e-9
+        );
+        assert_eq!(
+            footprint_gap_m(&b(0.0, 0.0, 1.0, 1.0, 0.0), &b(0.9, 0.0, 1.0, 1.0, 0.7)),
+            0.0
+        );
+        // A diamond whose corner points at a square's edge.
+        let d = footprint_gap_m(
+            &b(0.0, 0.0, 1.0, 1.0, 0.0),
+            &b(
+                1.5,
+                0.0,
+                2f64.sqrt() / 2.0,
+                2f64.sqrt() / 2.0,
+                std::f64::consts::FRAC_PI_4,
+            ),
+        );
+        assert!((d - 0.5).abs() < 1e-9, "{d}");
+        assert!(!footprints_overlap(
+            &b(0.0, 0.0, 1.0, 1.0, 0.0),
+            &b(1.2, 1.2, 1.0, 0.2, 0.785)
+        ));
     }
 }
