@@ -24,7 +24,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::colours::{colour_of_word, nearest_colour_word};
 use super::scene::{
-    Rgb, Scene, SceneObject, Spawn, Structure, StructureKind, footprints_overlap, is_obstacle_box,
+    MOUNTING_KEY, MOUNTING_WALL, Rgb, Scene, SceneObject, Spawn, Structure, StructureKind,
+    footprints_overlap, is_obstacle_box,
 };
 use super::scene_io::save_scene;
 use crate::geometry::{OrientedBox, Vec2, Vec3};
@@ -534,6 +535,7 @@ impl Builder {
         let u = seat.axis_x();
         let v = u.perp();
         let usable = seat.size.x - 0.3;
+        let first = self.rng.random_range(0..words.len());
         for k in 0..count {
             let t = if count == 1 {
                 0.0
@@ -547,7 +549,9 @@ impl Builder {
             let c = seat.centre.xy() + u * t - v * back_offset_m;
             let yaw = seat.yaw_rad + self.range(-0.2, 0.2);
             let b = obox(c, seat_top_m, size, yaw);
-            if self.add("pillow", &b, words, Some("fabric")).is_none() {
+            // Neighbouring pillows differ in colour, as a question may tell them apart.
+            let word = words[(first + k) % words.len()];
+            if self.add("pillow", &b, &[word], Some("fabric")).is_none() {
                 return;
             }
         }
@@ -632,10 +636,19 @@ impl Builder {
                 continue;
             }
             let id = self.add(label, &b, words, None)?;
+            self.mark_wall_mounted(id);
             self.wall_decor.push(b);
             return Some(id);
         }
         None
+    }
+
+    /// Hung on a wall face: no obstacle (the wall keeps the robot off it).
+    fn mark_wall_mounted(&mut self, id: u32) {
+        if let Some(o) = self.objects.iter_mut().find(|o| o.id == id) {
+            o.attributes
+                .insert(MOUNTING_KEY.to_string(), MOUNTING_WALL.to_string());
+        }
     }
 
     /// A window set into an exterior wall (within its thickness).
@@ -695,9 +708,12 @@ impl Builder {
             if !self.fits(&whole, 0.6) {
                 continue;
             }
+            // Two colours, so "the blue armchair" names one of them.
+            let first = self.rng.random_range(0..words.len());
+            let (wa, wb) = (words[first], words[(first + 1) % words.len()]);
             let (Some(ia), Some(ib)) = (
-                self.add(label, &a, words, Some("fabric")),
-                self.add(label, &b, words, Some("fabric")),
+                self.add(label, &a, &[wa], Some("fabric")),
+                self.add(label, &b, &[wb], Some("fabric")),
             ) else {
                 return false;
             };

@@ -13,6 +13,10 @@
 //!   frame's is closed (a Door structure filling the opening); otherwise it is open (a Door structure
 //!   where it stands) and the opening is passable. Axes are compared, never raw headings: real lists
 //!   give a closed door a heading 90 degrees off its frame's, with length and width swapped;
+//! - things hung on a wall face (thinner than [`WALL_MOUNT_MAX_DEPTH_M`], within
+//!   [`WALL_MOUNT_MAX_GAP_M`] of a wall, bottom above [`WALL_MOUNT_MIN_BOTTOM_M`]: light switches,
+//!   mirrors, windows) get the attribute `mounting: wall` and are no obstacles; paintings and wall
+//!   lamps above 1.25 m are no obstacles anyway; all stay objects so questions can name them;
 //! - a list with no walls gets four perimeter walls from its floor box, marked `synthesised`.
 //!
 //! ```
@@ -30,7 +34,10 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use super::colours::{canonical_colour_word, colour_of_word};
-use super::scene::{Rgb, Scene, SceneObject, Spawn, Structure, StructureKind};
+use super::scene::{
+    MOUNTING_KEY, MOUNTING_WALL, Rgb, Scene, SceneObject, Spawn, Structure, StructureKind,
+    footprint_gap_m,
+};
 use super::scene_io::{SceneError, save_scene};
 use crate::geometry::Vec2;
 
@@ -54,6 +61,12 @@ pub const DEFAULT_WALL_HEIGHT_M: f64 = 2.7;
 pub const NO_FLOOR_MARGIN_M: f64 = 0.5;
 /// A zero size in a list (flat posters, decals) becomes this, since scenes require positive sizes.
 pub const MIN_SIZE_M: f64 = 0.01;
+/// Wall-mounted: at most this thick across the wall ...
+pub const WALL_MOUNT_MAX_DEPTH_M: f64 = 0.1;
+/// ... at most this far from a wall's footprint ...
+pub const WALL_MOUNT_MAX_GAP_M: f64 = 0.05;
+/// ... and hung this high or higher (a skirting radiator is an obstacle).
+pub const WALL_MOUNT_MIN_BOTTOM_M: f64 = 0.5;
 /// Wall pieces shorter than this left over by a cut are dropped.
 const MIN_PIECE_M: f64 = 0.01;
 
@@ -698,6 +711,10 @@ pub fn import_object_list(
         structures.extend(perimeter_walls(&floors, &ceilings, &objects));
     }
 
+    let walls_now: Vec<&Structure> = structures
+        .iter()
+        .filter(|s| s.kind == StructureKind::Wall)
+        .collect();
     let objects: Vec<SceneObject> = objects
         .iter()
         .map(|b| {
@@ -706,7 +723,7 @@ pub fn import_object_list(
                 .rgb
                 .or_else(|| attr.word.as_deref().and_then(colour_of_word))
                 .unwrap_or_else(|| default_class_colour(&b.label));
-            SceneObject {
+            let mut o = SceneObject {
                 id: b.id,
                 label: b.label.clone(),
                 centre: b.centre,
@@ -715,7 +732,18 @@ pub fn import_object_list(
                 colour,
                 colour_name: attr.word,
                 attributes: Default::default(),
+            };
+            let bb = o.bbox();
+            let on_wall_face = b.size[0].min(b.size[1]) <= WALL_MOUNT_MAX_DEPTH_M
+                && bb.z_min() >= WALL_MOUNT_MIN_BOTTOM_M
+                && walls_now
+                    .iter()
+                    .any(|w| footprint_gap_m(&bb, &w.bbox()) <= WALL_MOUNT_MAX_GAP_M);
+            if on_wall_face {
+                o.attributes
+                    .insert(MOUNTING_KEY.to_string(), MOUNTING_WALL.to_string());
             }
+            o
         })
         .collect();
     let description = format!(

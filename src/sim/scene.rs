@@ -4,7 +4,9 @@
 //!
 //! Roles follow the platform: a box whose top is under [`FLOOR_TOP_MAX_M`] is floor (the local planner
 //! drives over it); one whose bottom is above [`OVERHEAD_BOTTOM_MIN_M`] is no obstacle for the robot
-//! (the terrain map never holds points that high).
+//! (the terrain map never holds points that high). An object carrying the attribute
+//! [`MOUNTING_KEY`]` = "wall"` (a light switch, a window, a mirror on a wall face) is no obstacle
+//! either: it sits within the wall's own clearance, so the wall already keeps the robot off it.
 
 use std::collections::BTreeMap;
 
@@ -17,6 +19,10 @@ use crate::geometry::{OrientedBox, Vec2, Vec3};
 pub const FLOOR_TOP_MAX_M: f64 = 0.15;
 /// Boxes whose bottom is above this are not obstacles (terrain map ceiling ~1.25 m above ground).
 pub const OVERHEAD_BOTTOM_MIN_M: f64 = 1.25;
+
+/// Attribute naming how an object is fixed; the value [`MOUNTING_WALL`] marks wall-mounted things.
+pub const MOUNTING_KEY: &str = "mounting";
+pub const MOUNTING_WALL: &str = "wall";
 
 /// An sRGB colour, 0-255 a channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
@@ -129,9 +135,13 @@ impl SceneObject {
     pub fn bbox(&self) -> OrientedBox {
         to_box(self.centre, self.size, self.heading_rad)
     }
-    /// Whether the local planner must avoid it: not floor, not overhead.
+    /// Whether it hangs on a wall face (attribute `mounting: wall`).
+    pub fn is_wall_mounted(&self) -> bool {
+        self.attributes.get(MOUNTING_KEY).map(String::as_str) == Some(MOUNTING_WALL)
+    }
+    /// Whether the local planner must avoid it: not floor, not overhead, not on a wall face.
     pub fn is_obstacle(&self) -> bool {
-        is_obstacle_box(&self.bbox())
+        !self.is_wall_mounted() && is_obstacle_box(&self.bbox())
     }
 }
 

@@ -1,0 +1,543 @@
+//! Scenes (issue #2): the sample flat imports drivable (a passable interior doorway, a closed front
+//! door, floor and wall-mounted things no obstacles); scene files give errors that name the file,
+//! the line or JSON path, and what is wrong; attribute colours apply; a list without walls gets
+//! synthesised walls; the fixtures and generated scenes look like the challenge's rooms; the
+//! committed schema is current (`UPDATE_SCHEMAS=1` regenerates it).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use embodied_nav_mcp::geometry::{Vec2, Vec3};
+use embodied_nav_mcp::sim::generate::{SceneKind, generate};
+use embodied_nav_mcp::sim::import::import_object_list;
+use embodied_nav_mcp::sim::scene::{Rgb, Scene, SceneObject, StructureKind, footprint_gap_m};
+use embodied_nav_mcp::sim::scene_io::{load_scene, scene_to_json, validate_scene};
+
+const BIN: &str = env!("CARGO_BIN_EXE_embodied-nav-mcp");
+const FIXTURES: &[&str] = &[
+    "living_room",
+    "living_room_2",
+    "studio",
+    "office",
+    "hotel_room",
+    "apartment",
+    "flat",
+];
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn samples() -> Option<PathBuf> {
+    match std::env::var_os("EMBODIED_NAV_SHARED_SAMPLES") {
+        Some(p) => Some(PathBuf::from(p)),
+        None => {
+            eprintln!("skipped: set EMBODIED_NAV_SHARED_SAMPLES to ../shared/reference/samples");
+            None
+        }
+    }
+}
+
+/// A fresh scratch directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("scenes-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Whether any obstacle box (objects or structures) contains the point.
+fn blocked(scene: &Scene, p: Vec3) -> bool {
+    scene.obstacle_boxes().iter().any(|b| b.contains(p))
+}
+
+fn flat() -> Option<Scene> {
+    let dir = samples()?;
+    Some(load_scene(&dir.join("flat_object_list.txt")).unwrap())
+}
+
+#[test]
+fn flat_interior_doorway_is_passable() {
+    let Some(s) = flat() else { return };
+    // The interior wall at x~6 with the door frame at y~0.6 and an open door: nothing blocks the
+    // line through the opening's centre, across the wall, at any robot height.
+    for k in 0..=40 {
+        let x = 5.0 + k as f64 * 0.05;
+        for z in [0.2, 0.5, 0.75, 1.2] {
+            assert!(
+                !blocked(&s, Vec3::new(x, 0.602, z)),
+                "blocked at ({x}, 0.602, {z})"
+            );
+        }
+    }
+    // ... while the wall either side of the opening still blocks.
+    assert!(blocked(&s, Vec3::new(6.0, -1.0, 0.5)));
+    assert!(blocked(&s, Vec3::new(6.0, 2.0, 0.5)));
+    // The open door stands where the list put it.
+    assert!(
+        s.structures_of(StructureKind::Door)
+            .any(|d| (d.centre[0] - 6.348).abs() < 0.01 && (d.centre[1] - 1.048).abs() < 0.01)
+    );
+    // The opening is at least 0.9 m wide: jambs at both ends, lintel over it.
+    let lintel = s
+        .structures_of(StructureKind::Lintel)
+        .find(|l| (l.centre[0] - 6.0).abs() < 0.05)
+        .unwrap();
+    assert!(lintel.size[0] >= 0.9, "{lintel:?}");
+    assert!(
+        s.structures_of(StructureKind::Jamb)
+            .filter(|j| (j.centre[0] - 6.0).abs() < 0.05)
+            .count()
+            == 2
+    );
+}
+
+#[test]
+fn flat_front_door_is_closed() {
+    let Some(s) = flat() else { return };
+    // The frame at y~-3.05 with a closed door: a Door structure fills the opening.
+    let p = Vec3::new(2.0, -3.05, 0.5);
+    let door = s
+        .structures_of(StructureKind::Door)
+        .find(|d| d.bbox().contains(p))
+        .expect("a door fills the front opening");
+    assert!(door.is_obstacle());
+    assert!(door.size[0] >= 0.9);
+    for y in [-3.07, -3.05, -3.03] {
+        assert!(
+            blocked(&s, Vec3::new(2.0, y, 0.75)),
+            "front opening open at y={y}"
+        );
+    }
+}
+
+#[test]
+fn flat_floor_carpet_and_wall_things_are_no_obstacles() {
+    let Some(s) = flat() else { return };
+    let floor = s.structures_of(StructureKind::Floor).next().unwrap();
+    assert!(!floor.is_obstacle());
+    assert!(s.structures_of(StructureKind::Ceiling).count() == 1);
+    fn by_label<'a>(s: &'a Scene, l: &'a str) -> impl Iterator<Item = &'a SceneObject> + 'a {
+        s.objects.iter().filter(move |o| o.label == l)
+    }
+    let carpet = by_label(&s, "carpet")
+        .next()
+        .expect("carpet stays an object");
+    assert!(!carpet.is_obstacle());
+    for l in ["painting", "wall lamp", "light switch"] {
+        let mut n = 0;
+        for o in by_label(&s, l) {
+            assert!(!o.is_obstacle(), "{l} {} is an obstacle", o.id);
+            n += 1;
+        }
+        assert!(n > 0, "no {l}");
+    }
+    // Furniture is still furniture.
+    assert!(by_label(&s, "sofa").all(|o| o.is_obstacle()));
+    assert!(by_label(&s, "chair").count() == 5 && by_label(&s, "chair").all(|o| o.is_obstacle()));
+    assert_eq!(s.objects.len(), 44);
+}
+
+#[test]
+fn json_syntax_error_names_file_and_line() {
+    let d = scratch("syntax");
+    let f = d.join("broken.json");
+    std::fs::write(
+        &f,
+        "{\n  \"name\": \"x\",\n  \"objects\": [\n    {\"id\": 1,,}\n  ]\n}\n",
+    )
+    .unwrap();
+    let e = load_scene(&f).unwrap_err().to_string();
+    let shown = f.display().to_string();
+    assert!(e.starts_with(&format!("{shown}:4:")), "{e}");
+    assert!(e.contains("syntax error"), "{e}");
+    assert!(e.contains("key must be a string"), "{e}");
+}
+
+#[test]
+fn json_wrong_type_names_file_and_path() {
+    let d = scratch("type");
+    let f = d.join("typed.json");
+    std::fs::write(
+        &f,
+        r#"{"name": "x", "objects": [
+  {"id": 1, "label": "chair", "centre": [0, 2, 0.4], "size": [0.5, 0.5, 0.9], "colour": [1, 2, 3]},
+  {"id": 2, "label": "lamp", "centre": [0, "far", 0.4], "size": [0.5, 0.5, 0.9], "colour": [1, 2, 3]}
+]}"#,
+    )
+    .unwrap();
+    let e = load_scene(&f).unwrap_err().to_string();
+    assert!(e.starts_with(&f.display().to_string()), "{e}");
+    assert!(e.contains(":3:"), "{e}");
+    assert!(e.contains("`objects[1].centre[1]`"), "{e}");
+    assert!(
+        e.contains("invalid type: string \"far\", expected f64"),
+        "{e}"
+    );
+}
+
+#[test]
+fn json_duplicate_id_names_file_and_path() {
+    let d = scratch("dup");
+    let f = d.join("dup.json");
+    std::fs::write(
+        &f,
+        r#"{"name": "x", "objects": [
+  {"id": 4, "label": "chair", "centre": [0, 2, 0.4], "size": [0.5, 0.5, 0.9], "colour": [1, 2, 3]},
+  {"id": 4, "label": "", "centre": [0, 3, 0.4], "size": [0.5, 0, 0.9], "colour": [1, 2, 3]}
+]}"#,
+    )
+    .unwrap();
+    let e = load_scene(&f).unwrap_err().to_string();
+    assert!(e.starts_with(&f.display().to_string()), "{e}");
+    assert!(
+        e.contains("at `objects[1].id`: duplicate object id 4 (first at objects[0])"),
+        "{e}"
+    );
+    assert!(e.contains("at `objects[1].label`: empty label"), "{e}");
+    assert!(
+        e.contains("at `objects[1].size[1]`: size must be positive and finite, got 0"),
+        "{e}"
+    );
+}
+
+#[test]
+fn object_list_errors_name_file_and_line() {
+    let d = scratch("listerr");
+    let f = d.join("object_list.txt");
+    std::fs::write(
+        &f,
+        "0 1 1 0.5 1 1 1 0 \"sofa\"\n1 2 2 0.5 1 one 1 0 \"chair\"\n",
+    )
+    .unwrap();
+    let e = load_scene(&f).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        format!("{}: line 2: width `one` is not a number", f.display())
+    );
+    let out = Command::new(BIN)
+        .args(["sim", "import"])
+        .arg(&f)
+        .arg("--out")
+        .arg(d.join("o.json"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(&format!("{}: line 2:", f.display())),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn attribute_colours_are_applied_by_the_cli() {
+    let d = scratch("attrs");
+    let list = d.join("object_list.txt");
+    std::fs::write(
+        &list,
+        "0 4 0 -0.06 10 8 0.13 0 \"floor\"\n5 1 1 0.45 0.5 0.5 0.9 0 \"chair\"\n6 2 1 0.45 0.5 0.5 0.9 0 \"chair\"\n7 3 1 0.45 0.5 0.5 0.9 0 \"chair\"\n",
+    )
+    .unwrap();
+    let csv = d.join("flat_object_result.csv");
+    std::fs::write(
+        &csv,
+        "object_color_scheme1,object_id,nyu_label,object_color_r1,object_color_g1,object_color_b1\nblue,5,chair,30,60,190\n_,6,chair,20,20,20\n_,7,chair,_,_,_\n",
+    )
+    .unwrap();
+    let out = d.join("scene.json");
+    let status = Command::new(BIN)
+        .args(["sim", "import"])
+        .arg(&list)
+        .arg("--out")
+        .arg(&out)
+        .arg("--attributes")
+        .arg(&csv)
+        .args(["--name", "attrs"])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let s = load_scene(&out).unwrap();
+    assert_eq!(s.name, "attrs");
+    let o = |id| s.object(id).unwrap();
+    assert_eq!(o(5).colour, Rgb(30, 60, 190));
+    assert_eq!(o(5).colour_name.as_deref(), Some("blue"));
+    assert_eq!(o(6).colour, Rgb(20, 20, 20));
+    assert_eq!(o(6).colour_name, None);
+    // No colour in the file: the class default.
+    assert_eq!(
+        o(7).colour,
+        embodied_nav_mcp::sim::import::default_class_colour("chair")
+    );
+
+    // A bad number is an error naming the attribute file and its line.
+    std::fs::write(
+        &csv,
+        "object_id,object_color_r1,object_color_g1,object_color_b1\n5,30,sixty,190\n",
+    )
+    .unwrap();
+    let res = Command::new(BIN)
+        .args(["sim", "import"])
+        .arg(&list)
+        .arg("--out")
+        .arg(&out)
+        .arg("--attributes")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(!res.status.success());
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "{}: attribute file line 2: object_color_g1 `sixty` is not a number",
+            csv.display()
+        )),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn list_without_walls_gets_synthesised_perimeter() {
+    let text = "0 4 1 -0.065 10 6 0.13 0 \"floor\"\n1 4 1 2.75 10 6 0.1 0 \"ceiling\"\n2 2 1 0.45 0.5 0.5 0.9 0 \"chair\"\n3 7 3 0.4 1 2 0.8 0.3 \"bed\"\n";
+    let s = import_object_list(text, None, "nowalls").unwrap();
+    let walls: Vec<_> = s.structures_of(StructureKind::Wall).collect();
+    assert_eq!(walls.len(), 4);
+    assert!(walls.iter().all(|w| w.synthesised));
+    // As tall as the ceiling's underside, standing on the floor box's edges.
+    assert!(walls.iter().all(|w| (w.size[2] - 2.7).abs() < 1e-9));
+    let inside = |p: Vec2| walls.iter().all(|w| w.bbox().distance_xy(p) > 0.0);
+    assert!(inside(Vec2::new(4.0, 1.0)));
+    // Nothing leaves the enclosure: a ray from the centre hits a wall in every direction.
+    for k in 0..16 {
+        let a = k as f64 * std::f64::consts::PI / 8.0;
+        let dir = Vec3::new(a.cos(), a.sin(), 0.0);
+        assert!(
+            walls
+                .iter()
+                .any(|w| w.bbox().ray_hit(Vec3::new(4.0, 1.0, 1.0), dir).is_some())
+        );
+    }
+    // Lists with walls get none.
+    let flat = "0 0 0 1.35 6 0.15 2.7 0 \"wall\"\n1 1 1 0.45 0.5 0.5 0.9 0 \"chair\"\n";
+    let s = import_object_list(flat, None, "walls").unwrap();
+    assert!(s.structures.iter().all(|w| !w.synthesised));
+}
+
+/// Gap between two obstacle objects closest to 0.5 m, with their ids.
+fn narrowest_gap_near_half_metre(s: &Scene) -> Option<(f64, u32, u32)> {
+    let obs: Vec<_> = s.objects.iter().filter(|o| o.is_obstacle()).collect();
+    let mut best: Option<(f64, u32, u32)> = None;
+    for (i, a) in obs.iter().enumerate() {
+        for b in &obs[i + 1..] {
+            let g = footprint_gap_m(&a.bbox(), &b.bbox());
+            if (g - 0.5).abs() <= 0.03
+                && best.is_none_or(|(bg, _, _)| (g - 0.5).abs() < (bg - 0.5).abs())
+            {
+                best = Some((g, a.id, b.id));
+            }
+        }
+    }
+    best
+}
+
+/// The qualities every fixture and generated scene must have.
+fn check_room_like(s: &Scene, imported: bool) {
+    let name = &s.name;
+    assert!(
+        validate_scene(s).is_empty(),
+        "{name}: {:?}",
+        validate_scene(s)
+    );
+    let n = s.objects.len();
+    assert!((15..=120).contains(&n), "{name}: {n} objects");
+    assert_eq!(
+        (s.spawn.x, s.spawn.y, s.spawn.yaw_rad),
+        (0.0, 0.0, 0.0),
+        "{name}"
+    );
+    let clear = s.obstacle_clearance_m(Vec2::new(0.0, 0.0));
+    assert!(clear >= 0.8, "{name}: spawn clearance {clear}");
+    for k in [
+        StructureKind::Wall,
+        StructureKind::Floor,
+        StructureKind::Ceiling,
+    ] {
+        assert!(s.structures_of(k).count() > 0, "{name}: no {k:?}");
+    }
+    let ceiling = s.structures_of(StructureKind::Ceiling).next().unwrap();
+    let h = ceiling.bbox().z_min();
+    assert!((2.5..=3.0).contains(&h), "{name}: ceiling at {h}");
+    // Repeated classes, told apart by colour.
+    let mut by_label: BTreeMap<&str, BTreeSet<String>> = BTreeMap::new();
+    let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+    for o in &s.objects {
+        *counts.entry(&o.label).or_default() += 1;
+        by_label.entry(&o.label).or_default().insert(
+            o.colour_name
+                .clone()
+                .unwrap_or_else(|| format!("{:?}", o.colour)),
+        );
+    }
+    assert!(
+        counts.values().filter(|c| **c >= 2).count() >= 3,
+        "{name}: {counts:?}"
+    );
+    assert!(
+        by_label.values().any(|c| c.len() >= 2),
+        "{name}: no class in two colours"
+    );
+    // Small things resting on furniture.
+    let resting = s
+        .objects
+        .iter()
+        .filter(|t| {
+            s.objects.iter().any(|f| {
+                f.id != t.id
+                    && f.is_obstacle()
+                    && (t.bbox().z_min() - f.bbox().z_max()).abs() < 0.02
+                    && f.bbox().contains_xy(t.bbox().centre.xy())
+            })
+        })
+        .count();
+    assert!(resting >= 3, "{name}: {resting} things on furniture");
+    if imported {
+        return;
+    }
+    // Doorways at least 0.9 m wide, passable unless a door closes them.
+    let mut open = 0;
+    for l in s.structures_of(StructureKind::Lintel) {
+        assert!(l.size[0] >= 0.9, "{name}: doorway {l:?}");
+        let p = Vec3::new(l.centre[0], l.centre[1], 0.5);
+        let closed = s
+            .structures_of(StructureKind::Door)
+            .any(|d| d.bbox().contains(p));
+        if !closed {
+            assert!(!blocked(s, p), "{name}: doorway at {p:?} blocked");
+            open += 1;
+        }
+    }
+    assert!(open >= 1, "{name}: no open doorway");
+    let desc = s.description.clone().unwrap_or_default();
+    assert!(
+        desc.contains("0.5 m gap"),
+        "{name}: description lacks the gap: {desc}"
+    );
+    let (_, a, b) = narrowest_gap_near_half_metre(s)
+        .unwrap_or_else(|| panic!("{name}: no 0.5 m gap between obstacles"));
+    assert!(
+        desc.contains(&format!(" {a} and {b} ")),
+        "{name}: the gap between {a} and {b} is not the one described: {desc}"
+    );
+}
+
+#[test]
+fn every_fixture_loads_and_looks_like_a_room() {
+    for f in FIXTURES {
+        let path = repo().join("fixtures/scenes").join(format!("{f}.json"));
+        let s = load_scene(&path).unwrap_or_else(|e| panic!("{e}"));
+        check_room_like(&s, *f == "flat");
+        eprintln!(
+            "{f}: {} objects, {} structures",
+            s.objects.len(),
+            s.structures.len()
+        );
+    }
+    let apartment = load_scene(&repo().join("fixtures/scenes/apartment.json")).unwrap();
+    assert!(
+        apartment.objects.len() >= 100,
+        "the apartment is the largest"
+    );
+}
+
+#[test]
+fn fixture_labels_are_one_fifth_outside_the_prior_vocabulary() {
+    let vocab_text = std::fs::read_to_string(repo().join("fixtures/vocab/prior100.txt")).unwrap();
+    let vocab: BTreeSet<&str> = vocab_text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    assert_eq!(vocab.len(), 100, "prior100.txt holds 100 distinct classes");
+    assert!(vocab.iter().all(|w| *w == w.to_lowercase()));
+    let mut labels = BTreeSet::new();
+    for f in FIXTURES {
+        let s = load_scene(&repo().join("fixtures/scenes").join(format!("{f}.json"))).unwrap();
+        labels.extend(s.objects.iter().map(|o| o.label.to_lowercase()));
+    }
+    let outside: Vec<_> = labels
+        .iter()
+        .filter(|l| !vocab.contains(l.as_str()))
+        .collect();
+    let share = outside.len() as f64 / labels.len() as f64;
+    eprintln!(
+        "{} of {} distinct labels outside the prior: {outside:?}",
+        outside.len(),
+        labels.len()
+    );
+    assert!(share >= 0.2, "only {share:.2} outside the prior vocabulary");
+}
+
+#[test]
+fn generator_is_deterministic_per_seed() {
+    let d = scratch("gen");
+    let run = |seed: u64, out: &Path| {
+        let st = Command::new(BIN)
+            .args([
+                "sim",
+                "generate",
+                "--seed",
+                &seed.to_string(),
+                "--kind",
+                "apartment",
+                "--out",
+            ])
+            .arg(out)
+            .status()
+            .unwrap();
+        assert!(st.success());
+        std::fs::read(out).unwrap()
+    };
+    let a = run(11, &d.join("a.json"));
+    let b = run(11, &d.join("b.json"));
+    let c = run(12, &d.join("c.json"));
+    assert_eq!(a, b, "same seed, different bytes");
+    assert_ne!(a, c, "different seeds, same scene");
+    // The library gives the same bytes as the CLI.
+    assert_eq!(
+        scene_to_json(&generate(SceneKind::Apartment, 11)).into_bytes(),
+        a
+    );
+}
+
+#[test]
+fn generated_scenes_look_like_rooms() {
+    for kind in [
+        SceneKind::Apartment,
+        SceneKind::LivingRoom,
+        SceneKind::Studio,
+        SceneKind::Office,
+        SceneKind::HotelRoom,
+    ] {
+        for seed in 0..6 {
+            check_room_like(&generate(kind, seed), false);
+        }
+    }
+}
+
+#[test]
+fn scene_schema_is_current() {
+    let schema = schemars::schema_for!(Scene);
+    let text = serde_json::to_string_pretty(&schema).unwrap() + "\n";
+    let path = repo().join("schemas/scene.schema.json");
+    if std::env::var_os("UPDATE_SCHEMAS").is_some() {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(&path, &text).unwrap();
+        return;
+    }
+    let committed = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        committed == text,
+        "schemas/scene.schema.json is stale: run UPDATE_SCHEMAS=1 cargo test --test scenes"
+    );
+}
