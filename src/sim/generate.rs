@@ -440,6 +440,7 @@ impl Builder {
     }
 
     /// A box in front of `anchor` (on the room side of a wall-standing piece), `gap_m` away.
+    #[allow(clippy::too_many_arguments)]
     fn in_front(
         &mut self,
         anchor: &Placed,
@@ -464,6 +465,7 @@ impl Builder {
     }
 
     /// Next to `anchor` along its wall (`dir` +1 or -1 along the length edge), `gap_m` away.
+    #[allow(clippy::too_many_arguments)]
     fn beside(
         &mut self,
         anchor: &Placed,
@@ -731,12 +733,12 @@ impl Builder {
     }
 }
 
+/// Rooms, the pairs of rooms joined by doorways, and the room and side of a closed front door.
+type Layout = (Vec<Room>, Vec<(usize, usize)>, Option<(usize, Side)>);
+
 /// Rooms of each kind of scene and the pairs joined by doorways; the last entry, if any, is a
 /// closed front door on an exterior side of a room. Split lines are jittered by the seed.
-fn layout(
-    kind: SceneKind,
-    b: &mut Builder,
-) -> (Vec<Room>, Vec<(usize, usize)>, Option<(usize, Side)>) {
+fn layout(kind: SceneKind, b: &mut Builder) -> Layout {
     let mut j = |s: f64| round_mm(b.range(-s, s));
     let r = |x0: f64, y0: f64, x1: f64, y1: f64| Rect { x0, y0, x1, y1 };
     use RoomKind as K;
@@ -1368,7 +1370,7 @@ fn furnish(b: &mut Builder, room: &Room, rooms: &[Room]) {
                 bedroom_set(b, room, false);
                 kitchenette(b, room, false);
             } else {
-                b.against_wall(
+                if let Some(s) = b.against_wall(
                     room,
                     all,
                     "sideboard",
@@ -1376,19 +1378,14 @@ fn furnish(b: &mut Builder, room: &Room, rooms: &[Room]) {
                     0.0,
                     WOODS,
                     Some("wood"),
-                )
-                .map(|s| {
-                    scatter(
-                        b,
-                        &s.bbox,
-                        &[
-                            ("vase", [0.14, 0.14, 0.3]),
-                            ("picture frame", [0.2, 0.05, 0.25]),
-                            ("bowl", [0.22, 0.22, 0.08]),
-                        ],
-                        2,
-                    )
-                });
+                ) {
+                    let things = [
+                        ("vase", [0.14, 0.14, 0.3]),
+                        ("picture frame", [0.2, 0.05, 0.25]),
+                        ("bowl", [0.22, 0.22, 0.08]),
+                    ];
+                    scatter(b, &s.bbox, &things, 2);
+                }
                 b.against_wall(
                     room,
                     all,
@@ -1468,7 +1465,7 @@ fn furnish(b: &mut Builder, room: &Room, rooms: &[Room]) {
                 b.add("tv", &screen, &["black"], None);
                 b.on_top.push(screen);
             }
-            b.against_wall(
+            if let Some(l) = b.against_wall(
                 room,
                 all,
                 "luggage rack",
@@ -1476,15 +1473,14 @@ fn furnish(b: &mut Builder, room: &Room, rooms: &[Room]) {
                 0.0,
                 &["brown", "black"],
                 Some("metal"),
-            )
-            .map(|l| {
+            ) {
                 b.on(
                     &l.bbox,
                     "suitcase",
                     [0.6, 0.38, 0.25],
                     &["blue", "red", "black"],
-                )
-            });
+                );
+            }
             b.against_wall(
                 room,
                 all,
