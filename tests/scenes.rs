@@ -541,3 +541,21 @@ fn scene_schema_is_current() {
         "schemas/scene.schema.json is stale: run UPDATE_SCHEMAS=1 cargo test --test scenes"
     );
 }
+
+#[test]
+fn the_documented_example_loads() {
+    let doc = std::fs::read_to_string(repo().join("docs/scene.md")).unwrap();
+    let start = doc
+        .find("```json\n")
+        .expect("docs/scene.md has a JSON example")
+        + 8;
+    let end = start + doc[start..].find("```").unwrap();
+    let s = embodied_nav_mcp::sim::scene_io::parse_scene_json(&doc[start..end], "docs/scene.md")
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.objects.len(), 4);
+    assert!(
+        !s.object(3).unwrap().is_obstacle(),
+        "the wall-mounted switch"
+    );
+    assert!(s.object(1).unwrap().is_obstacle());
+}
