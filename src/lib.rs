@@ -11,4 +11,7 @@
 
 pub mod contract;
 pub mod geometry;
+pub mod handle;
+pub mod perception;
 pub mod sim;
+pub mod world;
