@@ -209,9 +209,15 @@ mod tests {
     /// Analytic range along unit map direction `d` from `origin`: the wall face x = 3 or the floor.
     fn analytic_range(origin: Vec3, d: Vec3) -> f64 {
         let wall = Some((3.0 - origin.x) / d.x)
-            .filter(|t| d.x > 0.0 && (origin.y + t * d.y).abs() <= 200.0 && origin.z + t * d.z <= 60.0)
+            .filter(|t| {
+                d.x > 0.0 && (origin.y + t * d.y).abs() <= 200.0 && origin.z + t * d.z <= 60.0
+            })
             .unwrap_or(f64::INFINITY);
-        let floor = if d.z < 0.0 { origin.z / -d.z } else { f64::INFINITY };
+        let floor = if d.z < 0.0 {
+            origin.z / -d.z
+        } else {
+            f64::INFINITY
+        };
         wall.min(floor)
     }
 
@@ -232,7 +238,10 @@ mod tests {
             let d = raster.direction(col, ring).rotated_z(pose.yaw_rad);
             let expect = analytic_range(pose.position(), d);
             if expect.is_finite() {
-                assert!((hit.range_m - expect).abs() < 1e-6, "ring {ring} col {col}: {hit:?} vs {expect} d {d:?}");
+                assert!(
+                    (hit.range_m - expect).abs() < 1e-6,
+                    "ring {ring} col {col}: {hit:?} vs {expect} d {d:?}"
+                );
             } else {
                 assert_eq!(hit.surface, Surface::Nothing);
             }
@@ -242,7 +251,11 @@ mod tests {
         }
         let scan = lidar.sweep(&scene, &pose, 0);
         assert_eq!(scan.points.len(), expected_points.len());
-        let on_wall = scan.points.iter().filter(|p| (p.x - 3.0).abs() < 1e-4).count();
+        let on_wall = scan
+            .points
+            .iter()
+            .filter(|p| (p.x - 3.0).abs() < 1e-4)
+            .count();
         assert!(on_wall > 5000, "{on_wall} wall returns");
         for (p, (ring, q)) in scan.points.iter().zip(&expected_points) {
             assert_eq!(p.intensity, *ring as f32);
@@ -278,8 +291,12 @@ mod tests {
         let max = errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
         assert!(max < 6.0 * sigma, "max error {max}");
         let mean = errors.iter().sum::<f64>() / errors.len() as f64;
-        let sd = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / errors.len() as f64).sqrt();
-        assert!(mean.abs() < 0.001 && (sd - sigma).abs() < 0.002, "mean {mean} sd {sd}");
+        let sd =
+            (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / errors.len() as f64).sqrt();
+        assert!(
+            mean.abs() < 0.001 && (sd - sigma).abs() < 0.002,
+            "mean {mean} sd {sd}"
+        );
         let kept = scan.points.len() as f64 / clean.points.len() as f64;
         assert!((kept - 0.98).abs() < 0.004, "kept {kept}");
     }

@@ -78,7 +78,11 @@ impl Palette {
         Palette {
             by_id,
             by_colour,
-            structure: scene.structures.iter().map(|s| structure_grey(s.kind)).collect(),
+            structure: scene
+                .structures
+                .iter()
+                .map(|s| structure_grey(s.kind))
+                .collect(),
         }
     }
     /// The exact colour drawn for object `id`.
@@ -211,7 +215,9 @@ mod tests {
             assert_eq!(p.object_at(c), Some(o.id));
             // Close to the real colour: 120 objects over 6 colours need at most a couple of steps.
             let d = |a: u8, b: u8| (a as i32 - b as i32).abs();
-            let step = d(c.0, o.colour.0).max(d(c.1, o.colour.1)).max(d(c.2, o.colour.2));
+            let step = d(c.0, o.colour.0)
+                .max(d(c.1, o.colour.1))
+                .max(d(c.2, o.colour.2));
             assert!(step <= 2, "object {} moved {step} steps", o.id);
         }
         for s in &scene.structures {

@@ -202,7 +202,12 @@ struct PreparedBox {
     intervals: Vec<(f64, f64)>,
 }
 
-fn prepare(raster: &AngularRaster, origin: &RayOrigin, b: &OrientedBox, surface: Surface) -> Option<PreparedBox> {
+fn prepare(
+    raster: &AngularRaster,
+    origin: &RayOrigin,
+    b: &OrientedBox,
+    surface: Surface,
+) -> Option<PreparedBox> {
     if !(b.size.x > 0.0 && b.size.y > 0.0 && b.size.z > 0.0) {
         return None;
     }
@@ -304,7 +309,13 @@ fn prepare_scene(scene: &Scene, raster: &AngularRaster, origin: &RayOrigin) -> V
 }
 
 /// Cast one row into `hits` (length = columns).
-fn cast_row(raster: &AngularRaster, origin: &RayOrigin, boxes: &[PreparedBox], row: usize, hits: &mut [RayHit]) {
+fn cast_row(
+    raster: &AngularRaster,
+    origin: &RayOrigin,
+    boxes: &[PreparedBox],
+    row: usize,
+    hits: &mut [RayHit],
+) {
     let (el, ce, se) = (
         raster.elevation_rad[row],
         raster.cos_el[row],
@@ -412,7 +423,9 @@ mod tests {
     fn raster(columns: usize, rows: usize, el_span_deg: f64) -> AngularRaster {
         let step = std::f64::consts::TAU / columns as f64;
         let els = (0..rows)
-            .map(|r| (-el_span_deg + 2.0 * el_span_deg * (r as f64 + 0.5) / rows as f64).to_radians())
+            .map(|r| {
+                (-el_span_deg + 2.0 * el_span_deg * (r as f64 + 0.5) / rows as f64).to_radians()
+            })
             .collect();
         AngularRaster::new(0.3, -step, columns, els).expect("valid raster")
     }
@@ -490,15 +503,25 @@ mod tests {
             let s = scene(objects, walls);
             let r = raster(360, 90, 60.0);
             let origin = RayOrigin {
-                position: Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), 0.985),
+                position: Vec3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    0.985,
+                ),
                 yaw_rad: rng.random_range(-3.0..3.0),
             };
             let fast = cast(&s, &r, &origin);
             let slow = brute_force(&s, &r, &origin);
             for (i, (a, b)) in fast.iter().zip(&slow).enumerate() {
-                assert_eq!(a.surface, b.surface, "trial {trial} ray {i}: {a:?} vs {b:?}");
+                assert_eq!(
+                    a.surface, b.surface,
+                    "trial {trial} ray {i}: {a:?} vs {b:?}"
+                );
                 if a.range_m.is_finite() {
-                    assert!((a.range_m - b.range_m).abs() < 1e-9, "trial {trial} ray {i}");
+                    assert!(
+                        (a.range_m - b.range_m).abs() < 1e-9,
+                        "trial {trial} ray {i}"
+                    );
                 }
             }
         }
@@ -558,7 +581,9 @@ mod tests {
     #[test]
     fn rasters_must_cover_the_circle_with_monotone_rows() {
         assert!(AngularRaster::new(0.0, 0.1, 10, vec![0.0]).is_err());
-        assert!(AngularRaster::new(0.0, std::f64::consts::TAU / 10.0, 10, vec![0.1, 0.0, 0.2]).is_err());
+        assert!(
+            AngularRaster::new(0.0, std::f64::consts::TAU / 10.0, 10, vec![0.1, 0.0, 0.2]).is_err()
+        );
         assert!(AngularRaster::new(0.0, std::f64::consts::TAU / 10.0, 10, vec![1.6]).is_err());
         assert!(AngularRaster::new(0.0, std::f64::consts::TAU / 10.0, 10, vec![-0.1, 0.2]).is_ok());
     }

@@ -48,7 +48,8 @@ fn challenge_raster() -> &'static AngularRaster {
     static RASTER: OnceLock<AngularRaster> = OnceLock::new();
     RASTER.get_or_init(|| {
         // 1920 columns of 2 pi / 1920 and rows within +-60 degrees always form a valid raster.
-        camera_raster(&Equirect::CHALLENGE).unwrap_or_else(|e| unreachable!("challenge raster: {e}"))
+        camera_raster(&Equirect::CHALLENGE)
+            .unwrap_or_else(|e| unreachable!("challenge raster: {e}"))
     })
 }
 
@@ -88,11 +89,13 @@ pub fn render_with(
         .collect();
     let sky = rgb(palette.colour_of_surface(scene, Surface::Nothing));
     let floor = rgb(palette.colour_of_surface(scene, Surface::Floor));
-    let pixels = cast_map(scene, raster, &camera_origin(pose), |h: &RayHit| match h.surface {
-        Surface::Nothing => sky,
-        Surface::Floor => floor,
-        Surface::Object(i) => objects[i as usize],
-        Surface::Structure(i) => structures[i as usize],
+    let pixels = cast_map(scene, raster, &camera_origin(pose), |h: &RayHit| {
+        match h.surface {
+            Surface::Nothing => sky,
+            Surface::Floor => floor,
+            Surface::Object(i) => objects[i as usize],
+            Surface::Structure(i) => structures[i as usize],
+        }
     });
     Image {
         width: camera.width,
@@ -223,16 +226,44 @@ pub(crate) mod demo {
         let door_w = 0.9;
         let side = (width_m - door_w) / 2.0;
         vec![
-            structure(StructureKind::Floor, [0.0, 0.0, -0.05], [length_m, width_m, 0.1]),
-            structure(StructureKind::Ceiling, [0.0, 0.0, h + 0.05], [length_m, width_m, 0.1]),
+            structure(
+                StructureKind::Floor,
+                [0.0, 0.0, -0.05],
+                [length_m, width_m, 0.1],
+            ),
+            structure(
+                StructureKind::Ceiling,
+                [0.0, 0.0, h + 0.05],
+                [length_m, width_m, 0.1],
+            ),
             structure(StructureKind::Wall, [-hl, 0.0, h / 2.0], [t, width_m, h]),
             structure(StructureKind::Wall, [0.0, hw, h / 2.0], [length_m, t, h]),
             structure(StructureKind::Wall, [0.0, -hw, h / 2.0], [length_m, t, h]),
-            structure(StructureKind::Wall, [hl, hw - side / 2.0, h / 2.0], [t, side, h]),
-            structure(StructureKind::Wall, [hl, -hw + side / 2.0, h / 2.0], [t, side, h]),
-            structure(StructureKind::Jamb, [hl, door_w / 2.0 + 0.03, 1.05], [0.14, 0.06, 2.1]),
-            structure(StructureKind::Jamb, [hl, -door_w / 2.0 - 0.03, 1.05], [0.14, 0.06, 2.1]),
-            structure(StructureKind::Lintel, [hl, 0.0, 2.35], [t, door_w + 0.12, 0.5]),
+            structure(
+                StructureKind::Wall,
+                [hl, hw - side / 2.0, h / 2.0],
+                [t, side, h],
+            ),
+            structure(
+                StructureKind::Wall,
+                [hl, -hw + side / 2.0, h / 2.0],
+                [t, side, h],
+            ),
+            structure(
+                StructureKind::Jamb,
+                [hl, door_w / 2.0 + 0.03, 1.05],
+                [0.14, 0.06, 2.1],
+            ),
+            structure(
+                StructureKind::Jamb,
+                [hl, -door_w / 2.0 - 0.03, 1.05],
+                [0.14, 0.06, 2.1],
+            ),
+            structure(
+                StructureKind::Lintel,
+                [hl, 0.0, 2.35],
+                [t, door_w + 0.12, 0.5],
+            ),
             Structure {
                 kind: StructureKind::Door,
                 centre: [hl - 0.45, door_w / 2.0 - 0.02, 1.05],
@@ -243,13 +274,13 @@ pub(crate) mod demo {
         ]
     }
 
-    /// A furnished 12 x 10 m room with `count` objects: tables with cups and books on them,
-    /// chairs, sofas, cabinets, plants, rugs (floor items) and ceiling lamps (overhead), placed on a
-    /// jittered grid from `seed`, leaving the spawn area free.
+    /// A furnished 20 x 16 m hall with `count` objects (at most about 200): tables with cups and
+    /// books on them, chairs, sofas, cabinets, plants, rugs (floor items) and ceiling lamps
+    /// (overhead), one per cell of a jittered 13 x 10 grid from `seed`, leaving the spawn free.
     pub(crate) fn furnished(count: u32, seed: u64) -> Scene {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut scene = empty("demo_furnished");
-        scene.structures = room(12.0, 10.0);
+        scene.structures = room(20.0, 16.0);
         let kinds: &[(&str, [f64; 3], Rgb)] = &[
             ("table", [1.2, 0.7, 0.75], Rgb(120, 75, 40)),
             ("chair", [0.5, 0.5, 0.9], Rgb(40, 80, 200)),
@@ -263,23 +294,26 @@ pub(crate) mod demo {
             ("armchair", [0.8, 0.8, 0.9], Rgb(240, 150, 180)),
         ];
         let mut id = 1;
-        let (cols, rows) = (9, 7);
-        let mut cell = 0;
-        while id <= count {
-            let (cx, cy) = (cell % cols, (cell / cols) % rows);
-            cell += 1;
-            let x = -5.0 + 10.0 * (cx as f64 + 0.5) / cols as f64 + rng.random_range(-0.2..0.2);
-            let y = -4.0 + 8.0 * (cy as f64 + 0.5) / rows as f64 + rng.random_range(-0.2..0.2);
-            if x.abs() < 1.0 && y.abs() < 1.0 && cell <= cols * rows {
-                continue; // keep the spawn free on the first pass
+        let (cols, rows) = (13, 10);
+        for cell in 0..cols * rows {
+            if id > count {
+                break;
+            }
+            let (cx, cy) = (cell % cols, cell / cols);
+            let x = -9.0 + 18.0 * (cx as f64 + 0.5) / cols as f64 + rng.random_range(-0.15..0.15);
+            let y = -7.0 + 14.0 * (cy as f64 + 0.5) / rows as f64 + rng.random_range(-0.15..0.15);
+            if x.abs() < 1.2 && y.abs() < 1.2 {
+                continue; // the spawn stays free
             }
             let (label, size, colour) = kinds[rng.random_range(0..kinds.len())];
-            let heading = rng.random_range(-0.6..0.6);
+            let heading = rng.random_range(-0.4..0.4);
             let z = match label {
                 "ceiling lamp" => 2.6 - 0.15,
                 _ => size[2] / 2.0,
             };
-            scene.objects.push(object(id, label, [x, y, z], size, heading, colour));
+            scene
+                .objects
+                .push(object(id, label, [x, y, z], size, heading, colour));
             id += 1;
             if label == "table" && id <= count {
                 let (label, size, colour) = if rng.random_bool(0.5) {
@@ -347,7 +381,10 @@ mod tests {
                 continue;
             }
             assert_eq!(hit.surface, Surface::Object(i as u32), "object {}", o.id);
-            assert_eq!(pixel_rgb(&image, col, row), palette.colour_of(o.id).unwrap_or(Rgb(1, 2, 3)));
+            assert_eq!(
+                pixel_rgb(&image, col, row),
+                palette.colour_of(o.id).unwrap_or(Rgb(1, 2, 3))
+            );
             assert_eq!(palette.object_at(pixel_rgb(&image, col, row)), Some(o.id));
             checked += 1;
         }
@@ -359,9 +396,14 @@ mod tests {
         // A single box straight ahead: every pixel showing it has a centre ray that enters it, and
         // the entry point projects back onto the same pixel.
         let mut scene = empty("one box");
-        scene
-            .objects
-            .push(object(5, "box", [3.0, 0.5, 0.9], [0.6, 0.8, 0.7], 0.4, Rgb(40, 150, 60)));
+        scene.objects.push(object(
+            5,
+            "box",
+            [3.0, 0.5, 0.9],
+            [0.6, 0.8, 0.7],
+            0.4,
+            Rgb(40, 150, 60),
+        ));
         let palette = Palette::new(&scene);
         let pose = Pose::new(0.0, 0.0, SENSOR_HEIGHT_M, 0.1);
         let image = render_panorama(&scene, &palette, &pose);
@@ -379,10 +421,12 @@ mod tests {
                 let d = crate::geometry::camera::direction(az, el);
                 let range = hits[(row * cam.width + col) as usize].range_m;
                 let p = pose.to_map(d * range + Vec3::new(0.0, 0.0, CAMERA_OFFSET_Z_M));
-                assert!(scene.objects[0].bbox().grown_xy(1e-9).contains(p) || {
-                    let b = scene.objects[0].bbox();
-                    (p.z - b.z_min()).abs() < 1e-9 || (p.z - b.z_max()).abs() < 1e-9
-                });
+                assert!(
+                    scene.objects[0].bbox().grown_xy(1e-9).contains(p) || {
+                        let b = scene.objects[0].bbox();
+                        (p.z - b.z_min()).abs() < 1e-9 || (p.z - b.z_max()).abs() < 1e-9
+                    }
+                );
                 assert_eq!(cam.pixel(camera_direction(&pose, p)), Some((col, row)));
             }
         }
@@ -399,12 +443,22 @@ mod tests {
             heading_rad: 0.0,
             synthesised: false,
         });
-        scene
-            .objects
-            .push(object(1, "hidden chair", [3.0, 0.0, 0.45], [0.5, 0.5, 0.9], 0.0, Rgb(200, 30, 30)));
-        scene
-            .objects
-            .push(object(2, "visible chair", [-2.0, 0.0, 0.45], [0.5, 0.5, 0.9], 0.0, Rgb(40, 80, 200)));
+        scene.objects.push(object(
+            1,
+            "hidden chair",
+            [3.0, 0.0, 0.45],
+            [0.5, 0.5, 0.9],
+            0.0,
+            Rgb(200, 30, 30),
+        ));
+        scene.objects.push(object(
+            2,
+            "visible chair",
+            [-2.0, 0.0, 0.45],
+            [0.5, 0.5, 0.9],
+            0.0,
+            Rgb(40, 80, 200),
+        ));
         let palette = Palette::new(&scene);
         let image = render_panorama(&scene, &palette, &Pose::new(0.0, 0.0, SENSOR_HEIGHT_M, 0.0));
         let colours: HashSet<Rgb> = image
@@ -458,7 +512,10 @@ mod tests {
         let image = render_panorama(&scene, &palette, &Pose::new(0.5, 0.5, SENSOR_HEIGHT_M, 0.0));
         for p in image.rgb.chunks_exact(3) {
             let c = Rgb(p[0], p[1], p[2]);
-            assert!(c.0 == c.1 && c.1 == c.2 || palette.object_at(c).is_some(), "{c:?}");
+            assert!(
+                c.0 == c.1 && c.1 == c.2 || palette.object_at(c).is_some(),
+                "{c:?}"
+            );
         }
     }
 

@@ -84,7 +84,10 @@ struct Frame {
 impl Frame {
     /// Continuous pixel coordinates of a map point (+y up in the map is up in the image).
     fn px(&self, p: Vec2) -> (f64, f64) {
-        ((p.x - self.x0_m) * self.px_per_m, (self.y1_m - p.y) * self.px_per_m)
+        (
+            (p.x - self.x0_m) * self.px_per_m,
+            (self.y1_m - p.y) * self.px_per_m,
+        )
     }
     /// Map point at the centre of pixel (c, r).
     fn map(&self, c: u32, r: u32) -> Vec2 {
@@ -129,11 +132,21 @@ fn line(img: &mut RgbImage, a: (f64, f64), b: (f64, f64), width_px: i64, c: Px<u
 
 fn fill_box(img: &mut RgbImage, f: &Frame, b: &OrientedBox, c: Px<u8>) {
     let pts = b.corners_xy().map(|p| f.px(p));
-    let (xmin, xmax) = pts.iter().fold((f64::MAX, f64::MIN), |m, p| (m.0.min(p.0), m.1.max(p.0)));
-    let (ymin, ymax) = pts.iter().fold((f64::MAX, f64::MIN), |m, p| (m.0.min(p.1), m.1.max(p.1)));
+    let (xmin, xmax) = pts
+        .iter()
+        .fold((f64::MAX, f64::MIN), |m, p| (m.0.min(p.0), m.1.max(p.0)));
+    let (ymin, ymax) = pts
+        .iter()
+        .fold((f64::MAX, f64::MIN), |m, p| (m.0.min(p.1), m.1.max(p.1)));
     let (w, h) = (img.width() as i64, img.height() as i64);
-    let (c0, c1) = ((xmin.floor() as i64).max(0), (xmax.ceil() as i64).min(w - 1));
-    let (r0, r1) = ((ymin.floor() as i64).max(0), (ymax.ceil() as i64).min(h - 1));
+    let (c0, c1) = (
+        (xmin.floor() as i64).max(0),
+        (xmax.ceil() as i64).min(w - 1),
+    );
+    let (r0, r1) = (
+        (ymin.floor() as i64).max(0),
+        (ymax.ceil() as i64).min(h - 1),
+    );
     for r in r0..=r1 {
         for col in c0..=c1 {
             if b.contains_xy(f.map(col as u32, r as u32)) {
@@ -171,8 +184,14 @@ fn ring(img: &mut RgbImage, centre: (f64, f64), radius_px: f64, c: Px<u8>) {
         );
         line(
             img,
-            (centre.0 + radius_px * a0.cos(), centre.1 + radius_px * a0.sin()),
-            (centre.0 + radius_px * a1.cos(), centre.1 + radius_px * a1.sin()),
+            (
+                centre.0 + radius_px * a0.cos(),
+                centre.1 + radius_px * a0.sin(),
+            ),
+            (
+                centre.0 + radius_px * a1.cos(),
+                centre.1 + radius_px * a1.sin(),
+            ),
             2,
             c,
         );
@@ -266,11 +285,13 @@ pub fn draw(scene: &Scene, overlay: &TopdownOverlay) -> RgbImage {
     let traversable: Vec<Vec2> = match (&overlay.traversable, &scene.traversable) {
         (Some(t), _) => t.clone(),
         (None, Some(t)) => t.iter().map(|p| Vec2::new(p[0], p[1])).collect(),
-        (None, None) => super::traversable::compute(scene, TRAVERSABLE_CLEARANCE_M, TRAVERSABLE_RESOLUTION_M)
-            .points
-            .iter()
-            .map(|p| Vec2::new(p.x as f64, p.y as f64))
-            .collect(),
+        (None, None) => {
+            super::traversable::compute(scene, TRAVERSABLE_CLEARANCE_M, TRAVERSABLE_RESOLUTION_M)
+                .points
+                .iter()
+                .map(|p| Vec2::new(p.x as f64, p.y as f64))
+                .collect()
+        }
     };
     let (lo, hi) = extent(scene, overlay, &traversable);
     let (w_m, h_m) = (hi.x - lo.x + 2.0 * MARGIN_M, hi.y - lo.y + 2.0 * MARGIN_M);
@@ -355,8 +376,20 @@ pub fn draw(scene: &Scene, overlay: &TopdownOverlay) -> RgbImage {
     }
     for p in &overlay.waypoints {
         let (x, y) = frame.px(*p);
-        line(&mut img, (x - 6.0, y - 6.0), (x + 6.0, y + 6.0), 3, WAYPOINT);
-        line(&mut img, (x - 6.0, y + 6.0), (x + 6.0, y - 6.0), 3, WAYPOINT);
+        line(
+            &mut img,
+            (x - 6.0, y - 6.0),
+            (x + 6.0, y + 6.0),
+            3,
+            WAYPOINT,
+        );
+        line(
+            &mut img,
+            (x - 6.0, y + 6.0),
+            (x + 6.0, y - 6.0),
+            3,
+            WAYPOINT,
+        );
     }
     for p in &overlay.rest_poses {
         ring(&mut img, frame.px(*p), 7.0, REST_POSE);
@@ -410,7 +443,11 @@ fn row_xy(v: &Value) -> Result<Vec2, String> {
         Value::Array(a) => match a.len() {
             2 | 3 => num(&a[0]).zip(num(&a[1])),
             4 => num(&a[1]).zip(num(&a[2])),
-            n => return Err(format!("a row of {n} numbers (expected [x, y], [x, y, yaw] or [t, x, y, yaw])")),
+            n => {
+                return Err(format!(
+                    "a row of {n} numbers (expected [x, y], [x, y, yaw] or [t, x, y, yaw])"
+                ));
+            }
         },
         Value::Object(o) => o.get("x").and_then(num).zip(o.get("y").and_then(num)),
         _ => None,
@@ -445,7 +482,10 @@ pub fn parse_trajectory(doc: &Value) -> Result<TrajectoryFile, String> {
                 waypoints: get("waypoints")?,
                 rest_poses: get("rest_poses")?,
             };
-            if !o.contains_key("trajectory") && !o.contains_key("waypoints") && !o.contains_key("rest_poses") {
+            if !o.contains_key("trajectory")
+                && !o.contains_key("waypoints")
+                && !o.contains_key("rest_poses")
+            {
                 return Err("expected an array of rows or an object with \"trajectory\"".into());
             }
             Ok(file)
@@ -530,7 +570,11 @@ mod tests {
         let a = parse_trajectory(&json!([[0.0, 1.0], [2.0, 3.0, 0.5], [9.0, 4.0, 5.0, 0.1]]));
         assert_eq!(
             a.map(|f| f.trajectory),
-            Ok(vec![Vec2::new(0.0, 1.0), Vec2::new(2.0, 3.0), Vec2::new(4.0, 5.0)])
+            Ok(vec![
+                Vec2::new(0.0, 1.0),
+                Vec2::new(2.0, 3.0),
+                Vec2::new(4.0, 5.0)
+            ])
         );
         let b = parse_trajectory(&json!({
             "trajectory": [[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0]],
@@ -552,12 +596,22 @@ mod tests {
     fn boxes_land_where_the_map_frame_says() {
         let mut scene = empty("two");
         // A red obstacle at +x, +y and an outlined rug (floor item) at -x.
-        scene
-            .objects
-            .push(object(1, "cabinet", [2.0, 1.0, 0.5], [1.0, 0.5, 1.0], 0.0, Rgb(200, 30, 30)));
-        scene
-            .objects
-            .push(object(2, "rug", [-2.0, -1.0, 0.01], [1.0, 1.0, 0.02], 0.0, Rgb(40, 80, 200)));
+        scene.objects.push(object(
+            1,
+            "cabinet",
+            [2.0, 1.0, 0.5],
+            [1.0, 0.5, 1.0],
+            0.0,
+            Rgb(200, 30, 30),
+        ));
+        scene.objects.push(object(
+            2,
+            "rug",
+            [-2.0, -1.0, 0.01],
+            [1.0, 1.0, 0.02],
+            0.0,
+            Rgb(40, 80, 200),
+        ));
         let overlay = TopdownOverlay {
             px_per_m: 20.0,
             show_ids: false,
