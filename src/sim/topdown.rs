@@ -212,20 +212,23 @@ const DIGITS: [[u8; 5]; 10] = [
     [7, 5, 7, 1, 7],
 ];
 
-/// Draw `n` centred at `centre` with `scale` px per font pixel, on a contrasting backing.
-fn number(img: &mut RgbImage, centre: (f64, f64), n: u32, scale: i64, ink: Px<u8>, paper: Px<u8>) {
+/// Width and height in pixels of the label of `n`, backing included.
+fn label_size(n: u32, scale: i64) -> (i64, i64) {
+    let digits = n.to_string().len() as i64;
+    (4 * scale * digits - scale + 2, 5 * scale + 2)
+}
+
+/// Draw `n` with its backing's top-left corner at `(x, y)`, `scale` px per font pixel.
+fn number(img: &mut RgbImage, x: i64, y: i64, n: u32, scale: i64, ink: Px<u8>, paper: Px<u8>) {
     let text = n.to_string();
     let glyph_w = 4 * scale; // 3 columns + 1 gap
-    let total_w = glyph_w * text.len() as i64 - scale;
-    let (x0, y0) = (
-        centre.0.floor() as i64 - total_w / 2,
-        centre.1.floor() as i64 - 5 * scale / 2,
-    );
-    for y in -1..=5 * scale {
-        for x in -1..=total_w {
-            put(img, x0 + x, y0 + y, paper);
+    let (w, h) = label_size(n, scale);
+    for dy in 0..h {
+        for dx in 0..w {
+            put(img, x + dx, y + dy, paper);
         }
     }
+    let (x0, y0) = (x + 1, y + 1);
     for (k, ch) in text.bytes().enumerate() {
         let glyph = DIGITS[(ch - b'0') as usize];
         for (row, bits) in glyph.iter().enumerate() {
@@ -397,15 +400,32 @@ pub fn draw(scene: &Scene, overlay: &TopdownOverlay) -> RgbImage {
 
     if overlay.show_ids {
         let scale = if px_per_m >= 30.0 { 2 } else { 1 };
+        // Labels centred on their objects; one that would cover an earlier label (an item on a
+        // table) moves below it.
+        let mut placed: Vec<(i64, i64, i64, i64)> = Vec::new();
         for o in &scene.objects {
-            let c = o.bbox().centre.xy();
-            let lum = 0.3 * o.colour.0 as f64 + 0.59 * o.colour.1 as f64 + 0.11 * o.colour.2 as f64;
-            let (ink, paper) = if lum > 110.0 {
-                (Px([0, 0, 0]), px(o.colour))
-            } else {
-                (Px([255, 255, 255]), px(o.colour))
+            let (cx, cy) = frame.px(o.bbox().centre.xy());
+            let (w, h) = label_size(o.id, scale);
+            let (x, mut y) = (cx.floor() as i64 - w / 2, cy.floor() as i64 - h / 2);
+            let overlaps = |y: i64, placed: &[(i64, i64, i64, i64)]| {
+                placed
+                    .iter()
+                    .any(|&(px, py, pw, ph)| x < px + pw && px < x + w && y < py + ph && py < y + h)
             };
-            number(&mut img, frame.px(c), o.id, scale, ink, paper);
+            for _ in 0..4 {
+                if !overlaps(y, &placed) {
+                    break;
+                }
+                y += h + 1;
+            }
+            placed.push((x, y, w, h));
+            let lum = 0.3 * o.colour.0 as f64 + 0.59 * o.colour.1 as f64 + 0.11 * o.colour.2 as f64;
+            let ink = if lum > 110.0 {
+                Px([0, 0, 0])
+            } else {
+                Px([255, 255, 255])
+            };
+            number(&mut img, x, y, o.id, scale, ink, px(o.colour));
         }
     }
     img
@@ -532,11 +552,11 @@ pub struct TopdownArgs {
 }
 
 pub fn run(args: &TopdownArgs) -> anyhow::Result<()> {
-    let scene = super::scene_io::load_scene(&args.scene)?;
     let track = match &args.trajectory {
         Some(p) => load_trajectory(p)?,
         None => TrajectoryFile::default(),
     };
+    let scene = super::scene_io::load_scene(&args.scene)?;
     let overlay = TopdownOverlay {
         px_per_m: args.px_per_m,
         trajectory: track.trajectory,
