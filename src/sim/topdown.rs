@@ -1,6 +1,7 @@
 //! Top-down maps of a scene, for people: obstacle boxes filled in their colour, non-obstacles (floor
 //! items such as rugs, overhead things such as ceiling lamps) outlined, structure in dark grey, a
 //! 1 m grid, the traversable area as light dots, the spawn arrow, object ids in a 3x5 pixel font,
+//! optionally map points (a lidar scan) as dots,
 //! and optionally a trajectory with waypoint and rest-pose markers.
 //!
 //! The map frame is drawn with +x to the right and +y up. [`draw`] is the library entry point;
@@ -41,6 +42,7 @@ const SPAWN: Px<u8> = Px([220, 0, 0]);
 const TRAJECTORY: Px<u8> = Px([0, 90, 255]);
 const WAYPOINT: Px<u8> = Px([255, 140, 0]);
 const REST_POSE: Px<u8> = Px([200, 0, 200]);
+const POINT: Px<u8> = Px([230, 0, 90]);
 
 /// What to draw over the scene.
 #[derive(Debug, Clone)]
@@ -56,6 +58,8 @@ pub struct TopdownOverlay {
     pub waypoints: Vec<Vec2>,
     /// Where the robot came to rest (rings).
     pub rest_poses: Vec<Vec2>,
+    /// Lidar returns or other map points to dot over the boxes (e.g. a registered scan).
+    pub points: Vec<Vec2>,
     /// Draw object ids in a tiny digit font.
     pub show_ids: bool,
 }
@@ -68,6 +72,7 @@ impl Default for TopdownOverlay {
             trajectory: Vec::new(),
             waypoints: Vec::new(),
             rest_poses: Vec::new(),
+            points: Vec::new(),
             show_ids: true,
         }
     }
@@ -310,8 +315,8 @@ pub fn draw(scene: &Scene, overlay: &TopdownOverlay) -> RgbImage {
         px_per_m,
     };
     let (w, h) = (
-        ((w_m * px_per_m).ceil() as u32).max(1),
-        ((h_m * px_per_m).ceil() as u32).max(1),
+        ((w_m * px_per_m - 1e-9).ceil() as u32).max(1),
+        ((h_m * px_per_m - 1e-9).ceil() as u32).max(1),
     );
     let mut img = RgbImage::from_pixel(w, h, BACKGROUND);
 
@@ -367,6 +372,11 @@ pub fn draw(scene: &Scene, overlay: &TopdownOverlay) -> RgbImage {
     for side in [1.0, -1.0] {
         let b = tip - dir * barb + dir.perp() * (barb * 0.6 * side);
         line(&mut img, frame.px(tip), frame.px(b), 3, SPAWN);
+    }
+
+    for p in &overlay.points {
+        let (x, y) = frame.px(*p);
+        put(&mut img, x.floor() as i64, y.floor() as i64, POINT);
     }
 
     // Trajectory, then markers on top.
@@ -668,6 +678,14 @@ mod tests {
             ],
             waypoints: vec![Vec2::new(4.2, -1.0)],
             rest_poses: vec![Vec2::new(4.0, -1.2)],
+            points: crate::sim::lidar::Lidar::new(Default::default(), 1)
+                .sweep(&scene, &crate::geometry::Pose::new(0.0, 0.0, 0.75, 0.0), 0)
+                .points
+                .iter()
+                // Returns in the band the terrain map keeps: not floor, not ceiling.
+                .filter(|p| p.z > 0.05 && p.z < 1.25)
+                .map(|p| Vec2::new(p.x as f64, p.y as f64))
+                .collect(),
             ..Default::default()
         };
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/render-demo");
