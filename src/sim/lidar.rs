@@ -311,7 +311,7 @@ mod tests {
         assert_eq!(a, b);
         let c = lidar.sweep(&scene, &pose, 18);
         assert_ne!(a, c);
-        // Registered: points of a sweep from another pose land on the same walls in map coordinates.
+        // About 2% of the 28.8k rays dropped, every ray returns inside the closed room.
         assert!(a.points.len() > 25_000 && a.points.len() < 28_800);
     }
 
