@@ -102,6 +102,18 @@ fn ground(vlm: &SimVlm, phrase: &str, face: &RgbImage) -> VlmAnswer {
 
 fn face(scene: &Scene, palette: &Palette, pose: &Pose, yaw_rad: f64) -> RgbImage {
     let pano = render_panorama(scene, palette, pose);
+    cut(&pano, yaw_rad)
+}
+
+/// The four faces at 0, 90, 180 and 270 degrees from one render.
+fn four_faces(scene: &Scene, palette: &Palette, pose: &Pose) -> Vec<RgbImage> {
+    let pano = render_panorama(scene, palette, pose);
+    (0..4)
+        .map(|k| cut(&pano, k as f64 * std::f64::consts::FRAC_PI_2))
+        .collect()
+}
+
+fn cut(pano: &embodied_nav_mcp::contract::Image, yaw_rad: f64) -> RgbImage {
     let cam = Equirect {
         width: pano.width,
         height: pano.height,
@@ -350,13 +362,7 @@ fn with_imperfections_most_objects_are_found() {
         let palette = Palette::new(&scene);
         let vlm = SimVlm::start(scene.clone(), VlmParams::default()).expect("start");
         for pose in poses(&scene, 2, 7) {
-            for k in 0..4 {
-                let f = face(
-                    &scene,
-                    &palette,
-                    &pose,
-                    k as f64 * std::f64::consts::FRAC_PI_2,
-                );
+            for f in four_faces(&scene, &palette, &pose) {
                 let seen = truth(&f, &palette);
                 let mut labels: Vec<&str> = seen
                     .iter()
@@ -396,24 +402,30 @@ fn model_distance_median_absolute_error_is_near_2_8_m() {
         let vlm = SimVlm::start(scene.clone(), VlmParams::default()).expect("start");
         for pose in poses(&scene, 4, 11) {
             let camera = Vec3::new(pose.x, pose.y, pose.z + CAMERA_OFFSET_Z_M);
-            for k in 0..4 {
-                let f = face(
-                    &scene,
-                    &palette,
-                    &pose,
-                    k as f64 * std::f64::consts::FRAC_PI_2,
-                );
-                for s in truth(&f, &palette) {
+            for f in four_faces(&scene, &palette, &pose) {
+                let seen = truth(&f, &palette);
+                // One request per class in view, as the server's client asks.
+                let mut labels: Vec<&str> = seen
+                    .iter()
+                    .filter_map(|s| scene.object(s.object_id).map(|o| o.label.as_str()))
+                    .collect();
+                labels.sort();
+                labels.dedup();
+                let answers: HashMap<&str, VlmAnswer> = labels
+                    .iter()
+                    .map(|l| (*l, ground(&vlm, &format!("the {l}"), &f)))
+                    .collect();
+                for s in &seen {
                     let Some(o) = scene.object(s.object_id) else {
                         continue;
                     };
-                    let a = ground(&vlm, &format!("the {}", o.label), &f);
-                    let best = a
+                    let truth_box = bbox_f64(s);
+                    let best = answers[o.label.as_str()]
                         .boxes
                         .iter()
-                        .filter(|b| iou(b.bbox_2d, bbox_f64(&s)) >= 0.5)
+                        .filter(|b| iou(b.bbox_2d, truth_box) >= 0.5)
                         .max_by(|x, y| {
-                            iou(x.bbox_2d, bbox_f64(&s)).total_cmp(&iou(y.bbox_2d, bbox_f64(&s)))
+                            iou(x.bbox_2d, truth_box).total_cmp(&iou(y.bbox_2d, truth_box))
                         });
                     let Some(d) = best.and_then(|b| b.distance_m) else {
                         continue;

@@ -75,7 +75,7 @@ pub struct VlmParams {
     /// Probability per request of one false positive (another visible object labelled as the
     /// phrase). Default 0.05.
     pub false_positive_rate: f64,
-    /// Additive long bias of `distance_m` (m), calibrated on the fixture scenes. Default 3.0.
+    /// Additive long bias of `distance_m` (m), calibrated on the fixture scenes. Default 3.2.
     pub distance_bias_m: f64,
     /// Log-normal spread of the apparent-size estimate (sigma of ln). Default 0.35.
     pub distance_log_sigma: f64,
@@ -98,7 +98,7 @@ impl Default for VlmParams {
             miss_area_scale_px: 400.0,
             confusion_rate: 0.05,
             false_positive_rate: 0.05,
-            distance_bias_m: 3.0,
+            distance_bias_m: 3.2,
             distance_log_sigma: 0.35,
             distance_min_m: 0.3,
             max_body_bytes: 64 << 20,
