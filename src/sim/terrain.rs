@@ -1,22 +1,528 @@
-//! Terrain analysis as the challenge's `terrainAnalysis` makes `/terrain_map`.
+//! Terrain analysis: makes `/terrain_map` from registered scans the way the challenge's
+//! `terrainAnalysis` node does (cmu-platform.md section 1.4, `terrain_analysis.launch`). The local
+//! planner reads only this map: a terrain point whose intensity (height above the local ground)
+//! exceeds 0.15 m is an obstacle to it.
+//!
+//! Each [`TerrainAnalysis::update`]:
+//! 1. crops the scan to `z - sensorZ` in `(minRelZ - disRatioZ*d, maxRelZ + disRatioZ*d)` and to the
+//!    rolling grid's reach ([`TerrainParams::keep_radius_m`]), `d` the horizontal distance;
+//! 2. folds it into the accumulated cloud, down-sampled on a `scanVoxelSize` 0.05 m voxel grid: each
+//!    voxel keeps the centroid of its returns and the stamp it was last seen;
+//! 3. drops voxels last seen `decayTime` 2.0 s ago or earlier unless within `noDecayDis` 4.0 m of the
+//!    vehicle, and those leaving the crop band of step 1 around the current pose;
+//! 4. estimates the ground of each 0.2 m planar cell of the 51 x 51 window (about +-5.1 m): every point
+//!    with `z - sensorZ` in `(minRelZ, maxRelZ)` adds its z to the 3 x 3 cells around its own, and
+//!    the ground is the `quantileZ` 0.25 quantile of those samples;
+//! 5. outputs each accumulated point with `z - sensorZ` in `(minRelZ, maxRelZ)`, `0 <= z - ground <
+//!    vehicleHeight` (1.5 m) in a cell with at least `minBlockPointNum` 10 samples, with
+//!    intensity = `z - ground`.
+//!
+//! Not imitated: dynamic-obstacle clearing (`clearDyObs`) and `/map_clearing`, because simulated
+//! scenes are static, so nothing seen ever moves away; and the platform's lazy re-down-sampling of a
+//! 1 m terrain voxel (only after 100 new points or 2 s), which is replaced by the exact per-update
+//! decay above.
+//!
+//! Cost: flat arrays and one hash map keyed by the packed integer voxel; the per-cell sample lists
+//! are reused between updates, so an update allocates nothing per point.
+//!
+//! ```
+//! use embodied_nav_mcp::contract::{PointXyzi, RegisteredScan};
+//! use embodied_nav_mcp::geometry::Pose;
+//! use embodied_nav_mcp::sim::terrain::{TerrainAnalysis, TerrainParams};
+//! let mut terrain = TerrainAnalysis::new(TerrainParams::default());
+//! // A 2 m x 2 m patch of floor 1 m ahead, 0.05 m apart.
+//! let points = (0..1600)
+//!     .map(|k| PointXyzi { x: 1.0 + (k % 40) as f32 * 0.05, y: -1.0 + (k / 40) as f32 * 0.05,
+//!                          z: 0.0, intensity: 0.0 })
+//!     .collect();
+//! let map = terrain.update(&RegisteredScan { points }, &Pose::new(0.0, 0.0, 0.75, 0.0), 0);
+//! assert!(!map.points.is_empty());
+//! assert!(map.points.iter().all(|p| p.intensity.abs() < 1e-6)); // flat floor: height 0
+//! ```
 
-use crate::contract::{RegisteredScan, TerrainMap};
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+use crate::contract::{PointXyzi, RegisteredScan, TerrainMap};
 use crate::geometry::Pose;
 
-/// Terrain analysis parameters (launch values).
-#[derive(Debug, Clone, Default)]
-pub struct TerrainParams {}
+/// Parameters of terrain analysis; defaults are the challenge's `terrain_analysis.launch` values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TerrainParams {
+    /// Down-sampling voxel of the accumulated cloud (m), `scanVoxelSize` 0.05.
+    pub scan_voxel_size_m: f64,
+    /// Points not seen for this long are dropped (s), `decayTime` 2.0 ...
+    pub decay_time_s: f64,
+    /// ... unless within this horizontal distance of the vehicle (m), `noDecayDis` 4.0.
+    pub no_decay_dis_m: f64,
+    /// Horizontal reach of the accumulated cloud (m): the rolling grid of 21 x 21 terrain voxels of
+    /// `terrainVoxelSize` 1.0 m keeps points closer than `terrainVoxelSize * (terrainVoxelHalfWidth
+    /// + 1)` = 11.0 m.
+    pub keep_radius_m: f64,
+    /// Planar cell of the ground estimate (m), `planarVoxelSize` 0.2.
+    pub planar_voxel_size_m: f64,
+    /// Cells each side of the vehicle's cell, `planarVoxelHalfWidth` 25 (51 x 51 cells, +-5.1 m).
+    pub planar_voxel_half_width: usize,
+    /// Quantile of the 3 x 3 neighbourhood's z samples taken as ground, `quantileZ` 0.25.
+    pub quantile_z: f64,
+    /// A cell needs this many z samples to output points, `minBlockPointNum` 10.
+    pub min_block_point_num: usize,
+    /// Points this far or farther above the ground are not output (m), `vehicleHeight` 1.5.
+    pub vehicle_height_m: f64,
+    /// Lower bound of `z - sensorZ` (m), `minRelZ` -1.5.
+    pub min_rel_z_m: f64,
+    /// Upper bound of `z - sensorZ` (m), `maxRelZ` 0.5.
+    pub max_rel_z_m: f64,
+    /// Widening of the input crop band per metre of horizontal distance, `disRatioZ` 0.2.
+    pub dis_ratio_z: f64,
+}
 
-/// The rolling terrain state.
-#[derive(Debug, Clone, Default)]
-pub struct TerrainAnalysis {}
+impl Default for TerrainParams {
+    fn default() -> Self {
+        TerrainParams {
+            scan_voxel_size_m: 0.05,
+            decay_time_s: 2.0,
+            no_decay_dis_m: 4.0,
+            keep_radius_m: 11.0,
+            planar_voxel_size_m: 0.2,
+            planar_voxel_half_width: 25,
+            quantile_z: 0.25,
+            min_block_point_num: 10,
+            vehicle_height_m: 1.5,
+            min_rel_z_m: -1.5,
+            max_rel_z_m: 0.5,
+            dis_ratio_z: 0.2,
+        }
+    }
+}
+
+/// One down-sampled voxel of the accumulated cloud.
+#[derive(Debug, Clone, Copy)]
+struct VoxelPoint {
+    key: u64,
+    /// Centroid of the returns merged into this voxel (map frame, m).
+    x: f32,
+    y: f32,
+    z: f32,
+    returns: u32,
+    last_seen_ns: u64,
+}
+
+/// The rolling terrain state: the accumulated, down-sampled cloud and reusable ground buffers.
+#[derive(Debug, Clone)]
+pub struct TerrainAnalysis {
+    params: TerrainParams,
+    /// Accumulated voxels in the order they were first seen (which makes the output order
+    /// deterministic whatever the hash map does).
+    points: Vec<VoxelPoint>,
+    /// Packed voxel index -> position in `points`.
+    index: HashMap<u64, u32, BuildHasherDefault<VoxelKeyHasher>>,
+    /// Per planar cell: the z samples of this update (cleared, never freed, between updates).
+    cell_samples: Vec<Vec<f32>>,
+    /// Per planar cell: the ground estimate of this update.
+    cell_ground: Vec<f32>,
+}
+
+/// Voxel indices are packed into 21 bits each: +-2^20 voxels (+-52 km at 0.05 m) per axis.
+const KEY_BITS: u32 = 21;
+const KEY_OFFSET: i64 = 1 << (KEY_BITS - 1);
+
+fn pack_key(i: i64, j: i64, k: i64) -> Option<u64> {
+    let range = 0..(1i64 << KEY_BITS);
+    let (a, b, c) = (i + KEY_OFFSET, j + KEY_OFFSET, k + KEY_OFFSET);
+    (range.contains(&a) && range.contains(&b) && range.contains(&c))
+        .then(|| ((a as u64) << (2 * KEY_BITS)) | ((b as u64) << KEY_BITS) | c as u64)
+}
+
+/// A fast, fixed hash of the packed voxel key (the splitmix64 finaliser): deterministic and far
+/// cheaper than SipHash for integer keys that no adversary chooses.
+#[derive(Default)]
+struct VoxelKeyHasher(u64);
+
+impl Hasher for VoxelKeyHasher {
+    fn finish(&self) -> u64 {
+        let mut z = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 << 8) | u64::from(b);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = v;
+    }
+}
 
 impl TerrainAnalysis {
-    pub fn new(_params: TerrainParams) -> Self {
-        TerrainAnalysis {}
+    pub fn new(params: TerrainParams) -> Self {
+        let width = 2 * params.planar_voxel_half_width + 1;
+        TerrainAnalysis {
+            points: Vec::new(),
+            index: HashMap::default(),
+            cell_samples: vec![Vec::new(); width * width],
+            cell_ground: vec![0.0; width * width],
+            params,
+        }
     }
-    /// Fold in one registered scan taken at `pose` and return the new terrain map.
-    pub fn update(&mut self, _scan: &RegisteredScan, _pose: &Pose, _stamp_ns: u64) -> TerrainMap {
-        TerrainMap::default()
+
+    pub fn params(&self) -> &TerrainParams {
+        &self.params
+    }
+
+    /// Number of down-sampled points accumulated (after the last update's decay).
+    pub fn accumulated_len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Fold in one registered scan taken at sensor pose `pose` at platform time `stamp_ns` and
+    /// return the new terrain map (points within the planar window, intensity = height above the
+    /// local ground).
+    pub fn update(&mut self, scan: &RegisteredScan, pose: &Pose, stamp_ns: u64) -> TerrainMap {
+        self.accumulate(scan, pose, stamp_ns);
+        self.decay(pose, stamp_ns);
+        self.estimate_ground(pose);
+        self.output(pose)
+    }
+
+    /// Whether `z - sensorZ` lies in the input crop band at horizontal distance `dis_m`.
+    fn in_crop_band(&self, rel_z_m: f64, dis_m: f64) -> bool {
+        let p = &self.params;
+        rel_z_m > p.min_rel_z_m - p.dis_ratio_z * dis_m
+            && rel_z_m < p.max_rel_z_m + p.dis_ratio_z * dis_m
+            && dis_m < p.keep_radius_m
+    }
+
+    fn accumulate(&mut self, scan: &RegisteredScan, pose: &Pose, stamp_ns: u64) {
+        let voxel = self.params.scan_voxel_size_m;
+        for q in &scan.points {
+            if !(q.x.is_finite() && q.y.is_finite() && q.z.is_finite()) {
+                continue;
+            }
+            let (x, y, z) = (f64::from(q.x), f64::from(q.y), f64::from(q.z));
+            let dis_m = (x - pose.x).hypot(y - pose.y);
+            if !self.in_crop_band(z - pose.z, dis_m) {
+                continue;
+            }
+            let Some(key) = pack_key(
+                (x / voxel).floor() as i64,
+                (y / voxel).floor() as i64,
+                (z / voxel).floor() as i64,
+            ) else {
+                continue;
+            };
+            match self.index.get(&key) {
+                Some(&slot) => {
+                    let v = &mut self.points[slot as usize];
+                    v.returns = v.returns.saturating_add(1);
+                    let w = 1.0 / v.returns as f32;
+                    v.x += (q.x - v.x) * w;
+                    v.y += (q.y - v.y) * w;
+                    v.z += (q.z - v.z) * w;
+                    v.last_seen_ns = stamp_ns;
+                }
+                None => {
+                    self.index.insert(key, self.points.len() as u32);
+                    self.points.push(VoxelPoint {
+                        key,
+                        x: q.x,
+                        y: q.y,
+                        z: q.z,
+                        returns: 1,
+                        last_seen_ns: stamp_ns,
+                    });
+                }
+            }
+        }
+    }
+
+    /// Drop stale points (`decayTime` unless within `noDecayDis`) and points that left the crop
+    /// band, compacting in place so the survivors keep their order.
+    fn decay(&mut self, pose: &Pose, stamp_ns: u64) {
+        let decay_ns = (self.params.decay_time_s * 1e9).max(0.0) as u64;
+        let mut kept = 0usize;
+        for read in 0..self.points.len() {
+            let v = self.points[read];
+            let dis_m = (f64::from(v.x) - pose.x).hypot(f64::from(v.y) - pose.y);
+            let fresh = stamp_ns.saturating_sub(v.last_seen_ns) < decay_ns
+                || dis_m < self.params.no_decay_dis_m;
+            if fresh && self.in_crop_band(f64::from(v.z) - pose.z, dis_m) {
+                if kept != read {
+                    self.points[kept] = v;
+                    self.index.insert(v.key, kept as u32);
+                }
+                kept += 1;
+            } else {
+                self.index.remove(&v.key);
+            }
+        }
+        self.points.truncate(kept);
+    }
+
+    /// The planar cell (column, row) of a map point, possibly outside the window.
+    fn cell_of(&self, x: f32, y: f32, pose: &Pose) -> (i64, i64) {
+        let size = self.params.planar_voxel_size_m;
+        let half = self.params.planar_voxel_half_width as i64;
+        let ix = ((f64::from(x) - pose.x + size / 2.0) / size).floor() as i64 + half;
+        let iy = ((f64::from(y) - pose.y + size / 2.0) / size).floor() as i64 + half;
+        (ix, iy)
+    }
+
+    fn in_output_band(&self, z: f32, pose: &Pose) -> bool {
+        let rel = f64::from(z) - pose.z;
+        rel > self.params.min_rel_z_m && rel < self.params.max_rel_z_m
+    }
+
+    fn estimate_ground(&mut self, pose: &Pose) {
+        let width = (2 * self.params.planar_voxel_half_width + 1) as i64;
+        for samples in &mut self.cell_samples {
+            samples.clear();
+        }
+        for k in 0..self.points.len() {
+            let v = self.points[k];
+            if !self.in_output_band(v.z, pose) {
+                continue;
+            }
+            let (ix, iy) = self.cell_of(v.x, v.y, pose);
+            for nx in (ix - 1)..=(ix + 1) {
+                for ny in (iy - 1)..=(iy + 1) {
+                    if (0..width).contains(&nx) && (0..width).contains(&ny) {
+                        self.cell_samples[(nx * width + ny) as usize].push(v.z);
+                    }
+                }
+            }
+        }
+        let quantile = self.params.quantile_z;
+        for (samples, ground) in self.cell_samples.iter_mut().zip(&mut self.cell_ground) {
+            if samples.is_empty() {
+                continue;
+            }
+            // The platform sorts and takes element int(quantileZ * n); selection gives the same one.
+            let n = samples.len();
+            let at = ((quantile * n as f64) as usize).min(n - 1);
+            let (_, q, _) = samples.select_nth_unstable_by(at, f32::total_cmp);
+            *ground = *q;
+        }
+    }
+
+    fn output(&self, pose: &Pose) -> TerrainMap {
+        let width = (2 * self.params.planar_voxel_half_width + 1) as i64;
+        let vehicle_height = self.params.vehicle_height_m as f32;
+        let mut points = Vec::with_capacity(self.points.len());
+        for v in &self.points {
+            if !self.in_output_band(v.z, pose) {
+                continue;
+            }
+            let (ix, iy) = self.cell_of(v.x, v.y, pose);
+            if !((0..width).contains(&ix) && (0..width).contains(&iy)) {
+                continue;
+            }
+            let cell = (ix * width + iy) as usize;
+            if self.cell_samples[cell].len() < self.params.min_block_point_num {
+                continue;
+            }
+            let height = v.z - self.cell_ground[cell];
+            if (0.0..vehicle_height).contains(&height) {
+                points.push(PointXyzi {
+                    x: v.x,
+                    y: v.y,
+                    z: v.z,
+                    intensity: height,
+                });
+            }
+        }
+        TerrainMap { points }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SENSOR: Pose = Pose::new(0.0, 0.0, 0.75, 0.0);
+    const S: u64 = 1_000_000_000;
+
+    fn pt(x: f64, y: f64, z: f64) -> PointXyzi {
+        PointXyzi {
+            x: x as f32,
+            y: y as f32,
+            z: z as f32,
+            intensity: 0.0,
+        }
+    }
+
+    /// Floor points 0.05 m apart (voxel centres, so each is its own voxel) over `x0..x1, y0..y1`.
+    fn floor(x0: f64, x1: f64, y0: f64, y1: f64, z: f64) -> Vec<PointXyzi> {
+        let step = 0.05;
+        let nx = ((x1 - x0) / step).round() as i64;
+        let ny = ((y1 - y0) / step).round() as i64;
+        let mut out = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                out.push(pt(
+                    x0 + (i as f64 + 0.5) * step,
+                    y0 + (j as f64 + 0.5) * step,
+                    z + 0.01,
+                ));
+            }
+        }
+        out
+    }
+
+    fn scan(points: Vec<PointXyzi>) -> RegisteredScan {
+        RegisteredScan { points }
+    }
+
+    fn near(map: &TerrainMap, x: f64, y: f64, r: f64) -> Vec<PointXyzi> {
+        map.points
+            .iter()
+            .copied()
+            .filter(|p| (f64::from(p.x) - x).hypot(f64::from(p.y) - y) < r)
+            .collect()
+    }
+
+    #[test]
+    fn flat_floor_has_zero_height_and_nothing_above_the_band() {
+        let mut t = TerrainAnalysis::new(TerrainParams::default());
+        let mut points = floor(-6.0, 6.0, -6.0, 6.0, 0.0);
+        // Above maxRelZ (0.5 m over the sensor): in the crop band far out, never in the output.
+        points.push(pt(4.0, 0.0, 0.75 + 0.6));
+        points.push(pt(4.0, 1.0, 0.75 + 1.2));
+        let map = t.update(&scan(points), &SENSOR, 0);
+        assert!(map.points.len() > 40_000, "{}", map.points.len());
+        assert!(map.points.iter().all(|p| p.intensity.abs() < 1e-6));
+        assert!(map.points.iter().all(|p| f64::from(p.z) - 0.75 < 0.5));
+        // The window is the 51 x 51 cells of 0.2 m: [-5.1, 5.1).
+        assert!(
+            map.points
+                .iter()
+                .all(|p| p.x.abs() <= 5.1 && p.y.abs() <= 5.1)
+        );
+        assert!(map.points.iter().any(|p| p.x > 5.0) && map.points.iter().any(|p| p.x < -5.0));
+    }
+
+    #[test]
+    fn a_box_side_reads_as_its_height_above_the_floor() {
+        let mut t = TerrainAnalysis::new(TerrainParams::default());
+        // Floor everywhere but under a 1 m x 1 m x 0.8 m box at x 2..3, whose near face the lidar sees.
+        let mut points: Vec<PointXyzi> = floor(-3.0, 5.0, -3.0, 3.0, 0.0)
+            .into_iter()
+            .filter(|p| !(p.x > 2.0 && p.x < 3.0 && p.y.abs() < 0.5))
+            .collect();
+        for iy in 0..20 {
+            for iz in 0..16 {
+                points.push(pt(2.0, -0.475 + iy as f64 * 0.05, 0.035 + iz as f64 * 0.05));
+            }
+        }
+        let map = t.update(&scan(points), &SENSOR, 0);
+        let face = near(&map, 2.0, 0.0, 0.45);
+        let top = face.iter().map(|p| p.intensity).fold(0.0f32, f32::max);
+        assert!((top - 0.8).abs() < 0.06, "face top reads {top}");
+        // Every face point reads its own height above the floor (z = 0.01).
+        for p in face.iter().filter(|p| p.x > 1.99) {
+            assert!((p.intensity - (p.z - 0.01)).abs() < 1e-4, "{p:?}");
+        }
+        // Away from the box the floor is flat.
+        assert!(
+            near(&map, -1.0, 0.0, 0.5)
+                .iter()
+                .all(|p| p.intensity.abs() < 1e-6)
+        );
+    }
+
+    #[test]
+    fn stale_points_decay_beyond_no_decay_distance_only() {
+        let mut t = TerrainAnalysis::new(TerrainParams::default());
+        let mut points = floor(1.7, 2.3, -0.3, 0.3, 0.0); // within 4 m
+        points.extend(floor(4.3, 4.9, -0.3, 0.3, 0.0)); // beyond 4 m, inside the window
+        let map = t.update(&scan(points), &SENSOR, 0);
+        assert!(!near(&map, 2.0, 0.0, 0.2).is_empty());
+        assert!(!near(&map, 4.6, 0.0, 0.2).is_empty());
+        // 1.8 s later both are still there (decayTime 2.0 s).
+        let map = t.update(&scan(vec![]), &SENSOR, 18 * S / 10);
+        assert!(!near(&map, 4.6, 0.0, 0.2).is_empty());
+        // 2.2 s after they were seen the far one is gone, the near one stays.
+        let map = t.update(&scan(vec![]), &SENSOR, 22 * S / 10);
+        assert!(near(&map, 4.6, 0.0, 0.5).is_empty());
+        assert!(!near(&map, 2.0, 0.0, 0.2).is_empty());
+        // Seen again, a point is fresh again.
+        let map = t.update(&scan(floor(4.3, 4.9, -0.3, 0.3, 0.0)), &SENSOR, 3 * S);
+        assert!(!near(&map, 4.6, 0.0, 0.2).is_empty());
+    }
+
+    #[test]
+    fn cells_with_fewer_than_ten_samples_give_nothing() {
+        let mut t = TerrainAnalysis::new(TerrainParams::default());
+        // Nine distinct voxels inside one 0.2 m cell (x, y in 1.9..2.1), far from anything else.
+        let cluster: Vec<PointXyzi> = (0..9)
+            .map(|k| {
+                pt(
+                    1.925 + (k % 3) as f64 * 0.05,
+                    -0.075 + (k / 3) as f64 * 0.05,
+                    0.3,
+                )
+            })
+            .collect();
+        let map = t.update(&scan(cluster.clone()), &SENSOR, 0);
+        assert!(map.points.is_empty(), "{:?}", map.points);
+        // A tenth voxel in the same cell reaches minBlockPointNum.
+        let mut ten = cluster;
+        ten.push(pt(2.075, 0.075, 0.3));
+        let mut t = TerrainAnalysis::new(TerrainParams::default());
+        let map = t.update(&scan(ten), &SENSOR, 0);
+        assert_eq!(map.points.len(), 10);
+    }
+
+    #[test]
+    fn input_is_cropped_by_a_distance_widened_band_and_voxelised() {
+        let mut t = TerrainAnalysis::new(TerrainParams::default());
+        let points = vec![
+            // d = 1 m: band is (-1.7, 0.7) around the sensor.
+            pt(1.0, 0.0, 0.75 - 1.8),  // below: dropped
+            pt(1.0, 0.1, 0.75 + 0.65), // kept (stored; above the output band)
+            // d = 3 m: band is (-2.1, 1.1).
+            pt(3.0, 0.0, 0.75 - 1.8), // kept
+            // Two returns in one 0.05 m voxel merge into one.
+            pt(2.01, 2.01, 0.02),
+            pt(2.03, 2.04, 0.04),
+            // Beyond the 11 m reach.
+            pt(11.5, 0.0, 0.0),
+        ];
+        t.update(&scan(points), &SENSOR, 0);
+        assert_eq!(t.accumulated_len(), 3);
+        let merged = t.points.iter().find(|v| v.x > 1.5 && v.y > 1.5).copied();
+        let merged = merged.map(|v| (v.x, v.y, v.z, v.returns));
+        assert_eq!(merged.map(|m| m.3), Some(2));
+        let (x, y, z, _) = merged.unwrap_or_default();
+        assert!((x - 2.02).abs() < 1e-5 && (y - 2.025).abs() < 1e-5 && (z - 0.03).abs() < 1e-5);
+    }
+
+    #[test]
+    fn points_leaving_the_band_as_the_vehicle_moves_are_dropped() {
+        let mut t = TerrainAnalysis::new(TerrainParams::default());
+        t.update(&scan(floor(-1.0, 1.0, -1.0, 1.0, 0.0)), &SENSOR, 0);
+        let n = t.accumulated_len();
+        assert_eq!(n, 1600);
+        // 12 m away the patch is beyond the rolling grid's reach.
+        t.update(&scan(vec![]), &Pose::new(12.0, 0.0, 0.75, 0.0), S / 5);
+        assert_eq!(t.accumulated_len(), 0);
+    }
+
+    #[test]
+    fn updates_are_deterministic() {
+        let points = floor(-6.0, 6.0, -6.0, 6.0, 0.0);
+        let run = || {
+            let mut t = TerrainAnalysis::new(TerrainParams::default());
+            let a = t.update(&scan(points.clone()), &SENSOR, 0);
+            let b = t.update(
+                &scan(points.clone()),
+                &Pose::new(0.5, 0.2, 0.75, 0.3),
+                S / 5,
+            );
+            (a, b)
+        };
+        assert_eq!(run(), run());
     }
 }
