@@ -11,4 +11,6 @@
 
 pub mod contract;
 pub mod geometry;
+pub mod handle;
 pub mod sim;
+pub mod world;
