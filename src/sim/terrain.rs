@@ -131,7 +131,7 @@ fn pack_key(i: i64, j: i64, k: i64) -> Option<u64> {
     let range = 0..(1i64 << KEY_BITS);
     let (a, b, c) = (i + KEY_OFFSET, j + KEY_OFFSET, k + KEY_OFFSET);
     (range.contains(&a) && range.contains(&b) && range.contains(&c))
-        .then(|| ((a as u64) << (2 * KEY_BITS)) | ((b as u64) << KEY_BITS) | c as u64)
+        .then_some(((a as u64) << (2 * KEY_BITS)) | ((b as u64) << KEY_BITS) | c as u64)
 }
 
 /// A fast, fixed hash of the packed voxel key (the splitmix64 finaliser): deterministic and far
