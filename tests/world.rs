@@ -367,3 +367,222 @@ fn same_scene_and_seed_give_byte_identical_frames() {
     assert!(n > 600, "{n} frames");
     assert_eq!(a, b);
 }
+
+/// A 24 m x 16 m hall with 120 seeded boxes of furniture size (some rotated, some low, some
+/// hanging), keeping a 1 m square around the spawn clear.
+fn hall_120(seed: u64) -> Scene {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let (hx, hy, h) = (12.0, 8.0, 3.0);
+    let mut objects = Vec::new();
+    while objects.len() < 120 {
+        let x: f64 = rng.random_range(-hx + 0.5..hx - 0.5);
+        let y: f64 = rng.random_range(-hy + 0.5..hy - 0.5);
+        if x.abs() < 1.0 && y.abs() < 1.0 {
+            continue;
+        }
+        let size = [
+            rng.random_range(0.2..1.8),
+            rng.random_range(0.2..1.0),
+            rng.random_range(0.05..1.6),
+        ];
+        // One in ten hangs from the ceiling (no obstacle).
+        let z = if rng.random_range(0..10) == 0 {
+            h - size[2] / 2.0
+        } else {
+            size[2] / 2.0
+        };
+        let id = objects.len() as u32 + 1;
+        let yaw = rng.random_range(-3.1..3.1);
+        objects.push(object(id, "thing", [x, y, z], size, yaw));
+    }
+    Scene {
+        name: "hall_120".into(),
+        description: None,
+        spawn: Spawn::default(),
+        objects,
+        structures: vec![
+            structure(
+                StructureKind::Floor,
+                [0.0, 0.0, -0.05],
+                [2.0 * hx, 2.0 * hy, 0.1],
+            ),
+            structure(StructureKind::Wall, [hx, 0.0, h / 2.0], [0.1, 2.0 * hy, h]),
+            structure(StructureKind::Wall, [-hx, 0.0, h / 2.0], [0.1, 2.0 * hy, h]),
+            structure(StructureKind::Wall, [0.0, hy, h / 2.0], [2.0 * hx, 0.1, h]),
+            structure(StructureKind::Wall, [0.0, -hy, h / 2.0], [2.0 * hx, 0.1, h]),
+        ],
+        traversable: None,
+    }
+}
+
+/// A VLP-16-like sweep (16 rings over -15..+15 deg, 1800 azimuths: 28,800 rays) ray-cast against
+/// the scene's boxes and the floor plane, with seeded +-2 cm range noise. A stand-in for
+/// `Lidar::sweep` until the lidar lands.
+fn synthetic_sweep(
+    scene: &Scene,
+    pose: &embodied_nav_mcp::geometry::Pose,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> embodied_nav_mcp::contract::RegisteredScan {
+    use embodied_nav_mcp::contract::{PointXyzi, RegisteredScan};
+    use embodied_nav_mcp::geometry::Vec3;
+    use rand::Rng;
+    let boxes: Vec<_> = scene
+        .objects
+        .iter()
+        .map(|o| o.bbox())
+        .chain(
+            scene
+                .structures
+                .iter()
+                .filter(|s| s.kind != StructureKind::Floor)
+                .map(|s| s.bbox()),
+        )
+        .collect();
+    let origin = pose.position();
+    let mut points = Vec::with_capacity(28_800);
+    for ring in 0..16 {
+        let elev = (-15.0 + 2.0 * ring as f64).to_radians();
+        for k in 0..1800 {
+            let az = pose.yaw_rad + (k as f64 * 0.2).to_radians();
+            let dir = Vec3::new(elev.cos() * az.cos(), elev.cos() * az.sin(), elev.sin());
+            let mut range = if dir.z < 0.0 {
+                -origin.z / dir.z
+            } else {
+                f64::INFINITY
+            };
+            for b in &boxes {
+                if let Some(t) = b.ray_hit(origin, dir) {
+                    range = range.min(t);
+                }
+            }
+            if range.is_finite() && range < 100.0 {
+                let r = range + rng.random_range(-0.02..0.02);
+                let p = origin + dir * r;
+                points.push(PointXyzi {
+                    x: p.x as f32,
+                    y: p.y as f32,
+                    z: p.z as f32,
+                    intensity: ring as f32,
+                });
+            }
+        }
+    }
+    RegisteredScan { points }
+}
+
+/// The traversable property on a 120-object scene: no point inside or within the clearance of any
+/// obstacle box, and boxes that are no obstacle (low, hanging) do not remove floor.
+#[test]
+fn traversable_area_of_a_120_object_hall_keeps_clear_of_every_obstacle() {
+    use embodied_nav_mcp::geometry::Vec2;
+    use embodied_nav_mcp::sim::traversable::{self, TRAVERSABLE_CLEARANCE_M};
+    let scene = hall_120(3);
+    let world = SimWorld::new(scene.clone(), WorldParams::default());
+    let area = traversable::points_xy(world.traversable());
+    assert!(area.len() > 20_000, "{} points", area.len());
+    let obstacles = scene.obstacle_boxes();
+    assert!(
+        obstacles.len() > 90 && obstacles.len() < 124,
+        "{}",
+        obstacles.len()
+    );
+    for p in &area {
+        for b in &obstacles {
+            assert!(
+                b.distance_xy(*p) > TRAVERSABLE_CLEARANCE_M - 1e-5,
+                "{p:?} near {b:?}"
+            );
+        }
+    }
+    // Some traversable point lies over a non-obstacle box (a rug or a hanging lamp).
+    let non_obstacles: Vec<_> = scene
+        .objects
+        .iter()
+        .filter(|o| !o.is_obstacle())
+        .map(|o| o.bbox())
+        .collect();
+    assert!(!non_obstacles.is_empty());
+    assert!(area.iter().any(|p| {
+        non_obstacles
+            .iter()
+            .any(|b| b.contains_xy(Vec2::new(p.x, p.y)))
+    }));
+}
+
+/// Time this thread spent on a CPU (ns), from `/proc/thread-self/schedstat` (Linux): on a machine
+/// shared with other builds, wall time measures the neighbours as much as the code.
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Runs `f` and returns (wall ms, on-CPU ms; the wall figure when the CPU clock is unavailable).
+fn timed<T>(f: impl FnOnce() -> T) -> (T, f64, f64) {
+    let cpu0 = thread_cpu_ns();
+    let t = std::time::Instant::now();
+    let out = f();
+    let wall_ms = t.elapsed().as_secs_f64() * 1e3;
+    let cpu_ms = match (cpu0, thread_cpu_ns()) {
+        (Some(a), Some(b)) => (b - a) as f64 * 1e-6,
+        _ => wall_ms,
+    };
+    (out, wall_ms, cpu_ms)
+}
+
+#[test]
+#[ignore = "timing: cargo test --release --test world -- --ignored --nocapture"]
+fn timing_traversable_area_and_terrain_update() {
+    use embodied_nav_mcp::geometry::Pose;
+    use embodied_nav_mcp::sim::terrain::{TerrainAnalysis, TerrainParams};
+    use embodied_nav_mcp::sim::traversable::{self, TRAVERSABLE_CLEARANCE_M};
+    use rand::SeedableRng;
+    let scene = hall_120(3);
+    let mut trav = Vec::new();
+    let mut n = 0;
+    for _ in 0..10 {
+        let (area, wall, cpu) =
+            timed(|| traversable::compute(&scene, TRAVERSABLE_CLEARANCE_M, 0.05));
+        n = area.points.len();
+        trav.push((wall, cpu));
+    }
+    let summary = |v: &[(f64, f64)]| {
+        let k = v.len() as f64;
+        let mean_wall = v.iter().map(|t| t.0).sum::<f64>() / k;
+        let mean_cpu = v.iter().map(|t| t.1).sum::<f64>() / k;
+        let min_wall = v.iter().map(|t| t.0).fold(f64::INFINITY, f64::min);
+        let max_wall = v.iter().map(|t| t.0).fold(0.0, f64::max);
+        (mean_wall, mean_cpu, min_wall, max_wall)
+    };
+    let (tw, tc, tmin, _) = summary(&trav);
+    eprintln!(
+        "traversable area, 120-object 24 m x 16 m hall ({n} points): \
+         on-CPU mean {tc:.2} ms; wall mean {tw:.2} ms, min {tmin:.2} ms"
+    );
+
+    // 50 sweeps along a line, 0.1 m apart (0.5 m/s at 5 Hz).
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let sweeps: Vec<_> = (0..50)
+        .map(|k| {
+            let pose = Pose::new(-4.0 + 0.1 * k as f64, 0.0, SENSOR_HEIGHT_M, 0.0);
+            (pose, synthetic_sweep(&scene, &pose, &mut rng))
+        })
+        .collect();
+    let mut terrain = TerrainAnalysis::new(TerrainParams::default());
+    let mut times = Vec::new();
+    let mut out = 0;
+    for (k, (pose, scan)) in sweeps.iter().enumerate() {
+        let (map, wall, cpu) = timed(|| terrain.update(scan, pose, k as u64 * SCAN_PERIOD_NS));
+        out = map.points.len();
+        times.push((wall, cpu));
+    }
+    let (mw, mc, mmin, mmax) = summary(&times);
+    eprintln!(
+        "terrain update, {}-point sweeps ({} accumulated, {out} output): \
+         on-CPU mean {mc:.2} ms; wall mean {mw:.2} ms, min {mmin:.2} ms, max {mmax:.2} ms",
+        sweeps[0].1.points.len(),
+        terrain.accumulated_len()
+    );
+    assert!(tc < 100.0, "traversable {tc} ms on CPU");
+    assert!(mc < 10.0, "terrain mean {mc} ms on CPU");
+}

@@ -106,19 +106,33 @@ struct VoxelPoint {
     z: f32,
     returns: u32,
     last_seen_ns: u64,
+    /// False once decayed: the slot waits to be revived by a new return or compacted away.
+    alive: bool,
 }
+
+/// Marks a point outside the output band or the planar window in the per-update cell list.
+const NO_CELL: u32 = u32::MAX;
 
 /// The rolling terrain state: the accumulated, down-sampled cloud and reusable ground buffers.
 #[derive(Debug, Clone)]
 pub struct TerrainAnalysis {
     params: TerrainParams,
     /// Accumulated voxels in the order they were first seen (which makes the output order
-    /// deterministic whatever the hash map does).
+    /// deterministic whatever the hash map does). Decayed voxels stay as tombstones until they are
+    /// more than the live ones, so decay costs no hash-map work.
     points: Vec<VoxelPoint>,
-    /// Packed voxel index -> position in `points`.
+    /// Packed voxel index -> position in `points` (tombstones included).
     index: HashMap<u64, u32, BuildHasherDefault<VoxelKeyHasher>>,
-    /// Per planar cell: the z samples of this update (cleared, never freed, between updates).
-    cell_samples: Vec<Vec<f32>>,
+    /// Tombstones in `points`.
+    dead: usize,
+    /// Per point of this update: its planar cell in the window, or [`NO_CELL`].
+    point_cell: Vec<u32>,
+    /// Per planar cell: where its z samples start in `samples` (one entry more than cells).
+    cell_start: Vec<u32>,
+    /// Write cursor per planar cell while filling `samples`.
+    cell_fill: Vec<u32>,
+    /// The z samples of all cells, cell after cell.
+    samples: Vec<f32>,
     /// Per planar cell: the ground estimate of this update.
     cell_ground: Vec<f32>,
 }
@@ -158,12 +172,16 @@ impl Hasher for VoxelKeyHasher {
 
 impl TerrainAnalysis {
     pub fn new(params: TerrainParams) -> Self {
-        let width = 2 * params.planar_voxel_half_width + 1;
+        let cells = params.planar_width() * params.planar_width();
         TerrainAnalysis {
             points: Vec::new(),
             index: HashMap::default(),
-            cell_samples: vec![Vec::new(); width * width],
-            cell_ground: vec![0.0; width * width],
+            dead: 0,
+            point_cell: Vec::new(),
+            cell_start: vec![0; cells + 1],
+            cell_fill: vec![0; cells],
+            samples: Vec::new(),
+            cell_ground: vec![0.0; cells],
             params,
         }
     }
@@ -174,7 +192,7 @@ impl TerrainAnalysis {
 
     /// Number of down-sampled points accumulated (after the last update's decay).
     pub fn accumulated_len(&self) -> usize {
-        self.points.len()
+        self.points.len() - self.dead
     }
 
     /// Fold in one registered scan taken at sensor pose `pose` at platform time `stamp_ns` and
@@ -184,143 +202,189 @@ impl TerrainAnalysis {
         self.accumulate(scan, pose, stamp_ns);
         self.decay(pose, stamp_ns);
         self.estimate_ground(pose);
-        self.output(pose)
+        self.output()
     }
 
-    /// Whether `z - sensorZ` lies in the input crop band at horizontal distance `dis_m`.
-    fn in_crop_band(&self, rel_z_m: f64, dis_m: f64) -> bool {
+    /// Whether `z - sensorZ` lies in the input crop band at squared horizontal distance `dis2`.
+    fn in_crop_band(&self, rel_z_m: f64, dis2_m2: f64) -> bool {
         let p = &self.params;
+        if dis2_m2 >= p.keep_radius_m * p.keep_radius_m {
+            return false;
+        }
+        let dis_m = dis2_m2.sqrt();
         rel_z_m > p.min_rel_z_m - p.dis_ratio_z * dis_m
             && rel_z_m < p.max_rel_z_m + p.dis_ratio_z * dis_m
-            && dis_m < p.keep_radius_m
     }
 
     fn accumulate(&mut self, scan: &RegisteredScan, pose: &Pose, stamp_ns: u64) {
-        let voxel = self.params.scan_voxel_size_m;
+        let inv_voxel = 1.0 / self.params.scan_voxel_size_m;
         for q in &scan.points {
             if !(q.x.is_finite() && q.y.is_finite() && q.z.is_finite()) {
                 continue;
             }
             let (x, y, z) = (f64::from(q.x), f64::from(q.y), f64::from(q.z));
-            let dis_m = (x - pose.x).hypot(y - pose.y);
-            if !self.in_crop_band(z - pose.z, dis_m) {
+            let (dx, dy) = (x - pose.x, y - pose.y);
+            if !self.in_crop_band(z - pose.z, dx * dx + dy * dy) {
                 continue;
             }
             let Some(key) = pack_key(
-                (x / voxel).floor() as i64,
-                (y / voxel).floor() as i64,
-                (z / voxel).floor() as i64,
+                (x * inv_voxel).floor() as i64,
+                (y * inv_voxel).floor() as i64,
+                (z * inv_voxel).floor() as i64,
             ) else {
                 continue;
+            };
+            let fresh = VoxelPoint {
+                key,
+                x: q.x,
+                y: q.y,
+                z: q.z,
+                returns: 1,
+                last_seen_ns: stamp_ns,
+                alive: true,
             };
             match self.index.get(&key) {
                 Some(&slot) => {
                     let v = &mut self.points[slot as usize];
-                    v.returns = v.returns.saturating_add(1);
-                    let w = 1.0 / v.returns as f32;
-                    v.x += (q.x - v.x) * w;
-                    v.y += (q.y - v.y) * w;
-                    v.z += (q.z - v.z) * w;
-                    v.last_seen_ns = stamp_ns;
+                    if v.alive {
+                        v.returns = v.returns.saturating_add(1);
+                        let w = 1.0 / v.returns as f32;
+                        v.x += (q.x - v.x) * w;
+                        v.y += (q.y - v.y) * w;
+                        v.z += (q.z - v.z) * w;
+                        v.last_seen_ns = stamp_ns;
+                    } else {
+                        // A decayed voxel seen again starts afresh, as a new point would.
+                        *v = fresh;
+                        self.dead -= 1;
+                    }
                 }
                 None => {
                     self.index.insert(key, self.points.len() as u32);
-                    self.points.push(VoxelPoint {
-                        key,
-                        x: q.x,
-                        y: q.y,
-                        z: q.z,
-                        returns: 1,
-                        last_seen_ns: stamp_ns,
-                    });
+                    self.points.push(fresh);
                 }
             }
         }
     }
 
     /// Drop stale points (`decayTime` unless within `noDecayDis`) and points that left the crop
-    /// band, compacting in place so the survivors keep their order.
+    /// band. Dropped points become tombstones; when they outnumber the live ones the cloud is
+    /// compacted (keeping order) and the index rebuilt, so the amortised cost stays per point.
     fn decay(&mut self, pose: &Pose, stamp_ns: u64) {
         let decay_ns = (self.params.decay_time_s * 1e9).max(0.0) as u64;
-        let mut kept = 0usize;
-        for read in 0..self.points.len() {
-            let v = self.points[read];
-            let dis_m = (f64::from(v.x) - pose.x).hypot(f64::from(v.y) - pose.y);
-            let fresh = stamp_ns.saturating_sub(v.last_seen_ns) < decay_ns
-                || dis_m < self.params.no_decay_dis_m;
-            if fresh && self.in_crop_band(f64::from(v.z) - pose.z, dis_m) {
-                if kept != read {
-                    self.points[kept] = v;
-                    self.index.insert(v.key, kept as u32);
-                }
-                kept += 1;
-            } else {
-                self.index.remove(&v.key);
-            }
-        }
-        self.points.truncate(kept);
-    }
-
-    /// The planar cell (column, row) of a map point, possibly outside the window.
-    fn cell_of(&self, x: f32, y: f32, pose: &Pose) -> (i64, i64) {
-        let size = self.params.planar_voxel_size_m;
-        let half = self.params.planar_voxel_half_width as i64;
-        let ix = ((f64::from(x) - pose.x + size / 2.0) / size).floor() as i64 + half;
-        let iy = ((f64::from(y) - pose.y + size / 2.0) / size).floor() as i64 + half;
-        (ix, iy)
-    }
-
-    fn in_output_band(&self, z: f32, pose: &Pose) -> bool {
-        let rel = f64::from(z) - pose.z;
-        rel > self.params.min_rel_z_m && rel < self.params.max_rel_z_m
-    }
-
-    fn estimate_ground(&mut self, pose: &Pose) {
-        let width = (2 * self.params.planar_voxel_half_width + 1) as i64;
-        for samples in &mut self.cell_samples {
-            samples.clear();
-        }
+        let no_decay2 = self.params.no_decay_dis_m * self.params.no_decay_dis_m;
         for k in 0..self.points.len() {
             let v = self.points[k];
-            if !self.in_output_band(v.z, pose) {
+            if !v.alive {
                 continue;
             }
-            let (ix, iy) = self.cell_of(v.x, v.y, pose);
-            for nx in (ix - 1)..=(ix + 1) {
-                for ny in (iy - 1)..=(iy + 1) {
-                    if (0..width).contains(&nx) && (0..width).contains(&ny) {
-                        self.cell_samples[(nx * width + ny) as usize].push(v.z);
-                    }
+            let (dx, dy) = (f64::from(v.x) - pose.x, f64::from(v.y) - pose.y);
+            let dis2 = dx * dx + dy * dy;
+            let fresh = stamp_ns.saturating_sub(v.last_seen_ns) < decay_ns || dis2 < no_decay2;
+            if !(fresh && self.in_crop_band(f64::from(v.z) - pose.z, dis2)) {
+                self.points[k].alive = false;
+                self.dead += 1;
+            }
+        }
+        if self.dead > self.points.len() - self.dead {
+            self.points.retain(|v| v.alive);
+            self.dead = 0;
+            self.index.clear();
+            for (slot, v) in self.points.iter().enumerate() {
+                self.index.insert(v.key, slot as u32);
+            }
+        }
+    }
+
+    /// Ground per planar cell: every live point in the output band adds its z to the 3 x 3 cells
+    /// around its own; the ground is the `quantileZ` quantile of a cell's samples. The samples sit
+    /// in one flat buffer, cell after cell (a counting sort), so nothing is allocated per cell.
+    fn estimate_ground(&mut self, pose: &Pose) {
+        let width = self.params.planar_width() as i64;
+        let size = self.params.planar_voxel_size_m;
+        let half = self.params.planar_voxel_half_width as i64;
+        let (min_rel, max_rel) = (self.params.min_rel_z_m, self.params.max_rel_z_m);
+        let cells = (width * width) as usize;
+        // Pass 1: each point's cell (possibly just outside the window) and the sample counts.
+        self.point_cell.clear();
+        let counts = &mut self.cell_fill;
+        counts.iter_mut().for_each(|c| *c = 0);
+        for v in &self.points {
+            let rel = f64::from(v.z) - pose.z;
+            if !(v.alive && rel > min_rel && rel < max_rel) {
+                self.point_cell.push(NO_CELL);
+                continue;
+            }
+            let ix = ((f64::from(v.x) - pose.x + size / 2.0) / size).floor() as i64 + half;
+            let iy = ((f64::from(v.y) - pose.y + size / 2.0) / size).floor() as i64 + half;
+            // Points up to one cell outside the window still feed the edge cells, as on the platform.
+            if ix < -1 || iy < -1 || ix > width || iy > width {
+                self.point_cell.push(NO_CELL);
+                continue;
+            }
+            // Packed with an offset of 1 so the cells just outside stay representable.
+            self.point_cell
+                .push(((ix + 1) * (width + 2) + iy + 1) as u32);
+            for nx in (ix - 1).max(0)..=(ix + 1).min(width - 1) {
+                for ny in (iy - 1).max(0)..=(iy + 1).min(width - 1) {
+                    counts[(nx * width + ny) as usize] += 1;
+                }
+            }
+        }
+        let mut total = 0u32;
+        for (c, start) in self.cell_start.iter_mut().take(cells).enumerate() {
+            *start = total;
+            total += counts[c];
+            counts[c] = *start;
+        }
+        self.cell_start[cells] = total;
+        // Pass 2: fill the samples; `cell_fill` now holds each cell's write cursor.
+        self.samples.clear();
+        self.samples.resize(total as usize, 0.0);
+        for (v, &packed) in self.points.iter().zip(&self.point_cell) {
+            if packed == NO_CELL {
+                continue;
+            }
+            let (ix, iy) = unpack_cell(packed, width);
+            for nx in (ix - 1).max(0)..=(ix + 1).min(width - 1) {
+                for ny in (iy - 1).max(0)..=(iy + 1).min(width - 1) {
+                    let cursor = &mut self.cell_fill[(nx * width + ny) as usize];
+                    self.samples[*cursor as usize] = v.z;
+                    *cursor += 1;
                 }
             }
         }
         let quantile = self.params.quantile_z;
-        for (samples, ground) in self.cell_samples.iter_mut().zip(&mut self.cell_ground) {
-            if samples.is_empty() {
+        for c in 0..cells {
+            let (a, b) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+            if a == b {
                 continue;
             }
             // The platform sorts and takes element int(quantileZ * n); selection gives the same one.
-            let n = samples.len();
+            let n = b - a;
             let at = ((quantile * n as f64) as usize).min(n - 1);
-            let (_, q, _) = samples.select_nth_unstable_by(at, f32::total_cmp);
-            *ground = *q;
+            let (_, q, _) = self.samples[a..b].select_nth_unstable_by(at, f32::total_cmp);
+            self.cell_ground[c] = *q;
         }
     }
 
-    fn output(&self, pose: &Pose) -> TerrainMap {
-        let width = (2 * self.params.planar_voxel_half_width + 1) as i64;
+    /// Points of the window whose cell has enough samples and whose height above its ground is in
+    /// `[0, vehicleHeight)`.
+    fn output(&self) -> TerrainMap {
+        let width = self.params.planar_width() as i64;
         let vehicle_height = self.params.vehicle_height_m as f32;
-        let mut points = Vec::with_capacity(self.points.len());
-        for v in &self.points {
-            if !self.in_output_band(v.z, pose) {
+        let mut points = Vec::with_capacity(self.accumulated_len());
+        for (v, &packed) in self.points.iter().zip(&self.point_cell) {
+            if packed == NO_CELL {
                 continue;
             }
-            let (ix, iy) = self.cell_of(v.x, v.y, pose);
+            let (ix, iy) = unpack_cell(packed, width);
             if !((0..width).contains(&ix) && (0..width).contains(&iy)) {
                 continue;
             }
             let cell = (ix * width + iy) as usize;
-            if self.cell_samples[cell].len() < self.params.min_block_point_num {
+            let samples = self.cell_start[cell + 1] - self.cell_start[cell];
+            if (samples as usize) < self.params.min_block_point_num {
                 continue;
             }
             let height = v.z - self.cell_ground[cell];
@@ -334,6 +398,19 @@ impl TerrainAnalysis {
             }
         }
         TerrainMap { points }
+    }
+}
+
+/// The planar cell (column, row) packed by `estimate_ground`, which may lie one cell outside.
+fn unpack_cell(packed: u32, width: i64) -> (i64, i64) {
+    let p = i64::from(packed);
+    (p / (width + 2) - 1, p % (width + 2) - 1)
+}
+
+impl TerrainParams {
+    /// Planar cells per side of the window (51).
+    pub fn planar_width(&self) -> usize {
+        2 * self.planar_voxel_half_width + 1
     }
 }
 
@@ -524,5 +601,167 @@ mod tests {
             (a, b)
         };
         assert_eq!(run(), run());
+    }
+
+    /// The same semantics written the plain way (a map that forgets decayed voxels, a sorted list per
+    /// cell): the fast implementation's tombstones, compaction and counting sort must not change a
+    /// single output bit over a drive with decay, revival and compaction.
+    fn reference_update(
+        state: &mut HashMap<u64, VoxelPoint>,
+        p: &TerrainParams,
+        scan: &RegisteredScan,
+        pose: &Pose,
+        stamp_ns: u64,
+    ) -> Vec<PointXyzi> {
+        let band = |rel: f64, d: f64| {
+            d < p.keep_radius_m
+                && rel > p.min_rel_z_m - p.dis_ratio_z * d
+                && rel < p.max_rel_z_m + p.dis_ratio_z * d
+        };
+        let dist = |x: f32, y: f32| (f64::from(x) - pose.x).hypot(f64::from(y) - pose.y);
+        for q in &scan.points {
+            if !band(f64::from(q.z) - pose.z, dist(q.x, q.y)) {
+                continue;
+            }
+            let v = 1.0 / p.scan_voxel_size_m;
+            let key = pack_key(
+                (f64::from(q.x) * v).floor() as i64,
+                (f64::from(q.y) * v).floor() as i64,
+                (f64::from(q.z) * v).floor() as i64,
+            )
+            .unwrap_or(0);
+            let e = state.entry(key).or_insert(VoxelPoint {
+                key,
+                x: q.x,
+                y: q.y,
+                z: q.z,
+                returns: 0,
+                last_seen_ns: stamp_ns,
+                alive: true,
+            });
+            e.returns += 1;
+            if e.returns > 1 {
+                let w = 1.0 / e.returns as f32;
+                e.x += (q.x - e.x) * w;
+                e.y += (q.y - e.y) * w;
+                e.z += (q.z - e.z) * w;
+            }
+            e.last_seen_ns = stamp_ns;
+        }
+        let decay_ns = (p.decay_time_s * 1e9) as u64;
+        state.retain(|_, v| {
+            let d = dist(v.x, v.y);
+            (stamp_ns - v.last_seen_ns < decay_ns || d < p.no_decay_dis_m)
+                && band(f64::from(v.z) - pose.z, d)
+        });
+        let w = p.planar_width() as i64;
+        let half = p.planar_voxel_half_width as i64;
+        let size = p.planar_voxel_size_m;
+        let cell = |v: &VoxelPoint| {
+            (
+                ((f64::from(v.x) - pose.x + size / 2.0) / size).floor() as i64 + half,
+                ((f64::from(v.y) - pose.y + size / 2.0) / size).floor() as i64 + half,
+            )
+        };
+        let in_out = |v: &VoxelPoint| {
+            let rel = f64::from(v.z) - pose.z;
+            rel > p.min_rel_z_m && rel < p.max_rel_z_m
+        };
+        let mut elev = vec![Vec::<f32>::new(); (w * w) as usize];
+        for v in state.values().filter(|v| in_out(v)) {
+            let (ix, iy) = cell(v);
+            for nx in ix - 1..=ix + 1 {
+                for ny in iy - 1..=iy + 1 {
+                    if (0..w).contains(&nx) && (0..w).contains(&ny) {
+                        elev[(nx * w + ny) as usize].push(v.z);
+                    }
+                }
+            }
+        }
+        for e in &mut elev {
+            e.sort_by(f32::total_cmp);
+        }
+        let mut out = Vec::new();
+        for v in state.values().filter(|v| in_out(v)) {
+            let (ix, iy) = cell(v);
+            if !((0..w).contains(&ix) && (0..w).contains(&iy)) {
+                continue;
+            }
+            let e = &elev[(ix * w + iy) as usize];
+            if e.len() < p.min_block_point_num {
+                continue;
+            }
+            let ground = e[((p.quantile_z * e.len() as f64) as usize).min(e.len() - 1)];
+            let h = v.z - ground;
+            if h >= 0.0 && h < p.vehicle_height_m as f32 {
+                out.push(PointXyzi {
+                    x: v.x,
+                    y: v.y,
+                    z: v.z,
+                    intensity: h,
+                });
+            }
+        }
+        out
+    }
+
+    fn sorted(mut points: Vec<PointXyzi>) -> Vec<[u32; 4]> {
+        let mut bits: Vec<[u32; 4]> = points
+            .drain(..)
+            .map(|p| {
+                [
+                    p.x.to_bits(),
+                    p.y.to_bits(),
+                    p.z.to_bits(),
+                    p.intensity.to_bits(),
+                ]
+            })
+            .collect();
+        bits.sort_unstable();
+        bits
+    }
+
+    #[test]
+    fn matches_a_plain_reference_over_a_drive() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let params = TerrainParams::default();
+        let mut fast = TerrainAnalysis::new(params.clone());
+        let mut reference = HashMap::new();
+        let mut compactions = 0;
+        for k in 0..40u64 {
+            // Out 6 m and back along x, the scan covering a moving 8 m patch: points decay behind
+            // the robot and are seen again on the way back.
+            let x = if k < 20 {
+                0.3 * k as f64
+            } else {
+                0.3 * (40 - k) as f64
+            };
+            let pose = Pose::new(x, 0.1 * k as f64 % 0.5, 0.75, 0.0);
+            let mut points = Vec::new();
+            for _ in 0..3000 {
+                let px: f64 = x + rng.random_range(-1.0..7.0);
+                let py: f64 = rng.random_range(-4.0..4.0);
+                // Floor, with a few boxes standing on it.
+                let z = if (px.rem_euclid(2.0) < 0.4) && py.abs() < 1.0 {
+                    rng.random_range(0.0..0.9)
+                } else {
+                    rng.random_range(-0.02..0.02)
+                };
+                points.push(pt(px, py, z));
+            }
+            let s = scan(points);
+            let stamp = k * S / 5;
+            let before = fast.points.len();
+            let got = fast.update(&s, &pose, stamp);
+            if fast.points.len() < before {
+                compactions += 1;
+            }
+            let want = reference_update(&mut reference, &params, &s, &pose, stamp);
+            assert!(!want.is_empty());
+            assert_eq!(fast.accumulated_len(), reference.len(), "update {k}");
+            assert_eq!(sorted(got.points), sorted(want), "update {k}");
+        }
+        assert!(compactions > 0, "the drive should compact the tombstones");
     }
 }
