@@ -560,14 +560,24 @@ fn timing_traversable_area_and_terrain_update() {
          on-CPU mean {tc:.2} ms; wall mean {tw:.2} ms, min {tmin:.2} ms"
     );
 
-    // 50 sweeps along a line, 0.1 m apart (0.5 m/s at 5 Hz).
+    // 50 sweeps from free floor along a line (the traversable point nearest each of 50 stations
+    // 0.2 m apart: 1 m/s at 5 Hz), so the lidar is never inside a box.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let free = traversable::points_xy(&traversable::compute(&scene, TRAVERSABLE_CLEARANCE_M, 0.05));
     let sweeps: Vec<_> = (0..50)
         .map(|k| {
-            let pose = Pose::new(-4.0 + 0.1 * k as f64, 0.0, SENSOR_HEIGHT_M, 0.0);
+            let station = embodied_nav_mcp::geometry::Vec2::new(-5.0 + 0.2 * k as f64, 0.5);
+            let at = free
+                .iter()
+                .copied()
+                .min_by(|a, b| a.distance(station).total_cmp(&b.distance(station)))
+                .unwrap_or(station);
+            let pose = Pose::new(at.x, at.y, SENSOR_HEIGHT_M, 0.1 * k as f64);
             (pose, synthetic_sweep(&scene, &pose, &mut rng))
         })
         .collect();
+    let mean_points =
+        sweeps.iter().map(|s| s.1.points.len()).sum::<usize>() as f64 / sweeps.len() as f64;
     let mut terrain = TerrainAnalysis::new(TerrainParams::default());
     let mut times = Vec::new();
     let mut out = 0;
@@ -578,11 +588,17 @@ fn timing_traversable_area_and_terrain_update() {
     }
     let (mw, mc, mmin, mmax) = summary(&times);
     eprintln!(
-        "terrain update, {}-point sweeps ({} accumulated, {out} output): \
-         on-CPU mean {mc:.2} ms; wall mean {mw:.2} ms, min {mmin:.2} ms, max {mmax:.2} ms",
-        sweeps[0].1.points.len(),
+        "terrain update, sweeps of {mean_points:.0} points on average ({} accumulated, {out} \
+         output): on-CPU mean {mc:.2} ms; wall mean {mw:.2} ms, min {mmin:.2} ms, max {mmax:.2} ms",
         terrain.accumulated_len()
     );
     assert!(tc < 100.0, "traversable {tc} ms on CPU");
     assert!(mc < 10.0, "terrain mean {mc} ms on CPU");
+}
+
+/// `SimPlatform` (the `contract::Platform` implementation, which must be `Send`) wraps a world.
+#[test]
+fn the_world_can_move_between_threads() {
+    fn assert_send<T: Send>() {}
+    assert_send::<SimWorld>();
 }
