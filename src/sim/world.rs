@@ -330,7 +330,13 @@ impl SimWorld {
     }
 
     /// A Pose2D arrives on `/way_point_with_heading`; the controller sees it at the current time.
+    /// A waypoint with a non-finite coordinate is dropped with a warning (a ROS publisher could
+    /// not have sent it meaningfully, and it must not poison the controller's arithmetic).
     pub fn send_waypoint(&mut self, waypoint: Pose2D) {
+        if !(waypoint.x.is_finite() && waypoint.y.is_finite() && waypoint.theta.is_finite()) {
+            tracing::warn!(?waypoint, "sim world: non-finite waypoint dropped");
+            return;
+        }
         self.controller
             .send_waypoint(waypoint, &self.pose, self.now_ns);
     }
