@@ -356,6 +356,23 @@ fn episode(seed: u64) -> (u64, usize) {
     world.step(700 * MS);
     frames.extend(world.drain_frames());
     frames.push(world.render_camera());
+    // The episode carries real data: full sweeps, terrain points, a drawn image.
+    let sizes = |kind: fn(&SensorPayload) -> usize| frames.iter().map(|f| kind(&f.payload)).max();
+    let scan_points = sizes(|p| match p {
+        SensorPayload::Scan(s) => s.points.len(),
+        _ => 0,
+    });
+    let terrain_points = sizes(|p| match p {
+        SensorPayload::Terrain(t) => t.points.len(),
+        _ => 0,
+    });
+    let coloured_pixels = sizes(|p| match p {
+        SensorPayload::Image(i) => i.rgb.iter().filter(|&&c| c != 0).count(),
+        _ => 0,
+    });
+    assert!(scan_points > Some(10_000), "{scan_points:?}");
+    assert!(terrain_points > Some(1_000), "{terrain_points:?}");
+    assert!(coloured_pixels > Some(100_000), "{coloured_pixels:?}");
     (digest(&frames), frames.len())
 }
 
@@ -366,6 +383,9 @@ fn same_scene_and_seed_give_byte_identical_frames() {
     assert_eq!(n, m);
     assert!(n > 600, "{n} frames");
     assert_eq!(a, b);
+    // The seed reaches the lidar's noise: another seed gives other bytes.
+    let (c, _) = episode(8);
+    assert_ne!(a, c);
 }
 
 /// A 24 m x 16 m hall with 120 seeded boxes of furniture size (some rotated, some low, some
@@ -414,61 +434,6 @@ fn hall_120(seed: u64) -> Scene {
         ],
         traversable: None,
     }
-}
-
-/// A VLP-16-like sweep (16 rings over -15..+15 deg, 1800 azimuths: 28,800 rays) ray-cast against
-/// the scene's boxes and the floor plane, with seeded +-2 cm range noise. A stand-in for
-/// `Lidar::sweep` until the lidar lands.
-fn synthetic_sweep(
-    scene: &Scene,
-    pose: &embodied_nav_mcp::geometry::Pose,
-    rng: &mut rand_chacha::ChaCha8Rng,
-) -> embodied_nav_mcp::contract::RegisteredScan {
-    use embodied_nav_mcp::contract::{PointXyzi, RegisteredScan};
-    use embodied_nav_mcp::geometry::Vec3;
-    use rand::Rng;
-    let boxes: Vec<_> = scene
-        .objects
-        .iter()
-        .map(|o| o.bbox())
-        .chain(
-            scene
-                .structures
-                .iter()
-                .filter(|s| s.kind != StructureKind::Floor)
-                .map(|s| s.bbox()),
-        )
-        .collect();
-    let origin = pose.position();
-    let mut points = Vec::with_capacity(28_800);
-    for ring in 0..16 {
-        let elev = (-15.0 + 2.0 * ring as f64).to_radians();
-        for k in 0..1800 {
-            let az = pose.yaw_rad + (k as f64 * 0.2).to_radians();
-            let dir = Vec3::new(elev.cos() * az.cos(), elev.cos() * az.sin(), elev.sin());
-            let mut range = if dir.z < 0.0 {
-                -origin.z / dir.z
-            } else {
-                f64::INFINITY
-            };
-            for b in &boxes {
-                if let Some(t) = b.ray_hit(origin, dir) {
-                    range = range.min(t);
-                }
-            }
-            if range.is_finite() && range < 100.0 {
-                let r = range + rng.random_range(-0.02..0.02);
-                let p = origin + dir * r;
-                points.push(PointXyzi {
-                    x: p.x as f32,
-                    y: p.y as f32,
-                    z: p.z as f32,
-                    intensity: ring as f32,
-                });
-            }
-        }
-    }
-    RegisteredScan { points }
 }
 
 /// The traversable property on a 120-object scene: no point inside or within the clearance of any
@@ -533,19 +498,10 @@ fn timed<T>(f: impl FnOnce() -> T) -> (T, f64, f64) {
 #[test]
 #[ignore = "timing: cargo test --release --test world -- --ignored --nocapture"]
 fn timing_traversable_area_and_terrain_update() {
-    use embodied_nav_mcp::geometry::Pose;
+    use embodied_nav_mcp::geometry::{Pose, Vec2};
+    use embodied_nav_mcp::sim::lidar::{Lidar, LidarParams};
     use embodied_nav_mcp::sim::terrain::{TerrainAnalysis, TerrainParams};
     use embodied_nav_mcp::sim::traversable::{self, TRAVERSABLE_CLEARANCE_M};
-    use rand::SeedableRng;
-    let scene = hall_120(3);
-    let mut trav = Vec::new();
-    let mut n = 0;
-    for _ in 0..10 {
-        let (area, wall, cpu) =
-            timed(|| traversable::compute(&scene, TRAVERSABLE_CLEARANCE_M, 0.05));
-        n = area.points.len();
-        trav.push((wall, cpu));
-    }
     let summary = |v: &[(f64, f64)]| {
         let k = v.len() as f64;
         let mean_wall = v.iter().map(|t| t.0).sum::<f64>() / k;
@@ -554,46 +510,63 @@ fn timing_traversable_area_and_terrain_update() {
         let max_wall = v.iter().map(|t| t.0).fold(0.0, f64::max);
         (mean_wall, mean_cpu, min_wall, max_wall)
     };
-    let (tw, tc, tmin, _) = summary(&trav);
-    eprintln!(
-        "traversable area, 120-object 24 m x 16 m hall ({n} points): \
-         on-CPU mean {tc:.2} ms; wall mean {tw:.2} ms, min {tmin:.2} ms"
-    );
-
-    // 50 sweeps from free floor along a line (the traversable point nearest each of 50 stations
-    // 0.2 m apart: 1 m/s at 5 Hz), so the lidar is never inside a box.
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    let free = traversable::points_xy(&traversable::compute(&scene, TRAVERSABLE_CLEARANCE_M, 0.05));
-    let sweeps: Vec<_> = (0..50)
-        .map(|k| {
-            let station = embodied_nav_mcp::geometry::Vec2::new(-5.0 + 0.2 * k as f64, 0.5);
-            let at = free
-                .iter()
-                .copied()
-                .min_by(|a, b| a.distance(station).total_cmp(&b.distance(station)))
-                .unwrap_or(station);
-            let pose = Pose::new(at.x, at.y, SENSOR_HEIGHT_M, 0.1 * k as f64);
-            (pose, synthetic_sweep(&scene, &pose, &mut rng))
-        })
-        .collect();
-    let mean_points =
-        sweeps.iter().map(|s| s.1.points.len()).sum::<usize>() as f64 / sweeps.len() as f64;
-    let mut terrain = TerrainAnalysis::new(TerrainParams::default());
-    let mut times = Vec::new();
-    let mut out = 0;
-    for (k, (pose, scan)) in sweeps.iter().enumerate() {
-        let (map, wall, cpu) = timed(|| terrain.update(scan, pose, k as u64 * SCAN_PERIOD_NS));
-        out = map.points.len();
-        times.push((wall, cpu));
+    let mut scenes = fixture_scenes();
+    scenes.sort_by_key(|s| std::cmp::Reverse(s.objects.len() + s.structures.len()));
+    scenes.truncate(1);
+    scenes.push(hall_120(3));
+    for scene in &scenes {
+        let boxes = scene.objects.len() + scene.structures.len();
+        let mut trav = Vec::new();
+        let mut free = Vec::new();
+        for _ in 0..10 {
+            let (area, wall, cpu) =
+                timed(|| traversable::compute(scene, TRAVERSABLE_CLEARANCE_M, 0.05));
+            free = traversable::points_xy(&area);
+            trav.push((wall, cpu));
+        }
+        let (tw, tc, tmin, _) = summary(&trav);
+        eprintln!(
+            "{} ({boxes} boxes): traversable area ({} points): on-CPU mean {tc:.2} ms; \
+             wall mean {tw:.2} ms, min {tmin:.2} ms",
+            scene.name,
+            free.len()
+        );
+        // 50 full sweeps of the default lidar from free floor: the traversable point nearest each
+        // of 50 stations 0.2 m apart from the spawn (1 m/s at 5 Hz), turning as it goes.
+        let lidar = Lidar::new(LidarParams::default(), 11);
+        let sweeps: Vec<_> = (0..50u64)
+            .map(|k| {
+                let station = Vec2::new(scene.spawn.x + 0.2 * k as f64, scene.spawn.y);
+                let at = free
+                    .iter()
+                    .copied()
+                    .min_by(|a, b| a.distance(station).total_cmp(&b.distance(station)))
+                    .unwrap_or(station);
+                let pose = Pose::new(at.x, at.y, SENSOR_HEIGHT_M, 0.1 * k as f64);
+                (pose, lidar.sweep(scene, &pose, k))
+            })
+            .collect();
+        let mean_points =
+            sweeps.iter().map(|s| s.1.points.len()).sum::<usize>() as f64 / sweeps.len() as f64;
+        let mut terrain = TerrainAnalysis::new(TerrainParams::default());
+        let mut times = Vec::new();
+        let mut out = 0;
+        for (k, (pose, scan)) in sweeps.iter().enumerate() {
+            let (map, wall, cpu) = timed(|| terrain.update(scan, pose, k as u64 * SCAN_PERIOD_NS));
+            out = map.points.len();
+            times.push((wall, cpu));
+        }
+        let (mw, mc, mmin, mmax) = summary(&times);
+        eprintln!(
+            "{}: terrain update, sweeps of {mean_points:.0} points ({} accumulated, {out} \
+             output): on-CPU mean {mc:.2} ms; wall mean {mw:.2} ms, min {mmin:.2} ms, max \
+             {mmax:.2} ms",
+            scene.name,
+            terrain.accumulated_len()
+        );
+        assert!(tc < 100.0, "traversable {tc} ms on CPU");
+        assert!(mc < 10.0, "terrain mean {mc} ms on CPU");
     }
-    let (mw, mc, mmin, mmax) = summary(&times);
-    eprintln!(
-        "terrain update, sweeps of {mean_points:.0} points on average ({} accumulated, {out} \
-         output): on-CPU mean {mc:.2} ms; wall mean {mw:.2} ms, min {mmin:.2} ms, max {mmax:.2} ms",
-        terrain.accumulated_len()
-    );
-    assert!(tc < 100.0, "traversable {tc} ms on CPU");
-    assert!(mc < 10.0, "terrain mean {mc} ms on CPU");
 }
 
 /// `SimPlatform` (the `contract::Platform` implementation, which must be `Send`) wraps a world.
@@ -601,4 +574,62 @@ fn timing_traversable_area_and_terrain_update() {
 fn the_world_can_move_between_threads() {
     fn assert_send<T: Send>() {}
     assert_send::<SimWorld>();
+}
+
+fn fixture_scenes() -> Vec<Scene> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes");
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    paths.retain(|p| p.extension().is_some_and(|e| e == "json"));
+    paths.sort();
+    paths
+        .iter()
+        .map(|p| match embodied_nav_mcp::sim::scene_io::load_scene(p) {
+            Ok(s) => s,
+            Err(e) => panic!("fixture {}: {e}", p.display()),
+        })
+        .collect()
+}
+
+/// On every fixture scene: the traversable area keeps the clearance from every obstacle, is one
+/// 4-connected component, and holds the spawn (all fixtures spawn on free floor).
+#[test]
+fn traversable_area_of_every_fixture_is_clear_and_connected() {
+    use embodied_nav_mcp::sim::traversable::{self, TRAVERSABLE_CLEARANCE_M};
+    let scenes = fixture_scenes();
+    assert!(scenes.len() >= 5, "{} fixture scenes", scenes.len());
+    for scene in &scenes {
+        let area =
+            traversable::points_xy(&traversable::compute(scene, TRAVERSABLE_CLEARANCE_M, 0.05));
+        assert!(area.len() > 1000, "{}: {} points", scene.name, area.len());
+        let obstacles = scene.obstacle_boxes();
+        for p in &area {
+            for b in &obstacles {
+                assert!(
+                    b.distance_xy(*p) > TRAVERSABLE_CLEARANCE_M - 1e-5,
+                    "{}: {p:?} near {b:?}",
+                    scene.name
+                );
+            }
+        }
+        let cell = |x: f64, y: f64| ((x / 0.05).round() as i64, (y / 0.05).round() as i64);
+        let cells: std::collections::HashSet<_> = area.iter().map(|p| cell(p.x, p.y)).collect();
+        let start = cell(scene.spawn.x, scene.spawn.y);
+        assert!(
+            cells.contains(&start),
+            "{}: spawn not traversable",
+            scene.name
+        );
+        let mut seen = std::collections::HashSet::from([start]);
+        let mut stack = vec![start];
+        while let Some((i, j)) = stack.pop() {
+            for n in [(i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)] {
+                if cells.contains(&n) && seen.insert(n) {
+                    stack.push(n);
+                }
+            }
+        }
+        assert_eq!(seen.len(), cells.len(), "{}: not one component", scene.name);
+    }
 }

@@ -60,14 +60,15 @@ use super::scene::{Scene, StructureKind};
 use super::terrain::{TerrainAnalysis, TerrainParams};
 use super::traversable::{self, TRAVERSABLE_CLEARANCE_M, TRAVERSABLE_RESOLUTION_M};
 
-/// Height of the sensor (lidar) above the floor (m): `vehicleHeight` 0.75 of `vehicle_simulator.launch`
-/// with `terrainZ` 0.
-pub const SENSOR_HEIGHT_M: f64 = 0.75;
+/// Height of the sensor (lidar) above the floor (m): `vehicleHeight` 0.75 of
+/// `vehicle_simulator.launch` with `terrainZ` 0; the robot's pose has this z.
+pub use super::lidar::SENSOR_HEIGHT_M;
 /// Integration step and odometry period (ns): `vehicleSimulator` runs at 200 Hz.
 pub const VEHICLE_TICK_NS: u64 = 5_000_000;
 /// Controller period (ns): the path follower's 100 Hz loop.
 pub const CONTROLLER_PERIOD_NS: u64 = 10_000_000;
-/// Lidar sweep and terrain map period (ns): `/registered_scan` and `/terrain_map` at 5 Hz.
+/// Lidar sweep and terrain map period (ns) with the default lidar: `/registered_scan` and
+/// `/terrain_map` at 5 Hz. The world uses `LidarParams::period_ns`, rounded up to whole ticks.
 pub const SCAN_PERIOD_NS: u64 = 200_000_000;
 /// Traversable area period (ns): `waypointConverter` re-publishes it every 1.0 s.
 pub const TRAVERSABLE_PERIOD_NS: u64 = 1_000_000_000;
@@ -197,6 +198,8 @@ pub struct SimWorld {
     command: Command,
     /// A teleoperation command that replaces the controller's, like the platform's joystick.
     manual_command: Option<Command>,
+    /// The lidar's period in whole ticks (ns).
+    scan_period_ns: u64,
     sweep_index: u64,
     odometry_index: u64,
     odometry: Stamped<Odometry>,
@@ -250,6 +253,12 @@ impl SimWorld {
             pose,
             command: Command::default(),
             manual_command: None,
+            scan_period_ns: params
+                .lidar
+                .period_ns()
+                .div_ceil(VEHICLE_TICK_NS)
+                .max(1)
+                .saturating_mul(VEHICLE_TICK_NS),
             sweep_index: 0,
             odometry_index: 0,
             odometry: Stamped {
@@ -469,7 +478,7 @@ impl SimWorld {
                 pose: self.pose,
             });
         }
-        if due(now, SCAN_PERIOD_NS) {
+        if due(now, self.scan_period_ns) {
             self.sense();
         }
         if due(now, TRAVERSABLE_PERIOD_NS) && self.params.keep.traversable {
