@@ -1081,17 +1081,18 @@ fn build_shell(
                         at(c).y
                     ));
                 } else {
-                    // Open leaf hinged at one jamb, swung 90 degrees to one side (the other side
-                    // when it would crowd the spawn).
+                    // Open leaf hinged at one jamb and swung right round, flat against the wall
+                    // beside the opening: a leaf standing out at 90 degrees narrows a corridor
+                    // below the planner's 0.68 m corridor (0.34 m each side). The other side is
+                    // used when it would crowd the spawn.
                     let mut hinge_side = swing;
                     for _ in 0..2 {
-                        let hinge = at(c + hinge_side * (w / 2.0 - 0.03));
                         let n = normal * hinge_side;
                         let leaf = obox(
-                            hinge + n * (t / 2.0 + w / 2.0),
+                            at(c + hinge_side * (frame / 2.0 + w / 2.0)) + n * (t / 2.0 + 0.03),
                             0.0,
                             [w, 0.04, DOOR_HEIGHT_M],
-                            n.angle(),
+                            heading,
                         );
                         if leaf.distance_xy(Vec2::new(0.0, 0.0)) > SPAWN_CLEAR_M + 0.2 {
                             b.structure(StructureKind::Door, &leaf);
