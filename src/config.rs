@@ -10,6 +10,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::camera::CAMERA_OFFSET_Z_M;
+use crate::perception::faces::FaceFormat as ClientFaceFormat;
+use crate::perception::vlm_client::{VlmConfig, VlmDialect as ClientDialect};
 use crate::perception::lift::LiftParams;
 use crate::world::graph::FusionParams;
 
@@ -48,6 +50,26 @@ pub struct VlmSection {
     pub face_format: FaceFormat,
     pub jpeg_quality: u8,
     pub max_tokens: u32,
+}
+
+impl VlmSection {
+    /// The HTTP client's configuration for a server at `base_url`.
+    pub fn client_config(&self, base_url: &str) -> VlmConfig {
+        let dialect = match self.dialect {
+            VlmDialect::Openai => ClientDialect::OpenAiChat,
+            VlmDialect::Anthropic => ClientDialect::AnthropicMessages,
+        };
+        let mut c = VlmConfig::new(dialect, base_url, self.model.clone());
+        c.api_key_env = self.api_key_env.clone();
+        c.timeout = std::time::Duration::from_secs_f64(self.timeout_s.max(0.001));
+        c.max_retries = self.max_retries;
+        c.image_format = match self.face_format {
+            FaceFormat::Png => ClientFaceFormat::Png,
+            FaceFormat::Jpeg => ClientFaceFormat::Jpeg { quality: self.jpeg_quality },
+        };
+        c.max_tokens = self.max_tokens;
+        c
+    }
 }
 
 impl Default for VlmSection {

@@ -11,6 +11,7 @@
 
 pub mod config;
 pub mod contract;
+pub mod eval;
 pub mod geometry;
 pub mod handle;
 pub mod mcp;

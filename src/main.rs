@@ -1,16 +1,23 @@
 //! The `embodied-nav-mcp` command line. stdout is reserved for the MCP channel of `serve`; every
-//! log line goes to stderr through `tracing`.
+//! log line goes to stderr through `tracing`. This file is the wiring: the only place besides
+//! `eval/` that names the simulator (ARCHITECTURE invariant 6).
 
-use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::sync::Arc;
 
-use embodied_nav_mcp::sim;
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand};
+
+use embodied_nav_mcp::config::Config;
+use embodied_nav_mcp::mcp::server::NavServer;
+use embodied_nav_mcp::mcp::session::Session;
+use embodied_nav_mcp::mcp::trace::Trace;
+use embodied_nav_mcp::motion::model::NullModel;
+use embodied_nav_mcp::perception::vlm_client::VlmClient;
+use embodied_nav_mcp::{eval, sim};
 
 #[derive(Parser)]
-#[command(
-    name = "embodied-nav-mcp",
-    version,
-    about = "MCP tool server for vision-language robot navigation, with an embedded simulator of the CMU VLA challenge platform"
-)]
+#[command(name = "embodied-nav-mcp", version, about = "MCP tool server for vision-language robot navigation, with an embedded simulator of the CMU VLA challenge platform")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -18,6 +25,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Serve the ten tools over MCP on stdio (stdout is the MCP channel).
+    Serve(ServeArgs),
+    /// Run a scripted session against `serve --sim` and print it as a model would see it.
+    Demo(eval::demo::DemoArgs),
+    /// Write every tool's input and output JSON Schema to a folder (default `schemas/`).
+    Schemas(SchemasArgs),
     /// The simulated challenge platform: import, generate, render, top-down maps, drive.
     #[command(subcommand)]
     Sim(sim::cli::SimCommand),
@@ -25,16 +38,96 @@ enum Command {
     Bench(sim::cli::BenchArgs),
 }
 
+#[derive(Args)]
+#[command(after_long_help = Config::help_text())]
+struct ServeArgs {
+    /// Run on the embedded simulator with this scene (a scene JSON or a challenge object_list.txt).
+    #[arg(long, value_name = "SCENE", conflicts_with_all = ["ros", "replay"])]
+    sim: Option<PathBuf>,
+    /// Run on the robot through ROS 2 (the challenge's topics).
+    #[arg(long)]
+    ros: bool,
+    /// Replay recorded topics from an MCAP file.
+    #[arg(long, value_name = "BAG")]
+    replay: Option<PathBuf>,
+    /// Configuration file (TOML); `serve --help` lists every field with its default.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Write a JSON-lines trace of frames, tool calls, results and everything sent.
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
+    /// The question this session answers (served as nav://question).
+    #[arg(long)]
+    question: Option<String>,
+    /// Seed of the simulator's noise and of the simulated VLM.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Turn the simulated VLM's imperfections off (exact boxes, no misses).
+    #[arg(long)]
+    exact_vlm: bool,
+}
+
+#[derive(Args)]
+struct SchemasArgs {
+    #[arg(long, default_value = "schemas")]
+    out: PathBuf,
+}
+
+fn serve(args: ServeArgs) -> anyhow::Result<()> {
+    let config = match &args.config {
+        Some(p) => Config::load(p)?,
+        None => Config::default(),
+    };
+    if args.ros || args.replay.is_some() {
+        anyhow::bail!("the ROS 2 and replay backends are not built yet; use --sim SCENE");
+    }
+    let Some(scene_path) = args.sim.clone() else {
+        anyhow::bail!("choose a platform: --sim SCENE (the embedded simulator), --ros or --replay BAG");
+    };
+    let scene = sim::scene_io::load_scene(&scene_path)?;
+    let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    runtime.block_on(async move {
+        // The simulated VLM on loopback, reached through the same HTTP client a real VLM is.
+        let vlm_params = sim::vlm::VlmParams {
+            seed: args.seed,
+            imperfections: !args.exact_vlm,
+            face_fov_rad: config.faces.fov_deg.to_radians(),
+            ..sim::vlm::VlmParams::default()
+        };
+        let sim_vlm = sim::vlm::SimVlm::start(scene.clone(), vlm_params).context("starting the simulated VLM")?;
+        let client_config = config.vlm.client_config(&sim_vlm.base_url());
+        client_config.require_png().context("serve --sim")?;
+        let client = VlmClient::new(client_config)?;
+        let world = sim::world::SimWorld::new(scene, sim::world::WorldParams { seed: args.seed, ..Default::default() });
+        let platform = sim::platform::SimPlatform::new(world);
+        let trace = match &args.trace {
+            Some(p) => Some(Trace::create(p).with_context(|| format!("creating trace file {}", p.display()))?),
+            None => None,
+        };
+        let session = Session::new(config, Box::new(platform), Box::new(NullModel), trace);
+        let server = NavServer::new(session, Arc::new(client), args.question.clone());
+        embodied_nav_mcp::mcp::serve_stdio(server).await?;
+        drop(sim_vlm);
+        Ok(())
+    })
+}
+
 fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
+        .with_ansi(false)
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,rustdds=off")),
         )
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Serve(args) => serve(args),
+        Command::Demo(args) => eval::demo::run(&args),
+        Command::Schemas(args) => embodied_nav_mcp::mcp::schemas::write_all(&args.out).map(|n| {
+            eprintln!("wrote {n} schema files to {}", args.out.display());
+        }),
         Command::Sim(cmd) => sim::cli::run(cmd),
         Command::Bench(args) => sim::cli::bench(args),
     };

@@ -12,3 +12,20 @@ pub mod server;
 pub mod session;
 pub mod tools;
 pub mod trace;
+pub mod schemas;
+
+/// Serve over stdio until the client closes stdin or the process gets SIGTERM; then the robot is
+/// left holding position (a waypoint at its current pose) before returning.
+pub async fn serve_stdio(server: server::NavServer) -> anyhow::Result<()> {
+    use rmcp::ServiceExt;
+    let session = server.session();
+    let running = server.serve(rmcp::transport::stdio()).await?;
+    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
+    tokio::select! {
+        r = running.waiting() => { r?; }
+        _ = term.recv() => { tracing::info!("SIGTERM: holding position and exiting"); }
+    }
+    let mut s = session.lock().await;
+    tokio::task::block_in_place(|| s.hold_position());
+    Ok(())
+}

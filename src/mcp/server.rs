@@ -8,8 +8,8 @@ use base64::Engine;
 use rmcp::model::{
     CallToolRequestParams, CallToolResponse, CallToolResult, ContentBlock, GetPromptRequestParams, GetPromptResponse,
     GetPromptResult, Implementation, ListPromptsResult, ListResourcesResult, ListToolsResult, PaginatedRequestParams,
-    Prompt, PromptArgument, PromptMessage, PromptMessageRole, RawResource, ReadResourceRequestParams, ReadResourceResponse,
-    ReadResourceResult, Resource, ResourceContents, ServerCapabilities, ServerConfig,
+    Prompt, PromptArgument, PromptMessage, ReadResourceRequestParams, ReadResourceResponse,
+    ReadResourceResult, Resource, ResourceContents, Role, ServerCapabilities, ServerConfig,
 };
 use rmcp::service::RequestContext;
 use rmcp::{ErrorData as McpError, RoleServer, ServerHandler};
@@ -169,7 +169,7 @@ impl ServerHandler for NavServer {
 
     async fn list_resources(&self, _request: Option<PaginatedRequestParams>, _context: RequestContext<RoleServer>) -> Result<ListResourcesResult, McpError> {
         let r = |uri: &str, name: &str, desc: &str, mime: &str| -> Resource {
-            RawResource::new(uri, name).with_description(desc).with_mime_type(mime).no_annotation()
+            Resource::new(uri, name).with_description(desc).with_mime_type(mime)
         };
         Ok(ListResourcesResult::with_all_items(vec![
             r("nav://question", "question", "The question or instruction this session answers.", "text/plain"),
@@ -228,6 +228,6 @@ impl ServerHandler for NavServer {
              If it asks to find an object, publish that one handle. Otherwise it is an instruction: drive_to each place in order, \
              keeping out of anything it says to avoid; the path driven is the answer."
         );
-        Ok(GetPromptResult::new(vec![PromptMessage::new_text(PromptMessageRole::User, text)]).with_description("A challenge question framed for the tools").into())
+        Ok(GetPromptResult::new(vec![PromptMessage::new_text(Role::User, text)]).with_description("A challenge question framed for the tools").into())
     }
 }

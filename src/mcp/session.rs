@@ -9,7 +9,7 @@ use serde_json::json;
 
 use crate::config::Config;
 use crate::contract::{Marker, Platform, Pose2D, SensorFrame, SensorPayload};
-use crate::geometry::{Bearing, OrientedBox, Passage, Pose, Vec2, Vec3, wrap_angle};
+use crate::geometry::{Bearing, Passage, Pose, Vec2, wrap_angle};
 use crate::handle::{Handle, HandleKind};
 use crate::motion::model::{ControllerModel, Target};
 use crate::motion::watch::{DriveWatch, Goal, Verdict, WatchParams};
@@ -113,7 +113,9 @@ impl Session {
             if odometry > 0 {
                 let last = frames.iter().rev().find(|f| matches!(f.payload, SensorPayload::Odometry(_)));
                 if let Some(f) = last {
-                    t.event("frame", f.stamp_ns, json!({ "type": "odometry", "count": odometry }));
+                    let p = f.pose;
+                    let pose = [round(p.x, 1000.0), round(p.y, 1000.0), round(p.yaw_rad, 1000.0)];
+                    t.event("frame", f.stamp_ns, json!({ "type": "odometry", "count": odometry, "pose": pose }));
                 }
             }
         }
@@ -144,7 +146,8 @@ impl Session {
         let Some(img) = self.world.image.clone() else {
             return Err(Refusal::new("no_camera_frame", "no camera image is held", "Wait a moment and call ground again."));
         };
-        let pose = self.world.pose_at(img.stamp_ns).unwrap_or(img.pose);
+        // The frame carries the sensor pose at its stamp (the platform looks it up in odometry).
+        let pose = img.pose;
         let fp = FaceParams {
             count: self.config.faces.count,
             fov_rad: self.config.faces.fov_deg.to_radians(),
@@ -371,7 +374,7 @@ impl Session {
         }
         let (start_ns, pose) = self.require_pose()?;
         let h = crate::handle::Handle::parse(handle)?;
-        let d = &self.config.drive;
+        let d = self.config.drive.clone();
         let (target, goal, tolerance, mut note) = match h.kind {
             HandleKind::Object => {
                 let r = self.object(handle)?;

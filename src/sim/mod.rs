@@ -23,6 +23,7 @@ pub mod generate;
 pub mod import;
 pub mod lidar;
 pub mod palette;
+pub mod platform;
 pub mod raycast;
 pub mod render;
 pub mod scene;

@@ -62,6 +62,8 @@ pub struct TopdownOverlay {
     pub points: Vec<Vec2>,
     /// Draw object ids in a tiny digit font.
     pub show_ids: bool,
+    /// Boxes to outline over everything (an answer, a belief), each with its colour.
+    pub highlights: Vec<(OrientedBox, [u8; 3])>,
 }
 
 impl Default for TopdownOverlay {
@@ -74,6 +76,7 @@ impl Default for TopdownOverlay {
             rest_poses: Vec::new(),
             points: Vec::new(),
             show_ids: true,
+            highlights: Vec::new(),
         }
     }
 }
@@ -406,6 +409,9 @@ pub fn draw(scene: &Scene, overlay: &TopdownOverlay) -> RgbImage {
     }
     for p in &overlay.rest_poses {
         ring(&mut img, frame.px(*p), 7.0, REST_POSE);
+    }
+    for (b, c) in &overlay.highlights {
+        outline_box(&mut img, &frame, b, 3, Px(*c));
     }
 
     if overlay.show_ids {
