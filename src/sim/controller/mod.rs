@@ -35,6 +35,8 @@ pub mod converter;
 pub mod follower;
 pub mod paths;
 pub mod planner;
+#[cfg(test)]
+mod testbed;
 
 use std::sync::Arc;
 
@@ -222,5 +224,194 @@ fn period_ns(rate_hz: f64) -> u64 {
         ((1e9 / rate_hz).round() as u64).max(1)
     } else {
         u64::MAX / 4
+    }
+}
+
+#[cfg(test)]
+mod closed_loop_tests {
+    //! The behaviours of issue #3 on the synthetic testbed (ideal terrain, no lidar); the same
+    //! behaviours are checked on the simulated world in `tests/controller.rs`.
+    use super::testbed::{Testbed, floor_box, room};
+    use super::{ControllerStatus, DriveDirection};
+    use crate::contract::Pose2D;
+    use crate::geometry::{OrientedBox, Pose, Vec2};
+    use crate::sim::drive::{DriveOptions, DriveReport, DriveWorld, Outcome, drive_waypoints};
+
+    const CLEARANCE_M: f64 = 0.35;
+
+    fn bed(boxes: Vec<OrientedBox>, bounds: (f64, f64, f64, f64)) -> Testbed {
+        Testbed::new(boxes, bounds, CLEARANCE_M, Pose::new(0.0, 0.0, 0.75, 0.0))
+    }
+
+    fn pose2d(x: f64, y: f64) -> Pose2D {
+        Pose2D { x, y, theta: 0.0 }
+    }
+
+    /// Drive, asserting after every step that the centre stays out of every obstacle box;
+    /// `observe` sees the pose and status after each step.
+    fn drive(
+        bed: &mut Testbed,
+        wps: &[(f64, f64)],
+        mut observe: impl FnMut(&Pose, &ControllerStatus),
+    ) -> DriveReport {
+        let wps: Vec<Pose2D> = wps.iter().map(|&(x, y)| pose2d(x, y)).collect();
+        let mut inside = None;
+        let report = drive_waypoints(bed, &wps, &DriveOptions::default(), |w| {
+            if inside.is_none() && w.inside_obstacle() {
+                inside = Some(w.pose());
+            }
+            observe(&w.pose(), &w.controller_status());
+        });
+        assert_eq!(inside, None, "the robot's centre entered an obstacle");
+        report
+    }
+
+    #[test]
+    fn five_metres_straight_take_5_5_to_7_5_s() {
+        let mut b = bed(room(-2.0, 8.0, -3.0, 3.0), (-2.0, 8.0, -3.0, 3.0));
+        let r = drive(&mut b, &[(5.0, 0.0)], |_, _| {});
+        let w = &r.waypoints[0];
+        assert_eq!(w.outcome, Outcome::Reached);
+        assert!(w.time_s > 5.5 && w.time_s < 7.5, "{}", w.time_s);
+    }
+
+    #[test]
+    fn goal_60_degrees_aside_starts_with_an_in_place_turn_of_a_second() {
+        let mut b = bed(room(-4.0, 4.0, -4.0, 4.0), (-4.0, 4.0, -4.0, 4.0));
+        let a = 60f64.to_radians();
+        let r = drive(&mut b, &[(3.0 * a.cos(), 3.0 * a.sin())], |_, _| {});
+        let w = &r.waypoints[0];
+        assert_eq!(w.outcome, Outcome::Reached);
+        let turn_s = w.time_to_first_motion_s.unwrap();
+        assert!(turn_s >= 1.0, "{turn_s}");
+        // The yaw at first motion: most of the 60 degrees already turned, in place.
+        let row = r.trajectory.iter().find(|t| t[0] >= turn_s).unwrap();
+        assert!(
+            row[1].hypot(row[2]) < 0.02 && row[3].to_degrees() > 30.0,
+            "{row:?}"
+        );
+    }
+
+    #[test]
+    fn goal_behind_is_approached_in_reverse() {
+        let mut b = bed(room(-4.0, 4.0, -4.0, 4.0), (-4.0, 4.0, -4.0, 4.0));
+        let mut reverse_seen = false;
+        let r = drive(&mut b, &[(-3.0, 0.0)], |_, s| {
+            reverse_seen |= s.direction == DriveDirection::Reverse;
+        });
+        let w = &r.waypoints[0];
+        assert_eq!(w.outcome, Outcome::Reached);
+        assert!(reverse_seen);
+        assert!(w.reversed_m > 0.9 * w.driven_m && w.driven_m > 2.5, "{w:?}");
+        assert!(
+            w.rest_pose.yaw_rad.abs() < 0.1,
+            "no turn round: {}",
+            w.rest_pose.yaw_rad
+        );
+    }
+
+    #[test]
+    fn waypoint_at_a_table_centre_rests_outside_it_035_to_075_from_its_edge() {
+        let table = floor_box(3.0, 0.0, 1.2, 0.8, 0.75, 0.0);
+        let mut boxes = room(-2.0, 6.0, -3.0, 3.0);
+        boxes.push(table);
+        let mut b = bed(boxes, (-2.0, 6.0, -3.0, 3.0));
+        let r = drive(&mut b, &[(3.0, 0.0)], |_, _| {});
+        let w = &r.waypoints[0];
+        assert_eq!(w.outcome, Outcome::Reached);
+        let d = table.distance_xy(Vec2::new(w.rest_pose.x, w.rest_pose.y));
+        assert!(d > 0.35 && d < 0.75, "{d}");
+    }
+
+    /// A wall across x = 3 with a centred gap of `gap_m`; returns the bed.
+    fn gap_scene(gap_m: f64) -> Testbed {
+        let h = gap_m / 2.0;
+        let mut boxes = room(-2.0, 6.0, -3.0, 3.0);
+        boxes.push(floor_box(3.0, (h + 3.0) / 2.0, 0.1, 3.0 - h, 1.0, 0.0));
+        boxes.push(floor_box(3.0, -(h + 3.0) / 2.0, 0.1, 3.0 - h, 1.0, 0.0));
+        bed(boxes, (-2.0, 6.0, -3.0, 3.0))
+    }
+
+    #[test]
+    fn half_metre_gap_is_crossed_only_by_squeezing_to_scale_05() {
+        let mut b = gap_scene(0.5);
+        // The plans in effect while the centre is between the wall's faces (x = 2.95..3.05).
+        let mut scales_in_gap = Vec::new();
+        let r = drive(&mut b, &[(5.0, 0.0)], |p, s| {
+            if (p.x - 3.0).abs() <= 0.05 {
+                scales_in_gap.push(s.path_scale);
+            }
+        });
+        assert_eq!(
+            r.waypoints[0].outcome,
+            Outcome::Reached,
+            "{:?}",
+            r.waypoints[0]
+        );
+        assert!(!scales_in_gap.is_empty());
+        assert!(scales_in_gap.iter().all(|s| *s == 0.5), "{scales_in_gap:?}");
+    }
+
+    #[test]
+    fn fifth_of_a_metre_gap_is_never_crossed() {
+        let mut b = gap_scene(0.2);
+        let mut max_x = f64::MIN;
+        let r = drive(&mut b, &[(5.0, 0.0)], |p, _| max_x = max_x.max(p.x));
+        assert_ne!(r.waypoints[0].outcome, Outcome::Reached);
+        assert!(max_x < 3.0 - 0.05 - 0.1, "{max_x}");
+    }
+
+    #[test]
+    fn waypoint_behind_a_dead_end_stops_short_and_stays_still_for_a_minute() {
+        // A corridor 1.2 m wide closed at x = 3 by a wall; the waypoint is behind it.
+        let mut boxes = room(-2.0, 6.0, -0.6, 0.6);
+        boxes.push(floor_box(3.05, 0.0, 0.1, 1.2, 2.0, 0.0));
+        let mut b = bed(boxes, (-2.0, 6.0, -0.6, 0.6));
+        let r = drive(&mut b, &[(4.5, 0.0)], |_, _| {});
+        let w = &r.waypoints[0];
+        assert_eq!(w.outcome, Outcome::StoppedShort, "{w:?}");
+        assert!(w.rest_pose.x < 3.0);
+        let rest = b.pose();
+        for _ in 0..6000 {
+            b.step();
+            assert!(!b.inside_obstacle());
+        }
+        let now = b.pose();
+        assert!(now.xy().distance(rest.xy()) < 1e-3 && (now.yaw_rad - rest.yaw_rad).abs() < 1e-3);
+        assert!(!b.controller_status().reached);
+    }
+
+    #[test]
+    fn waypoint_far_from_the_traversable_area_is_ignored_and_the_goal_kept() {
+        let mut b = bed(room(-2.0, 8.0, -3.0, 3.0), (-2.0, 8.0, -3.0, 3.0));
+        assert!(b.send_waypoint(pose2d(4.0, 0.0)));
+        for _ in 0..100 {
+            b.step();
+        }
+        // 5.1 m beyond the area's edge at x = 7.65.
+        assert!(!b.send_waypoint(pose2d(12.8, 0.0)));
+        let r = drive(&mut b, &[], |_, _| {});
+        assert!(r.waypoints.is_empty());
+        for _ in 0..1000 {
+            b.step();
+        }
+        let s = b.controller_status();
+        assert!(s.reached && s.last_waypoint_dropped);
+        assert_eq!(s.waypoint, Some(Vec2::new(4.0, 0.0)));
+        assert!(b.pose().xy().distance(Vec2::new(4.0, 0.0)) < 0.4);
+    }
+
+    #[test]
+    fn obstacle_beyond_the_sub_goal_does_not_stop_the_robot() {
+        // A wall across the room 0.6 m beyond the waypoint: counted, it would block every path
+        // (3 m long at scale 1) long before the robot gets there.
+        let mut boxes = room(-2.0, 6.0, -3.0, 3.0);
+        boxes.push(floor_box(3.15, 0.0, 0.1, 6.0, 1.0, 0.0));
+        let mut b = bed(boxes, (-2.0, 6.0, -3.0, 3.0));
+        let r = drive(&mut b, &[(2.5, 0.0)], |_, _| {});
+        let w = &r.waypoints[0];
+        assert_eq!(w.outcome, Outcome::Reached, "{w:?}");
+        assert!(w.distance_to_request_m < 0.4, "{w:?}");
+        assert!(w.time_s < 6.0, "{w:?}");
     }
 }
