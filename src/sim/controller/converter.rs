@@ -10,6 +10,11 @@
 //!   parks. Within 5.0 m it is *adjusting* (latched): the target is the traversable point within
 //!   2.5 m of the robot nearest the requested waypoint, pushed 0.2 m further from the waypoint.
 //!
+//! The reached test measures the distance to the *current* target (the request until the first
+//! adjustment, then the adjusted sub-goal), so a request inside furniture ends reached at its
+//! parking spot rather than chased for ever (cmu-platform.md 2.5: "the converter declares arrival
+//! at 0.15 m from its (possibly adjusted) target").
+//!
 //! The traversable area is indexed by a [`TraversableGrid`] (a uniform bucket grid), because it is
 //! large: a 0.05 m lattice over a whole apartment.
 
