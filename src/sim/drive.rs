@@ -10,12 +10,17 @@
 //! *dropped* (the converter refused it: more than 5 m from the traversable area; the previous goal
 //! stays, and the robot is watched until it rests under it).
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::contract::Pose2D;
 use crate::geometry::{Pose, Vec2};
 
 use super::controller::{Command, ControllerStatus};
+use super::scene::Scene;
+use super::topdown::TopdownOverlay;
+use super::world::{CONTROLLER_PERIOD_NS, KeptFrames, SimWorld, WorldParams};
 
 /// A world the drive loop can run: the robot, its controller and the platform clock.
 pub trait DriveWorld {
@@ -279,8 +284,242 @@ pub struct DriveArgs {
     pub seed: u64,
 }
 
-pub fn run(_args: &DriveArgs) -> anyhow::Result<()> {
-    anyhow::bail!("sim drive needs the simulated world (SimWorld), which has not landed yet")
+impl DriveWorld for SimWorld {
+    fn now_ns(&self) -> u64 {
+        SimWorld::now_ns(self)
+    }
+    fn pose(&self) -> Pose {
+        SimWorld::pose(self)
+    }
+    fn send_waypoint(&mut self, waypoint: Pose2D) -> bool {
+        // The world drops non-finite requests before the controller sees them.
+        if !(waypoint.x.is_finite() && waypoint.y.is_finite() && waypoint.theta.is_finite()) {
+            SimWorld::send_waypoint(self, waypoint);
+            return false;
+        }
+        let before = self.controller().status().dropped_waypoints;
+        SimWorld::send_waypoint(self, waypoint);
+        self.controller().status().dropped_waypoints == before
+    }
+    fn step(&mut self) {
+        SimWorld::step(self, CONTROLLER_PERIOD_NS);
+    }
+    fn controller_status(&self) -> ControllerStatus {
+        self.controller().status()
+    }
+    fn command(&self) -> Command {
+        SimWorld::command(self)
+    }
+}
+
+/// A world that keeps no frames for a drain: the drive loop reads the world directly.
+fn quiet_world(scene: Scene, seed: u64) -> SimWorld {
+    SimWorld::new(
+        scene,
+        WorldParams {
+            seed,
+            keep: KeptFrames {
+                odometry: false,
+                scans: false,
+                terrain: false,
+                traversable: false,
+            },
+            ..WorldParams::default()
+        },
+    )
+}
+
+/// What `sim drive --json` prints: the drive report plus the scene, seed and collision count.
+#[derive(Debug, Serialize)]
+struct DriveOutput<'a> {
+    scene: &'a str,
+    seed: u64,
+    /// 10 ms steps at which the robot's centre was inside an obstacle box (0 on a sound run).
+    collisions: u64,
+    #[serde(flatten)]
+    report: &'a DriveReport,
+}
+
+pub fn run(args: &DriveArgs) -> anyhow::Result<()> {
+    let waypoints = parse_waypoints(&args.waypoints).map_err(anyhow::Error::msg)?;
+    if !(args.timeout_s.is_finite() && args.timeout_s > 0.0) {
+        anyhow::bail!("--timeout-s must be a positive number of seconds");
+    }
+    let scene = super::scene_io::load_scene(&args.scene)?;
+    let mut world = quiet_world(scene.clone(), args.seed);
+    let options = DriveOptions {
+        timeout_s: args.timeout_s,
+        ..DriveOptions::default()
+    };
+    let mut collisions = 0u64;
+    let report = drive_waypoints(&mut world, &waypoints, &options, |w| {
+        if let Some(hit) = w.robot_inside_obstacle() {
+            if collisions == 0 {
+                tracing::warn!(%hit, "robot centre inside an obstacle");
+            }
+            collisions += 1;
+        }
+    });
+    for (i, w) in report.waypoints.iter().enumerate() {
+        tracing::info!(
+            waypoint = i,
+            x = w.request[0],
+            y = w.request[1],
+            outcome = ?w.outcome,
+            rest_x = w.rest_pose.x,
+            rest_y = w.rest_pose.y,
+            time_s = w.time_s,
+            "waypoint done"
+        );
+    }
+    if let Some(png) = &args.png {
+        let overlay = TopdownOverlay {
+            traversable: Some(super::traversable::points_xy(world.traversable())),
+            trajectory: report
+                .trajectory
+                .iter()
+                .map(|r| Vec2::new(r[1], r[2]))
+                .collect(),
+            waypoints: waypoints.iter().map(|w| Vec2::new(w.x, w.y)).collect(),
+            rest_poses: report
+                .waypoints
+                .iter()
+                .map(|w| Vec2::new(w.rest_pose.x, w.rest_pose.y))
+                .collect(),
+            ..TopdownOverlay::default()
+        };
+        super::topdown::draw(&scene, &overlay)
+            .save(png)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+    }
+    let output = DriveOutput {
+        scene: &scene.name,
+        seed: args.seed,
+        collisions,
+        report: &report,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string(&output)?);
+    } else {
+        for w in &report.waypoints {
+            println!(
+                "({:.2}, {:.2}) -> {:?} at ({:.2}, {:.2}) yaw {:.0} deg after {:.1} s, {:.2} m from the request",
+                w.request[0],
+                w.request[1],
+                w.outcome,
+                w.rest_pose.x,
+                w.rest_pose.y,
+                w.rest_pose.yaw_rad.to_degrees(),
+                w.time_s,
+                w.distance_to_request_m
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Figures of one benchmark episode ([`bench_episode`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeFigures {
+    /// Wall time of the whole episode, seconds (the only wall-clock figure; it changes no output).
+    pub wall_s: f64,
+    /// Wall time spent rendering, seconds.
+    pub render_wall_s: f64,
+    /// Platform time simulated, seconds (600).
+    pub platform_s: f64,
+    /// Waypoints sent.
+    pub waypoints: usize,
+    pub reached: usize,
+    pub stopped_short: usize,
+    pub timed_out: usize,
+    pub dropped: usize,
+    /// Camera renders (one per 2 Hz tick while the robot moved).
+    pub renders: usize,
+    /// Distance driven, metres.
+    pub driven_m: f64,
+    /// Local-planner runs (one per terrain map after the first waypoint).
+    pub plans: u64,
+    /// 10 ms steps with the robot's centre inside an obstacle box.
+    pub collisions: u64,
+}
+
+/// Platform length of the benchmark episode: the challenge's 10-minute limit per question.
+pub const EPISODE_NS: u64 = 600_000_000_000;
+/// Waypoints per benchmark episode.
+pub const EPISODE_WAYPOINTS: usize = 20;
+/// The benchmark's perception tick: one camera render per 0.5 s while the robot moves.
+pub const RENDER_PERIOD_NS: u64 = 500_000_000;
+
+/// One simulated 10-minute episode on `scene`: 20 waypoints drawn from the traversable area with
+/// `seed` (each 1.5 to 6 m from the previous one when such a point exists), each given an equal
+/// share of the episode; a camera render at every 2 Hz tick while the robot moves; then idle
+/// stepping to the full 600 s. Returns the figures, wall time included.
+pub fn bench_episode(scene: &Scene, seed: u64) -> EpisodeFigures {
+    let started = std::time::Instant::now();
+    let mut world = quiet_world(scene.clone(), seed);
+    let area = super::traversable::points_xy(world.traversable());
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut waypoints = Vec::with_capacity(EPISODE_WAYPOINTS);
+    let mut from = world.pose().xy();
+    for _ in 0..EPISODE_WAYPOINTS {
+        let near: Vec<Vec2> = area
+            .iter()
+            .copied()
+            .filter(|p| (1.5..=6.0).contains(&p.distance(from)))
+            .collect();
+        let pool = if near.is_empty() { &area } else { &near };
+        let Some(&p) = pool.get(rng.random_range(0..pool.len().max(1))) else {
+            break;
+        };
+        waypoints.push(Pose2D {
+            x: p.x,
+            y: p.y,
+            theta: 0.0,
+        });
+        from = p;
+    }
+    let options = DriveOptions {
+        timeout_s: EPISODE_NS as f64 * 1e-9 / EPISODE_WAYPOINTS as f64,
+        ..DriveOptions::default()
+    };
+    let mut renders = 0usize;
+    let mut render_wall_s = 0.0;
+    let mut collisions = 0u64;
+    let mut next_render_ns = 0u64;
+    let report = drive_waypoints(&mut world, &waypoints, &options, |w| {
+        if w.robot_inside_obstacle().is_some() {
+            collisions += 1;
+        }
+        let now = DriveWorld::now_ns(w);
+        if now >= next_render_ns {
+            next_render_ns = now + RENDER_PERIOD_NS;
+            let c = DriveWorld::command(w);
+            if c.speed_mps != 0.0 || c.yaw_rate_rps != 0.0 {
+                let t = std::time::Instant::now();
+                std::hint::black_box(w.render_camera());
+                render_wall_s += t.elapsed().as_secs_f64();
+                renders += 1;
+            }
+        }
+    });
+    if world.now_ns() < EPISODE_NS {
+        world.step_until(EPISODE_NS);
+    }
+    let count = |o: Outcome| report.waypoints.iter().filter(|w| w.outcome == o).count();
+    EpisodeFigures {
+        wall_s: started.elapsed().as_secs_f64(),
+        render_wall_s,
+        platform_s: world.now_ns() as f64 * 1e-9,
+        waypoints: report.waypoints.len(),
+        reached: count(Outcome::Reached),
+        stopped_short: count(Outcome::StoppedShort),
+        timed_out: count(Outcome::TimedOut),
+        dropped: count(Outcome::Dropped),
+        renders,
+        driven_m: report.waypoints.iter().map(|w| w.driven_m).sum(),
+        plans: world.controller().status().plans,
+        collisions,
+    }
 }
 
 #[cfg(test)]

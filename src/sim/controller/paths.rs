@@ -38,8 +38,8 @@ pub struct PathLibraryParams {
     pub start_sample_spacing_m: f64,
     /// A voxel marks every path passing within this distance of it, scale-1 metres (`searchRadius 0.45`).
     pub search_radius: f64,
-    /// Voxel edge of the correspondence grid, scale-1 metres (the generator uses 0.02; 0.05 keeps
-    /// the grid small and the clearance error under 0.035 scale-1 metres).
+    /// Voxel edge of the correspondence grid, scale-1 metres (`voxelSize 0.02`): a point anywhere
+    /// in a voxel stands for its centre, so the clearance is exact to half a diagonal (0.014 m).
     pub voxel_m: f64,
 }
 
@@ -52,7 +52,7 @@ impl Default for PathLibraryParams {
             sample_spacing_m: 0.05,
             start_sample_spacing_m: 0.01,
             search_radius: 0.45,
-            voxel_m: 0.05,
+            voxel_m: 0.02,
         }
     }
 }
