@@ -161,13 +161,34 @@ fn waypoint_behind_a_wall_with_no_way_round_leaves_the_robot_stopped_short_and_s
 }
 
 #[test]
+fn wall_across_an_open_room_is_never_passed_and_never_entered() {
+    // With room to move along the wall, the planner keeps finding sideways paths (the platform's
+    // range shrinks to 1 m, so the wall beyond it stops counting): the robot creeps along the
+    // wall rather than freezing, but it never crosses it.
+    let bounds = (-2.0, 6.0, -3.0, 3.0);
+    let wall = structure(StructureKind::Wall, 3.0, 0.0, 0.1, 6.0, 2.7);
+    let mut w = world(with_unfiltered_area(
+        room("wall", bounds, vec![wall]),
+        bounds,
+    ));
+    let mut max_x = f64::MIN;
+    let r = drive(&mut w, &[(4.5, 0.0)], |w| max_x = max_x.max(w.pose().x));
+    assert_ne!(
+        r.waypoints[0].outcome,
+        Outcome::Reached,
+        "{:?}",
+        r.waypoints[0]
+    );
+    assert!(max_x < 2.95 - 0.2, "{max_x}");
+}
+
+#[test]
 fn waypoint_more_than_5_m_from_the_traversable_area_is_ignored_and_the_previous_goal_kept() {
     let mut w = world(room("long", (-2.0, 10.0, -2.0, 2.0), vec![]));
     assert!(DriveWorld::send_waypoint(&mut w, pose2d(5.0, 0.0)));
     w.step(1_000_000_000);
     // The area ends 0.34 m inside the wall at x = 10: 15.5 is 5.8 m away.
     assert!(!DriveWorld::send_waypoint(&mut w, pose2d(15.5, 0.0)));
-    // 4.5 m away would be accepted; it is not sent.
     let r = drive(&mut w, &[], |_| {});
     assert!(r.waypoints.is_empty());
     w.step(10_000_000_000);
@@ -309,6 +330,7 @@ fn same_scene_seed_and_waypoints_give_the_same_trajectory() {
 
 #[test]
 fn sim_drive_prints_one_json_object_with_rest_poses_and_trajectory() {
+    let png = std::env::temp_dir().join(format!("controller_drive_{}.png", std::process::id()));
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_embodied-nav-mcp"))
         .args(["sim", "drive", "--scene"])
         .arg(fixture("flat.json"))
@@ -319,6 +341,8 @@ fn sim_drive_prints_one_json_object_with_rest_poses_and_trajectory() {
             "--timeout-s",
             "40",
         ])
+        .arg("--png")
+        .arg(&png)
         .output()
         .expect("binary runs");
     assert!(
@@ -326,6 +350,9 @@ fn sim_drive_prints_one_json_object_with_rest_poses_and_trajectory() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    let bytes = std::fs::read(&png).expect("the PNG was written");
+    let _ = std::fs::remove_file(&png);
+    assert_eq!(&bytes[..4], b"\x89PNG");
     let v: serde_json::Value =
         serde_json::from_slice(&out.stdout).expect("stdout is one JSON object");
     let wps = v["waypoints"].as_array().expect("waypoints");
