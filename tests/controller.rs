@@ -383,10 +383,13 @@ fn sim_drive_rejects_malformed_waypoints() {
 #[test]
 #[ignore]
 fn bench_ten_minute_episode_of_20_waypoints_with_renders() {
-    let figures = bench_episode(&flat(), 7);
-    eprintln!("{figures:#?}");
-    assert_eq!(figures.waypoints, 20);
-    assert!((figures.platform_s - 600.0).abs() < 1e-6);
-    assert!(figures.renders > 0);
-    assert_eq!(figures.collisions, 0);
+    for name in ["flat.json", "apartment.json"] {
+        let scene = load_scene(&fixture(name)).expect("fixture loads");
+        let figures = bench_episode(&scene, 7);
+        eprintln!("{name}: {figures:#?}");
+        assert_eq!(figures.waypoints, 20);
+        assert!((figures.platform_s - 600.0).abs() < 1e-6);
+        assert!(figures.renders > 0);
+        assert_eq!(figures.collisions, 0);
+    }
 }
