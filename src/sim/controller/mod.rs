@@ -228,6 +228,44 @@ fn period_ns(rate_hz: f64) -> u64 {
 }
 
 #[cfg(test)]
+mod rate_tests {
+    use super::*;
+
+    fn line(n: usize) -> Vec<Vec2> {
+        (0..n).map(|i| Vec2::new(i as f64 * 0.05, 0.0)).collect()
+    }
+
+    #[test]
+    fn converter_runs_at_5_hz_and_nothing_moves_before_the_first_waypoint() {
+        let mut c = Controller::new(line(200));
+        let at = |x: f64| Pose::new(x, 0.0, 0.75, 0.0);
+        c.on_terrain(&TerrainMap::default(), &at(0.0), 0);
+        assert_eq!(c.tick(&at(0.0), 0), Command::default());
+        assert_eq!(c.status().plans, 0, "no goal, no plan");
+        assert!(c.send_waypoint(
+            Pose2D {
+                x: 8.0,
+                y: 0.0,
+                theta: 0.0
+            },
+            &at(0.0),
+            0
+        ));
+        c.tick(&at(0.0), 10_000_000);
+        assert_eq!(c.status().target, None, "published at the next 5 Hz cycle");
+        c.tick(&at(0.0), 200_000_000);
+        assert_eq!(c.status().target, Some(Vec2::new(8.0, 0.0)));
+        // 4 m on, within 5 m: adjusting, but only at the cycle 200 ms after the last one.
+        c.tick(&at(4.0), 300_000_000);
+        assert!(!c.status().adjusting);
+        c.tick(&at(4.0), 400_000_000);
+        assert!(c.status().adjusting);
+        let t = c.status().target.unwrap();
+        assert!(t.x < 8.0 && t.x > 6.0, "{t:?}");
+    }
+}
+
+#[cfg(test)]
 mod closed_loop_tests {
     //! The behaviours of issue #3 on the synthetic testbed (ideal terrain, no lidar); the same
     //! behaviours are checked on the simulated world in `tests/controller.rs`.
