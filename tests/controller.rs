@@ -14,7 +14,7 @@ use embodied_nav_mcp::contract::Pose2D;
 use embodied_nav_mcp::geometry::Vec2;
 use embodied_nav_mcp::sim::controller::DriveDirection;
 use embodied_nav_mcp::sim::drive::{
-    DriveOptions, DriveReport, DriveWorld, Outcome, bench_episode, drive_waypoints,
+    DriveOptions, DriveReport, DriveWorld, Outcome, drive_waypoints,
 };
 use embodied_nav_mcp::sim::lidar::LidarParams;
 use embodied_nav_mcp::sim::scene::{Scene, Spawn, Structure, StructureKind};
@@ -376,20 +376,4 @@ fn sim_drive_rejects_malformed_waypoints() {
     assert!(!out.status.success());
     assert!(out.stdout.is_empty());
     assert!(String::from_utf8_lossy(&out.stderr).contains("waypoint"));
-}
-
-/// The benchmark: a 10-minute episode of 20 waypoints with a camera render at every 2 Hz tick
-/// while the robot moves. Run with `cargo test --release --test controller -- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn bench_ten_minute_episode_of_20_waypoints_with_renders() {
-    for name in ["flat.json", "apartment.json"] {
-        let scene = load_scene(&fixture(name)).expect("fixture loads");
-        let figures = bench_episode(&scene, 7);
-        eprintln!("{name}: {figures:#?}");
-        assert_eq!(figures.waypoints, 20);
-        assert!((figures.platform_s - 600.0).abs() < 1e-6);
-        assert!(figures.renders > 0);
-        assert_eq!(figures.collisions, 0);
-    }
 }

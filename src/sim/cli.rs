@@ -41,8 +41,11 @@ pub struct BenchArgs {
     /// Repetitions per figure.
     #[arg(long, default_value_t = 20)]
     pub reps: usize,
+    /// Skip the 10-minute episode (the slowest figure).
+    #[arg(long)]
+    pub skip_episode: bool,
 }
 
-pub fn bench(_args: BenchArgs) -> anyhow::Result<()> {
-    anyhow::bail!("benchmarks are wired in once the renderer, lidar and terrain land")
+pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
+    super::bench::run(&args)
 }

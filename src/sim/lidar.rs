@@ -343,26 +343,4 @@ mod tests {
         let scan = Lidar::new(params, 0).sweep(&wall_scene(), &Pose::default(), 0);
         assert!(scan.points.is_empty());
     }
-
-    /// Release timing: `cargo test --release --lib sim::lidar -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn time_one_sweep() {
-        let scene = furnished(120, 3);
-        let lidar = Lidar::new(LidarParams::default(), 1);
-        let _ = lidar.sweep(&scene, &Pose::new(0.0, 0.0, SENSOR_HEIGHT_M, 0.0), 0);
-        let reps = 200;
-        let start = std::time::Instant::now();
-        let mut n = 0;
-        for k in 0..reps {
-            let pose = Pose::new(0.01 * k as f64, 0.0, SENSOR_HEIGHT_M, 0.03 * k as f64);
-            n += lidar.sweep(&scene, &pose, k).points.len();
-        }
-        let ms = start.elapsed().as_secs_f64() * 1000.0 / reps as f64;
-        eprintln!(
-            "lidar: {ms:.3} ms/sweep, {} points/sweep, {} objects",
-            n / reps as usize,
-            scene.objects.len()
-        );
-    }
 }

@@ -15,6 +15,7 @@
 //! converter, local planner, path follower), [`world`] (robot, clock, sensor schedule), [`vlm`] (the
 //! simulated VLM over HTTP), [`topdown`] (maps), [`cli`].
 
+pub mod bench;
 pub mod cli;
 pub mod colours;
 pub mod controller;

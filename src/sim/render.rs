@@ -528,30 +528,6 @@ mod tests {
         assert!(parse_pose("1,2,NaN").is_err());
     }
 
-    /// Release timing: `cargo test --release --lib sim::render -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn time_full_render_of_a_120_object_scene() {
-        let scene = furnished(120, 3);
-        let palette = Palette::new(&scene);
-        let pose = Pose::new(0.0, 0.0, SENSOR_HEIGHT_M, 0.0);
-        let _ = render_panorama(&scene, &palette, &pose);
-        let reps = 30;
-        let start = std::time::Instant::now();
-        let mut bytes = 0;
-        for k in 0..reps {
-            let pose = Pose::new(0.05 * k as f64, 0.0, SENSOR_HEIGHT_M, 0.1 * k as f64);
-            bytes += render_panorama(&scene, &palette, &pose).rgb.len();
-        }
-        let ms = start.elapsed().as_secs_f64() * 1000.0 / reps as f64;
-        eprintln!(
-            "render: {ms:.2} ms/frame, {} objects + {} structures, {} threads ({bytes} bytes)",
-            scene.objects.len(),
-            scene.structures.len(),
-            rayon::current_num_threads()
-        );
-    }
-
     /// Writes `target/render-demo/pano_*.png` for a person to look at:
     /// `cargo test --lib sim::render::tests::write_demo -- --ignored`.
     #[test]
