@@ -185,6 +185,7 @@ impl GraphSection {
             max_centroid_m: self.max_centroid_m,
             support_voxel_m: self.support_voxel_m,
             max_support_points: self.max_support_points,
+            ..FusionParams::default()
         }
     }
 }
@@ -206,6 +207,9 @@ pub struct DriveSection {
     pub unmeasured_step_m: f64,
     /// Arrival at a point (a passage's midpoint), metres.
     pub point_tolerance_m: f64,
+    /// Inside the tolerance, let the robot settle this long at most (or to half the tolerance, or
+    /// until it rests), so it ends where its controller parks it rather than at the boundary.
+    pub settle_s: f64,
 }
 
 impl Default for DriveSection {
@@ -218,6 +222,7 @@ impl Default for DriveSection {
             poll_s: 0.1,
             unmeasured_step_m: 1.5,
             point_tolerance_m: 0.5,
+            settle_s: 3.0,
         }
     }
 }

@@ -18,7 +18,7 @@ use super::client::{SpawnedServer, image_count, result_text};
 #[derive(clap::Args, Debug)]
 pub struct DemoArgs {
     /// Scene to run on.
-    #[arg(long, default_value = "fixtures/scenes/living_room.json")]
+    #[arg(long, default_value = "fixtures/scenes/flat.json")]
     pub scene: PathBuf,
     /// What to find.
     #[arg(long, default_value = "chair")]

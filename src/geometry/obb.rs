@@ -154,6 +154,53 @@ pub fn fit_box(points: &[Vec3]) -> OrientedBox {
     )
 }
 
+/// What one view saw of an object, for completing a box fitted to the visible surfaces alone.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewExtent {
+    /// Where the camera stood (map frame, horizontal).
+    pub viewer: Vec2,
+    /// Bottom and top of the object as the image's box spans them at the measured range (m):
+    /// the lidar's rings are sparse at range, the pixels are not.
+    pub z_min: f64,
+    pub z_max: f64,
+}
+
+/// Complete a box fitted to what a lidar saw from one side: its vertical extent widened to the
+/// image's (floor-clamped), and, when the visible points have almost no depth along the line of
+/// sight (a face seen head-on), a depth equal to the visible width (at most `max_depth_m`) added on
+/// the far side. A later view from another side measures the depth and replaces the guess.
+pub fn complete_box(b: &OrientedBox, view: &ViewExtent, min_depth_m: f64, max_depth_m: f64, floor_z: f64) -> OrientedBox {
+    let mut out = *b;
+    let (z0, z1) = (b.z_min().min(view.z_min).max(floor_z), b.z_max().max(view.z_max));
+    if z1 > z0 {
+        out.centre.z = (z0 + z1) / 2.0;
+        out.size.z = z1 - z0;
+    }
+    let d = (b.centre.xy() - view.viewer).normalized();
+    let (ax, ay) = (b.axis_x(), b.axis_x().perp());
+    let (cx, cy) = (d.dot(ax), d.dot(ay));
+    let depth = cx.abs() * b.size.x + cy.abs() * b.size.y;
+    if depth < min_depth_m {
+        // Extend along the box axis closer to the line of sight, away from the viewer.
+        if cx.abs() >= cy.abs() {
+            let target = b.size.y.min(max_depth_m).max(b.size.x);
+            let shift = ax * ((target - b.size.x) / 2.0 * cx.signum());
+            out.size.x = target;
+            out.centre = Vec3::new(out.centre.x + shift.x, out.centre.y + shift.y, out.centre.z);
+        } else {
+            let target = b.size.x.min(max_depth_m).max(b.size.y);
+            let shift = ay * ((target - b.size.y) / 2.0 * cy.signum());
+            out.size.y = target;
+            out.centre = Vec3::new(out.centre.x + shift.x, out.centre.y + shift.y, out.centre.z);
+        }
+        if out.size.y > out.size.x {
+            std::mem::swap(&mut out.size.x, &mut out.size.y);
+            out.yaw_rad = super::vec::wrap_angle(out.yaw_rad + std::f64::consts::FRAC_PI_2);
+        }
+    }
+    out
+}
+
 /// Slab test against an axis-aligned box centred at the origin with half extents `half`.
 pub(crate) fn slab(o: [f64; 3], d: [f64; 3], half: [f64; 3]) -> Option<f64> {
     let mut t0 = f64::NEG_INFINITY;
@@ -278,6 +325,19 @@ mod tests {
         );
         let octagon = 2.0 * (2.0f64.sqrt() - 1.0);
         assert!((v - octagon / (2.0 - octagon)).abs() < 1e-9, "{v}");
+    }
+
+    #[test]
+    fn a_face_seen_head_on_gets_depth_away_from_the_viewer_and_the_image_height() {
+        // The front face of a 0.5 m chair at x = 3.75..4.25, seen from the origin.
+        let face = OrientedBox::new(Vec3::new(3.75, 0.0, 0.5), Vec3::new(0.5, 0.04, 0.6), std::f64::consts::FRAC_PI_2);
+        let view = ViewExtent { viewer: Vec2::new(0.0, 0.0), z_min: 0.0, z_max: 0.96 };
+        let c = complete_box(&face, &view, 0.15, 1.0, 0.0);
+        let chair = OrientedBox::new(Vec3::new(4.0, 0.0, 0.48), Vec3::new(0.5, 0.5, 0.96), 0.0);
+        assert!(iou_3d(&c, &chair) > 0.8, "{c:?} iou {}", iou_3d(&c, &chair));
+        // A box with real depth keeps it.
+        let c2 = complete_box(&chair, &view, 0.15, 1.0, 0.0);
+        assert!((c2.size.x - 0.5).abs() < 1e-9 && (c2.size.y - 0.5).abs() < 1e-9);
     }
 
     #[test]

@@ -95,8 +95,10 @@ pub struct ComparativeResult {
     pub anchor: String,
     /// Distance between the box centres, metres.
     pub distance_m: f64,
-    /// Every candidate's distance to the anchor, nearest first.
+    /// Every measured candidate's distance to the anchor, nearest first.
     pub ranking: Vec<Ranked>,
+    /// Candidates left out because they have no measured box yet (drive closer and ground them).
+    pub skipped_unmeasured: Vec<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]

@@ -189,6 +189,7 @@ impl Session {
                         let obs = Observation::measured(&b.label, b.confidence, m.support.clone(), img.stamp_ns, Provenance::Ground);
                         let mut obs = obs;
                         obs.bearing = Some(l.bearing);
+                        obs.view = Some(m.view);
                         (self.world.graph.observe(obs), Some(m.range_m), None)
                     }
                     other => {
@@ -311,7 +312,15 @@ impl Session {
             .filter_map(|r| Some(Ranked { handle: r.handle.to_string(), distance_m: round(crate::geometry::object_distance(&r.bbox?, &a.bbox?), 1000.0) }))
             .collect();
         ranking.sort_by(|x, y| x.distance_m.total_cmp(&y.distance_m).then(x.handle.cmp(&y.handle)));
-        Ok(ComparativeResult { handle: best.handle.to_string(), label: best.label.clone(), anchor: a.handle.to_string(), distance_m: round(d, 1000.0), ranking })
+        let skipped_unmeasured = recs.iter().filter(|r| r.handle != a.handle && !r.measured()).map(|r| r.handle.to_string()).collect();
+        Ok(ComparativeResult {
+            handle: best.handle.to_string(),
+            label: best.label.clone(),
+            anchor: a.handle.to_string(),
+            distance_m: round(d, 1000.0),
+            ranking,
+            skipped_unmeasured,
+        })
     }
 
     /// `between`.
@@ -408,6 +417,7 @@ impl Session {
             stall_window_ns: (d.stall_window_s * 1e9) as u64,
             stall_progress_m: d.stall_progress_m,
             step_budget_ns: (d.step_budget_s * 1e9) as u64,
+            settle_ns: (d.settle_s * 1e9) as u64,
         };
         let poll_ns = ((d.poll_s * 1e9) as u64).max(1_000_000);
         let mut watch = DriveWatch::new(params, goal, start_ns);

@@ -13,6 +13,9 @@ pub struct WatchParams {
     pub stall_window_ns: u64,
     pub stall_progress_m: f64,
     pub step_budget_ns: u64,
+    /// Once inside the tolerance the robot is let settle (its controller parks it nearer) for at most
+    /// this long, or until it is at half the tolerance.
+    pub settle_ns: u64,
 }
 
 /// What a drive is measured against.
@@ -49,11 +52,12 @@ pub struct DriveWatch {
     goal: Goal,
     start_ns: u64,
     recent: VecDeque<(u64, Vec2)>,
+    inside_since_ns: Option<u64>,
 }
 
 impl DriveWatch {
     pub fn new(params: WatchParams, goal: Goal, start_ns: u64) -> Self {
-        Self { params, goal, start_ns, recent: VecDeque::new() }
+        Self { params, goal, start_ns, recent: VecDeque::new(), inside_since_ns: None }
     }
 
     pub fn goal(&self) -> &Goal {
@@ -62,13 +66,22 @@ impl DriveWatch {
 
     /// Fold in a pose sample and judge.
     pub fn observe(&mut self, stamp_ns: u64, p: Vec2) -> Verdict {
-        if self.goal.distance(p) <= self.params.arrival_tolerance_m {
-            return Verdict::Arrived;
-        }
+        let d = self.goal.distance(p);
         self.recent.push_back((stamp_ns, p));
         while self.recent.front().is_some_and(|(s, _)| stamp_ns - s > self.params.stall_window_ns) {
             self.recent.pop_front();
         }
+        if d <= self.params.arrival_tolerance_m {
+            let since = *self.inside_since_ns.get_or_insert(stamp_ns);
+            let settled = stamp_ns - since >= self.params.settle_ns;
+            let at_rest = stamp_ns - since >= 1_000_000_000
+                && self.recent.iter().rev().take_while(|(s, _)| stamp_ns - s <= 1_000_000_000).all(|(_, q)| q.distance(p) < 0.02);
+            if d <= self.params.arrival_tolerance_m / 2.0 || settled || at_rest {
+                return Verdict::Arrived;
+            }
+            return Verdict::Continue;
+        }
+        self.inside_since_ns = None;
         let elapsed = stamp_ns.saturating_sub(self.start_ns);
         if elapsed >= self.params.stall_window_ns {
             // Progress over the window: the farthest any sample got from the oldest one in it.
@@ -94,7 +107,7 @@ mod tests {
     const S: u64 = 1_000_000_000;
 
     fn params() -> WatchParams {
-        WatchParams { arrival_tolerance_m: 1.25, stall_window_ns: 5 * S, stall_progress_m: 0.1, step_budget_ns: 60 * S }
+        WatchParams { arrival_tolerance_m: 1.25, stall_window_ns: 5 * S, stall_progress_m: 0.1, step_budget_ns: 60 * S, settle_ns: 3 * S }
     }
 
     #[test]
@@ -102,7 +115,14 @@ mod tests {
         let table = OrientedBox::new(Vec3::new(5.0, 0.0, 0.4), Vec3::new(2.0, 1.0, 0.8), 0.0);
         let mut w = DriveWatch::new(params(), Goal::Footprint(table), 0);
         assert_eq!(w.observe(S, Vec2::new(1.0, 0.0)), Verdict::Continue);
-        assert_eq!(w.observe(2 * S, Vec2::new(2.8, 0.0)), Verdict::Arrived);
+        // Inside the tolerance, still moving: let it settle ...
+        assert_eq!(w.observe(2 * S, Vec2::new(2.8, 0.0)), Verdict::Continue);
+        // ... until half the tolerance, or at rest for a second.
+        assert_eq!(w.observe(3 * S, Vec2::new(3.5, 0.0)), Verdict::Arrived);
+        let mut w = DriveWatch::new(params(), Goal::Footprint(table), 0);
+        assert_eq!(w.observe(S, Vec2::new(3.0, 0.0)), Verdict::Continue);
+        assert_eq!(w.observe(S + S / 2, Vec2::new(3.0, 0.0)), Verdict::Continue);
+        assert_eq!(w.observe(2 * S + S / 10, Vec2::new(3.0, 0.0)), Verdict::Arrived);
     }
 
     #[test]

@@ -14,7 +14,7 @@
 //! A gated lift keeps its bearing, so the caller can still make an unmeasured handle of it.
 
 use crate::geometry::camera::Gnomonic;
-use crate::geometry::{Bearing, OrientedBox, Pose, Vec3, fit_box};
+use crate::geometry::{Bearing, OrientedBox, Pose, Vec3, ViewExtent, complete_box, fit_box};
 use crate::world::scan_map::{ConeQuery, ScanMap};
 
 use super::size_prior::SizePriors;
@@ -46,6 +46,11 @@ pub struct LiftParams {
     pub surface_gap_m: f64,
     /// Fewest frustum points for a fitted box.
     pub min_fit_points: usize,
+    /// A fitted box thinner than this along the line of sight is a face seen head-on: it is given
+    /// depth (`geometry::complete_box`) until another view measures it (m).
+    pub min_depth_m: f64,
+    /// The most depth such a completion adds (m).
+    pub max_completed_depth_m: f64,
 }
 
 impl Default for LiftParams {
@@ -61,6 +66,8 @@ impl Default for LiftParams {
             sensor_height_m: 0.75,
             surface_gap_m: 0.3,
             min_fit_points: 4,
+            min_depth_m: 0.15,
+            max_completed_depth_m: 1.0,
         }
     }
 }
@@ -121,6 +128,8 @@ pub struct Measured {
     pub bbox: Option<OrientedBox>,
     /// The points the box was fitted to.
     pub support: Vec<Vec3>,
+    /// What the image saw of its height at the measured range, and from where.
+    pub view: ViewExtent,
 }
 
 /// The outcome of a lift.
@@ -244,7 +253,17 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
         })
         .map(|(p, _)| *p)
         .collect();
-    let bbox = (support.len() >= params.min_fit_points).then(|| fit_box(&support));
+    // The image box's top and bottom edges at the surface's horizontal range: the object's height
+    // as the pixels see it (the lidar's rings are 2 degrees apart and miss the bottom at range).
+    let horizontal_m = range_m * bearing.elevation_rad.cos();
+    let z_at = |y: f64| {
+        let d = dir(cx, y).normalized();
+        origin.z + horizontal_m * d.z / d.x.hypot(d.y).max(1e-9)
+    };
+    let view = ViewExtent { viewer: origin.xy(), z_min: z_at(y1), z_max: z_at(y0) };
+    let floor = pose.z - params.sensor_height_m;
+    let bbox = (support.len() >= params.min_fit_points)
+        .then(|| complete_box(&fit_box(&support), &view, params.min_depth_m, params.max_completed_depth_m, floor));
     Lift {
         bearing,
         outcome: LiftOutcome::Measured(Measured {
@@ -253,6 +272,7 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
             cone_returns: surface.len(),
             bbox,
             support,
+            view,
         }),
     }
 }

@@ -31,16 +31,22 @@ pub enum Extreme {
 }
 
 /// The candidate nearest to (or farthest from) the anchor, never the anchor itself. Unmeasured
-/// candidates are an error rather than silently skipped: the model should ground them first.
+/// candidates have no distance and are skipped (the caller reports them); only when no measured
+/// candidate remains is there no answer.
 pub fn extreme<'a>(
     candidates: &[&'a ObjectRecord],
     anchor: &ObjectRecord,
     which: Extreme,
 ) -> Result<(&'a ObjectRecord, f64), ComparativeError> {
     let a = measured(anchor)?;
-    let mut scored = Vec::new();
-    for c in candidates.iter().filter(|c| c.handle != anchor.handle) {
-        scored.push((*c, object_distance(&measured(c)?, &a)));
+    let others: Vec<&&ObjectRecord> = candidates.iter().filter(|c| c.handle != anchor.handle).collect();
+    let mut scored: Vec<(&ObjectRecord, f64)> =
+        others.iter().filter_map(|c| c.bbox.map(|b| (**c, object_distance(&b, &a)))).collect();
+    if scored.is_empty() {
+        return Err(match others.first() {
+            Some(c) => ComparativeError::Unmeasured(c.handle),
+            None => ComparativeError::OnlyAnchor,
+        });
     }
     scored.sort_by(|x, y| {
         let by_distance = match which {
@@ -49,10 +55,7 @@ pub fn extreme<'a>(
         };
         by_distance.then(x.0.handle.cmp(&y.0.handle))
     });
-    scored
-        .into_iter()
-        .next()
-        .ok_or(ComparativeError::OnlyAnchor)
+    Ok(scored[0])
 }
 
 /// The passage between two objects and its accessible midpoint: the traversable point nearest the

@@ -16,7 +16,7 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 
-use crate::geometry::{Bearing, OrientedBox, Vec3, fit_box, iou_3d};
+use crate::geometry::{Bearing, OrientedBox, Vec3, ViewExtent, complete_box, fit_box, iou_3d};
 use crate::handle::{Handle, HandleError, HandleKind, Registry};
 
 /// Where a record's evidence came from.
@@ -41,6 +41,13 @@ pub struct FusionParams {
     pub support_voxel_m: f64,
     /// ... and capped at this many (oldest dropped first).
     pub max_support_points: usize,
+    /// Single-view completion (`geometry::complete_box`): thinner than this along the line of sight
+    /// counts as a face seen head-on (m) ...
+    pub min_depth_m: f64,
+    /// ... and is given at most this much depth (m).
+    pub max_completed_depth_m: f64,
+    /// Floor height for completion (m; map frame z of the floor).
+    pub floor_z_m: f64,
 }
 
 impl Default for FusionParams {
@@ -50,6 +57,9 @@ impl Default for FusionParams {
             max_centroid_m: 0.5,
             support_voxel_m: 0.03,
             max_support_points: 4000,
+            min_depth_m: 0.15,
+            max_completed_depth_m: 1.0,
+            floor_z_m: 0.0,
         }
     }
 }
@@ -65,6 +75,8 @@ pub struct Observation {
     pub bearing: Option<Bearing>,
     pub stamp_ns: u64,
     pub provenance: Provenance,
+    /// What the image saw of the object's height, and from where (completes one-sided boxes).
+    pub view: Option<ViewExtent>,
 }
 
 impl Observation {
@@ -82,6 +94,7 @@ impl Observation {
             bearing: None,
             stamp_ns,
             provenance,
+            view: None,
         }
     }
     pub fn unmeasured(
@@ -98,6 +111,7 @@ impl Observation {
             bearing: Some(bearing),
             stamp_ns,
             provenance,
+            view: None,
         }
     }
 }
@@ -118,6 +132,8 @@ pub struct ObjectRecord {
     pub first_seen_ns: u64,
     pub last_seen_ns: u64,
     pub provenance: BTreeSet<Provenance>,
+    /// The union of the views' vertical extents and the latest viewer, for completion.
+    pub view: Option<ViewExtent>,
 }
 
 impl ObjectRecord {
@@ -227,22 +243,33 @@ impl ObjectGraph {
         }
     }
 
+    /// The box of a support set, completed with what the views saw.
+    fn fit(&self, support: &[Vec3], view: Option<&ViewExtent>) -> OrientedBox {
+        let b = fit_box(support);
+        match view {
+            Some(v) => complete_box(&b, v, self.params.min_depth_m, self.params.max_completed_depth_m, self.params.floor_z_m),
+            None => b,
+        }
+    }
+
     /// Fold in an observation; returns the handle of the record it updated or created.
     pub fn observe(&mut self, obs: Observation) -> Handle {
         let mut support = obs.support.clone();
         self.downsample(&mut support);
-        let bbox = (support.len() >= 4).then(|| fit_box(&support));
+        let bbox = (support.len() >= 4).then(|| self.fit(&support, obs.view.as_ref()));
         if let Some(b) = &bbox {
             if let Some(h) = self.match_record(&obs.label, b) {
-                let mut merged = self
+                let (mut merged, old_view) = self
                     .records
                     .get(&h)
-                    .map(|r| r.support.clone())
+                    .map(|r| (r.support.clone(), r.view))
                     .unwrap_or_default();
                 merged.extend(support);
                 self.downsample(&mut merged);
-                let fitted = fit_box(&merged);
+                let view = union_view(old_view, obs.view);
+                let fitted = self.fit(&merged, view.as_ref());
                 if let Some(r) = self.records.get_mut(&h) {
+                    r.view = view;
                     r.support = merged;
                     r.bbox = Some(fitted);
                     r.observations += 1;
@@ -271,6 +298,7 @@ impl ObjectGraph {
                 first_seen_ns: obs.stamp_ns,
                 last_seen_ns: obs.stamp_ns,
                 provenance: BTreeSet::from([obs.provenance]),
+                view: obs.view,
             },
         );
         handle
@@ -297,7 +325,8 @@ impl ObjectGraph {
             .unwrap_or_default();
         pooled.extend(l.support);
         self.downsample(&mut pooled);
-        let fitted = (pooled.len() >= 4).then(|| fit_box(&pooled));
+        let view = union_view(self.records.get(&survivor).and_then(|r| r.view), l.view);
+        let fitted = (pooled.len() >= 4).then(|| self.fit(&pooled, view.as_ref()));
         if let Some(r) = self.records.get_mut(&survivor) {
             r.support = pooled;
             r.bbox = fitted.or(r.bbox);
@@ -306,8 +335,17 @@ impl ObjectGraph {
             r.first_seen_ns = r.first_seen_ns.min(l.first_seen_ns);
             r.last_seen_ns = r.last_seen_ns.max(l.last_seen_ns);
             r.provenance.extend(l.provenance);
+            r.view = view;
         }
         Ok(survivor)
+    }
+}
+
+/// The union of two views' vertical extents, keeping the newer viewer.
+fn union_view(old: Option<ViewExtent>, new: Option<ViewExtent>) -> Option<ViewExtent> {
+    match (old, new) {
+        (Some(o), Some(n)) => Some(ViewExtent { viewer: n.viewer, z_min: o.z_min.min(n.z_min), z_max: o.z_max.max(n.z_max) }),
+        (o, n) => n.or(o),
     }
 }
 

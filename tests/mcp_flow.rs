@@ -1,0 +1,68 @@
+//! The issue #4 flow over MCP stdio with the rmcp client: the real binary on a fixture scene finds
+//! "the chair closest to the table", drives there and publishes; the published box is checked
+//! against the scene's ground truth.
+
+mod common;
+
+use common::*;
+use embodied_nav_mcp::geometry::iou_3d;
+use embodied_nav_mcp::mcp::tools::TOOL_NAMES;
+use embodied_nav_mcp::sim::scene_io::load_scene;
+use serde_json::json;
+
+#[test]
+fn lists_exactly_the_ten_tools() {
+    runtime().block_on(async {
+        let s = serve_sim("flat.json", &[]).await;
+        let tools = s.client.list_all_tools().await.expect("tools/list");
+        let mut names: Vec<String> = tools.iter().map(|t| t.name.to_string()).collect();
+        names.sort();
+        let mut want: Vec<String> = TOOL_NAMES.iter().map(|s| s.to_string()).collect();
+        want.sort();
+        assert_eq!(names, want);
+        for t in &tools {
+            assert!(t.output_schema.is_some(), "{} has an output schema", t.name);
+            assert!(t.annotations.is_some(), "{} has annotations", t.name);
+        }
+        s.shutdown().await.ok();
+    });
+}
+
+#[test]
+fn find_the_chair_closest_to_the_table_drive_there_and_publish() {
+    let scene = load_scene(std::path::Path::new(&fixture("flat.json"))).expect("scene");
+    runtime().block_on(async {
+        let s = serve_sim("flat.json", &[]).await;
+        let chairs = s.call("ground", json!({"phrase": "chair"})).await.expect("ground chair");
+        assert!(!is_error(&chairs), "{chairs:?}");
+        let tables = s.call("ground", json!({"phrase": "table"})).await.expect("ground table");
+        assert!(!is_error(&tables), "{tables:?}");
+        let chair_handles = candidates(&structured(&chairs), "chair");
+        let table = candidates(&structured(&tables), "table").into_iter().next().expect("a table");
+        let nearest = s.call("nearest", json!({"candidates": chair_handles, "anchor": table})).await.expect("nearest");
+        assert!(!is_error(&nearest), "{nearest:?}");
+        let answer = structured(&nearest)["handle"].as_str().expect("handle").to_string();
+        let drive = s.call("drive_to", json!({"handle": answer})).await.expect("drive_to");
+        assert_eq!(structured(&drive)["status"], "arrived", "{drive:?}");
+        // From close by, look again: the record's box is refitted over every view so far.
+        let again = s.call("ground", json!({"phrase": "chair"})).await.expect("ground again");
+        assert!(!is_error(&again));
+        let publish = s.call("publish", json!({"handles": [answer]})).await.expect("publish");
+        assert!(!is_error(&publish), "{publish:?}");
+        let published = box_of(&structured(&publish)["box"]).expect("a box");
+        let best = scene
+            .objects
+            .iter()
+            .filter(|o| o.label == "chair")
+            .map(|o| (iou_3d(&published, &o.bbox()), o))
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .expect("chairs in the scene");
+        eprintln!("published {published:?}; best ground truth chair {} IoU {:.3}", best.1.id, best.0);
+        assert!(best.0 > 0.25, "IoU {} with chair {}", best.0, best.1.id);
+        let pose = &structured(&drive)["pose"];
+        let (x, y) = (pose["x"].as_f64().unwrap_or(f64::NAN), pose["y"].as_f64().unwrap_or(f64::NAN));
+        let d = best.1.bbox().distance_xy(embodied_nav_mcp::geometry::Vec2::new(x, y));
+        assert!(d <= 1.25, "robot ended {d} m from the chair");
+        s.shutdown().await.ok();
+    });
+}
