@@ -11,8 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::camera::CAMERA_OFFSET_Z_M;
 use crate::perception::faces::FaceFormat as ClientFaceFormat;
-use crate::perception::vlm_client::{VlmConfig, VlmDialect as ClientDialect};
 use crate::perception::lift::LiftParams;
+use crate::perception::vlm_client::{VlmConfig, VlmDialect as ClientDialect};
 use crate::world::graph::FusionParams;
 
 /// Which HTTP dialect the VLM speaks.
@@ -65,7 +65,9 @@ impl VlmSection {
         c.max_retries = self.max_retries;
         c.image_format = match self.face_format {
             FaceFormat::Png => ClientFaceFormat::Png,
-            FaceFormat::Jpeg => ClientFaceFormat::Jpeg { quality: self.jpeg_quality },
+            FaceFormat::Jpeg => ClientFaceFormat::Jpeg {
+                quality: self.jpeg_quality,
+            },
         };
         c.max_tokens = self.max_tokens;
         c
@@ -101,7 +103,11 @@ pub struct FacesSection {
 
 impl Default for FacesSection {
     fn default() -> Self {
-        Self { count: 4, fov_deg: 110.0, size_px: 640 }
+        Self {
+            count: 4,
+            fov_deg: 110.0,
+            size_px: 640,
+        }
     }
 }
 
@@ -241,7 +247,11 @@ pub struct GeometrySection {
 
 impl Default for GeometrySection {
     fn default() -> Self {
-        Self { corridor_half_width_m: 0.5, near_margin_m: 1.0, midpoint_search_m: 2.5 }
+        Self {
+            corridor_half_width_m: 0.5,
+            near_margin_m: 1.0,
+            midpoint_search_m: 2.5,
+        }
     }
 }
 
@@ -257,7 +267,11 @@ pub struct OutputSection {
 
 impl Default for OutputSection {
     fn default() -> Self {
-        Self { attach_images: true, thumbnail_px: 384, thumbnail_jpeg_quality: 70 }
+        Self {
+            attach_images: true,
+            thumbnail_px: 384,
+            thumbnail_jpeg_quality: 70,
+        }
     }
 }
 
@@ -278,16 +292,24 @@ pub struct Config {
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     #[error("{path}: {source}")]
-    Read { path: String, source: std::io::Error },
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{path}: {message}")]
     Parse { path: String, message: String },
 }
 
 impl Config {
     pub fn load(path: &Path) -> Result<Config, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ConfigError::Read { path: path.display().to_string(), source })?;
-        toml::from_str(&text).map_err(|e| ConfigError::Parse { path: path.display().to_string(), message: e.to_string() })
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        toml::from_str(&text).map_err(|e| ConfigError::Parse {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })
     }
 
     /// The defaults as a commented TOML file, for `serve --help` and as a starting point.
@@ -309,9 +331,16 @@ mod tests {
         let text = toml::to_string(&Config::default()).expect("serialise");
         let back: Config = toml::from_str(&text).expect("parse");
         assert_eq!(back, Config::default());
-        assert!(toml::from_str::<Config>("[drive]\narrival_tolerance_m = 1.0\n").is_ok_and(|c| c.drive.arrival_tolerance_m == 1.0));
+        assert!(
+            toml::from_str::<Config>("[drive]\narrival_tolerance_m = 1.0\n")
+                .is_ok_and(|c| c.drive.arrival_tolerance_m == 1.0)
+        );
         assert!(toml::from_str::<Config>("[drive]\narival_tolerance_m = 1.0\n").is_err());
-        assert_eq!(Config::default().drive.arrival_tolerance_m, 1.25, "the paper's tolerance");
+        assert_eq!(
+            Config::default().drive.arrival_tolerance_m,
+            1.25,
+            "the paper's tolerance"
+        );
     }
 
     #[test]

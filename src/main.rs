@@ -17,7 +17,11 @@ use embodied_nav_mcp::perception::vlm_client::VlmClient;
 use embodied_nav_mcp::{eval, sim};
 
 #[derive(Parser)]
-#[command(name = "embodied-nav-mcp", version, about = "MCP tool server for vision-language robot navigation, with an embedded simulator of the CMU VLA challenge platform")]
+#[command(
+    name = "embodied-nav-mcp",
+    version,
+    about = "MCP tool server for vision-language robot navigation, with an embedded simulator of the CMU VLA challenge platform"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -65,6 +69,10 @@ struct ServeArgs {
     /// Turn the simulated VLM's imperfections off (exact boxes, no misses).
     #[arg(long)]
     exact_vlm: bool,
+    /// With --sim: ground with the VLM at this base URL (config [vlm] dialect, model, key) instead of
+    /// the simulated one, e.g. a real model served by vLLM or Ollama looking at rendered faces.
+    #[arg(long, value_name = "URL")]
+    vlm_base_url: Option<String>,
 }
 
 #[derive(Args)]
@@ -82,10 +90,15 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         anyhow::bail!("the ROS 2 and replay backends are not built yet; use --sim SCENE");
     }
     let Some(scene_path) = args.sim.clone() else {
-        anyhow::bail!("choose a platform: --sim SCENE (the embedded simulator), --ros or --replay BAG");
+        anyhow::bail!(
+            "choose a platform: --sim SCENE (the embedded simulator), --ros or --replay BAG"
+        );
     };
     let scene = sim::scene_io::load_scene(&scene_path)?;
-    let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
     runtime.block_on(async move {
         // The simulated VLM on loopback, reached through the same HTTP client a real VLM is.
         let vlm_params = sim::vlm::VlmParams {
@@ -94,14 +107,30 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             face_fov_rad: config.faces.fov_deg.to_radians(),
             ..sim::vlm::VlmParams::default()
         };
-        let sim_vlm = sim::vlm::SimVlm::start(scene.clone(), vlm_params).context("starting the simulated VLM")?;
-        let client_config = config.vlm.client_config(&sim_vlm.base_url());
-        client_config.require_png().context("serve --sim")?;
+        let (sim_vlm, client_config) = match &args.vlm_base_url {
+            Some(url) => (None, config.vlm.client_config(url)),
+            None => {
+                let vlm = sim::vlm::SimVlm::start(scene.clone(), vlm_params)
+                    .context("starting the simulated VLM")?;
+                let c = config.vlm.client_config(&vlm.base_url());
+                // The simulated VLM decodes exact palette colours: it reads PNG only.
+                c.require_png().context("serve --sim")?;
+                (Some(vlm), c)
+            }
+        };
         let client = VlmClient::new(client_config)?;
-        let world = sim::world::SimWorld::new(scene, sim::world::WorldParams { seed: args.seed, ..Default::default() });
+        let world = sim::world::SimWorld::new(
+            scene,
+            sim::world::WorldParams {
+                seed: args.seed,
+                ..Default::default()
+            },
+        );
         let platform = sim::platform::SimPlatform::new(world);
         let trace = match &args.trace {
-            Some(p) => Some(Trace::create(p).with_context(|| format!("creating trace file {}", p.display()))?),
+            Some(p) => Some(
+                Trace::create(p).with_context(|| format!("creating trace file {}", p.display()))?,
+            ),
             None => None,
         };
         let session = Session::new(config, Box::new(platform), Box::new(NullModel), trace);

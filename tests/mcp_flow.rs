@@ -33,21 +33,48 @@ fn find_the_chair_closest_to_the_table_drive_there_and_publish() {
     let scene = load_scene(std::path::Path::new(&fixture("flat.json"))).expect("scene");
     runtime().block_on(async {
         let s = serve_sim("flat.json", &[]).await;
-        let chairs = s.call("ground", json!({"phrase": "chair"})).await.expect("ground chair");
+        let chairs = s
+            .call("ground", json!({"phrase": "chair"}))
+            .await
+            .expect("ground chair");
         assert!(!is_error(&chairs), "{chairs:?}");
-        let tables = s.call("ground", json!({"phrase": "table"})).await.expect("ground table");
+        let tables = s
+            .call("ground", json!({"phrase": "table"}))
+            .await
+            .expect("ground table");
         assert!(!is_error(&tables), "{tables:?}");
         let chair_handles = candidates(&structured(&chairs), "chair");
-        let table = candidates(&structured(&tables), "table").into_iter().next().expect("a table");
-        let nearest = s.call("nearest", json!({"candidates": chair_handles, "anchor": table})).await.expect("nearest");
+        let table = candidates(&structured(&tables), "table")
+            .into_iter()
+            .next()
+            .expect("a table");
+        let nearest = s
+            .call(
+                "nearest",
+                json!({"candidates": chair_handles, "anchor": table}),
+            )
+            .await
+            .expect("nearest");
         assert!(!is_error(&nearest), "{nearest:?}");
-        let answer = structured(&nearest)["handle"].as_str().expect("handle").to_string();
-        let drive = s.call("drive_to", json!({"handle": answer})).await.expect("drive_to");
+        let answer = structured(&nearest)["handle"]
+            .as_str()
+            .expect("handle")
+            .to_string();
+        let drive = s
+            .call("drive_to", json!({"handle": answer}))
+            .await
+            .expect("drive_to");
         assert_eq!(structured(&drive)["status"], "arrived", "{drive:?}");
         // From close by, look again: the record's box is refitted over every view so far.
-        let again = s.call("ground", json!({"phrase": "chair"})).await.expect("ground again");
+        let again = s
+            .call("ground", json!({"phrase": "chair"}))
+            .await
+            .expect("ground again");
         assert!(!is_error(&again));
-        let publish = s.call("publish", json!({"handles": [answer]})).await.expect("publish");
+        let publish = s
+            .call("publish", json!({"handles": [answer]}))
+            .await
+            .expect("publish");
         assert!(!is_error(&publish), "{publish:?}");
         let published = box_of(&structured(&publish)["box"]).expect("a box");
         let best = scene
@@ -57,12 +84,65 @@ fn find_the_chair_closest_to_the_table_drive_there_and_publish() {
             .map(|o| (iou_3d(&published, &o.bbox()), o))
             .max_by(|a, b| a.0.total_cmp(&b.0))
             .expect("chairs in the scene");
-        eprintln!("published {published:?}; best ground truth chair {} IoU {:.3}", best.1.id, best.0);
+        eprintln!(
+            "published {published:?}; best ground truth chair {} IoU {:.3}",
+            best.1.id, best.0
+        );
         assert!(best.0 > 0.25, "IoU {} with chair {}", best.0, best.1.id);
         let pose = &structured(&drive)["pose"];
-        let (x, y) = (pose["x"].as_f64().unwrap_or(f64::NAN), pose["y"].as_f64().unwrap_or(f64::NAN));
-        let d = best.1.bbox().distance_xy(embodied_nav_mcp::geometry::Vec2::new(x, y));
+        let (x, y) = (
+            pose["x"].as_f64().unwrap_or(f64::NAN),
+            pose["y"].as_f64().unwrap_or(f64::NAN),
+        );
+        let d = best
+            .1
+            .bbox()
+            .distance_xy(embodied_nav_mcp::geometry::Vec2::new(x, y));
         assert!(d <= 1.25, "robot ended {d} m from the chair");
         s.shutdown().await.ok();
     });
+}
+
+/// ARCHITECTURE invariant 8: a scripted session on the simulator, run twice, traces byte for byte
+/// the same (frames, calls, results, the Pose2D and Marker sent).
+#[test]
+fn a_scripted_session_traces_identically_twice() {
+    let dir = std::env::temp_dir().join(format!("enm-trace-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let run = |path: &std::path::Path| {
+        let p = path.display().to_string();
+        runtime().block_on(async {
+            let s = serve_sim("flat.json", &["--trace", &p, "--seed", "3"]).await;
+            let chairs = s
+                .call("ground", json!({"phrase": "chair"}))
+                .await
+                .expect("ground");
+            let first = candidates(&structured(&chairs), "chair")
+                .into_iter()
+                .next()
+                .expect("a chair");
+            s.call("drive_to", json!({"handle": first}))
+                .await
+                .expect("drive");
+            s.call("publish", json!({"handles": [first]}))
+                .await
+                .expect("publish");
+            s.shutdown().await.ok();
+        });
+        std::fs::read(path).expect("trace written")
+    };
+    let a = run(&dir.join("a.jsonl"));
+    let b = run(&dir.join("b.jsonl"));
+    assert!(a.len() > 1000, "a real trace ({} bytes)", a.len());
+    let text = String::from_utf8_lossy(&a);
+    for kind in [
+        "\"call\"",
+        "\"result\"",
+        "\"pose2d\"",
+        "\"marker\"",
+        "\"frame\"",
+    ] {
+        assert!(text.contains(kind), "the trace records {kind}");
+    }
+    assert!(a == b, "the two traces differ");
 }

@@ -61,5 +61,8 @@ pub fn result_text(r: &CallToolResult) -> String {
 
 /// How many image blocks a result carries.
 pub fn image_count(r: &CallToolResult) -> usize {
-    r.content.iter().filter(|c| matches!(c, ContentBlock::Image(_))).count()
+    r.content
+        .iter()
+        .filter(|c| matches!(c, ContentBlock::Image(_)))
+        .count()
 }

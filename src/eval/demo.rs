@@ -37,7 +37,11 @@ pub struct DemoArgs {
 }
 
 fn show(step: &str, args: &Value, r: &rmcp::model::CallToolResult) {
-    let status = if r.is_error == Some(true) { "isError" } else { "ok" };
+    let status = if r.is_error == Some(true) {
+        "isError"
+    } else {
+        "ok"
+    };
     println!("\n>>> {step} {args}");
     println!("<<< {status}: {}", result_text(r));
     let images = image_count(r);
@@ -51,7 +55,11 @@ fn handles_of(r: &rmcp::model::CallToolResult, field: &str) -> Vec<String> {
         .as_ref()
         .and_then(|v| v.get(field))
         .and_then(Value::as_array)
-        .map(|a| a.iter().filter_map(|c| c.get("handle").and_then(Value::as_str).map(str::to_string)).collect())
+        .map(|a| {
+            a.iter()
+                .filter_map(|c| c.get("handle").and_then(Value::as_str).map(str::to_string))
+                .collect()
+        })
         .unwrap_or_default()
 }
 
@@ -59,7 +67,10 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     let binary = std::env::current_exe().context("locating this binary")?;
     let scene = load_scene(&args.scene)?;
     let question = format!("Find the {} closest to the {}.", args.target, args.anchor);
-    let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
     let published = runtime.block_on(async {
         let server_args: Vec<String> = vec![
             "serve".into(),
@@ -75,7 +86,14 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         let server = SpawnedServer::launch(&binary, &server_args).await?;
         println!("question: {question}");
         let tools = server.client.list_all_tools().await?;
-        println!("tools: {}", tools.iter().map(|t| t.name.to_string()).collect::<Vec<_>>().join(", "));
+        println!(
+            "tools: {}",
+            tools
+                .iter()
+                .map(|t| t.name.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
 
         let a = json!({ "phrase": args.target });
         let targets = server.call("ground", a.clone()).await?;
@@ -85,14 +103,26 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         show("ground", &a, &anchors);
         let mut candidates = handles_of(&targets, "candidates");
         candidates.extend(handles_of(&targets, "earlier_seen"));
-        let anchor = handles_of(&anchors, "candidates").into_iter().chain(handles_of(&anchors, "earlier_seen")).next();
+        let anchor = handles_of(&anchors, "candidates")
+            .into_iter()
+            .chain(handles_of(&anchors, "earlier_seen"))
+            .next();
         let Some(anchor) = anchor else {
-            anyhow::bail!("no {} was found from the spawn; try another scene or --anchor", args.anchor);
+            anyhow::bail!(
+                "no {} was found from the spawn; try another scene or --anchor",
+                args.anchor
+            );
         };
         let a = json!({ "candidates": candidates, "anchor": anchor });
         let nearest = server.call("nearest", a.clone()).await?;
         show("nearest", &a, &nearest);
-        let Some(answer) = nearest.structured_content.as_ref().and_then(|v| v.get("handle")).and_then(Value::as_str).map(str::to_string) else {
+        let Some(answer) = nearest
+            .structured_content
+            .as_ref()
+            .and_then(|v| v.get("handle"))
+            .and_then(Value::as_str)
+            .map(str::to_string)
+        else {
             anyhow::bail!("nearest gave no answer");
         };
         let a = json!({ "handle": answer });
@@ -106,10 +136,13 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     })?;
 
     // The picture: the scene, the path driven (from the trace), the waypoints, the published box.
-    let text = std::fs::read_to_string(&args.trace).with_context(|| format!("reading {}", args.trace.display()))?;
+    let text = std::fs::read_to_string(&args.trace)
+        .with_context(|| format!("reading {}", args.trace.display()))?;
     let mut overlay = TopdownOverlay::default();
     for line in text.lines() {
-        let Ok(ev) = serde_json::from_str::<Value>(line) else { continue };
+        let Ok(ev) = serde_json::from_str::<Value>(line) else {
+            continue;
+        };
         let body = &ev["body"];
         match ev["kind"].as_str() {
             Some("frame") if body["type"] == "odometry" => {
@@ -128,13 +161,22 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     if let Some(b) = published.as_ref().and_then(|p| p.get("box")) {
         let v = |k: &str, i: usize| b[k][i].as_f64().unwrap_or(0.0);
         let yaw = b["yaw_deg"].as_f64().unwrap_or(0.0).to_radians();
-        let published_box = OrientedBox::new(Vec3::new(v("centre", 0), v("centre", 1), v("centre", 2)), Vec3::new(v("size", 0), v("size", 1), v("size", 2)), yaw);
+        let published_box = OrientedBox::new(
+            Vec3::new(v("centre", 0), v("centre", 1), v("centre", 2)),
+            Vec3::new(v("size", 0), v("size", 1), v("size", 2)),
+            yaw,
+        );
         overlay.highlights.push((published_box, [0, 160, 255]));
     }
     if let Some(last) = overlay.trajectory.last() {
         overlay.rest_poses.push(*last);
     }
-    draw(&scene, &overlay).save(&args.out).with_context(|| format!("writing {}", args.out.display()))?;
-    eprintln!("wrote {} (the path driven, the waypoint sent, the published box in blue)", args.out.display());
+    draw(&scene, &overlay)
+        .save(&args.out)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    eprintln!(
+        "wrote {} (the path driven, the waypoint sent, the published box in blue)",
+        args.out.display()
+    );
     Ok(())
 }

@@ -169,9 +169,18 @@ pub struct ViewExtent {
 /// image's (floor-clamped), and, when the visible points have almost no depth along the line of
 /// sight (a face seen head-on), a depth equal to the visible width (at most `max_depth_m`) added on
 /// the far side. A later view from another side measures the depth and replaces the guess.
-pub fn complete_box(b: &OrientedBox, view: &ViewExtent, min_depth_m: f64, max_depth_m: f64, floor_z: f64) -> OrientedBox {
+pub fn complete_box(
+    b: &OrientedBox,
+    view: &ViewExtent,
+    min_depth_m: f64,
+    max_depth_m: f64,
+    floor_z: f64,
+) -> OrientedBox {
     let mut out = *b;
-    let (z0, z1) = (b.z_min().min(view.z_min).max(floor_z), b.z_max().max(view.z_max));
+    let (z0, z1) = (
+        b.z_min().min(view.z_min).max(floor_z),
+        b.z_max().max(view.z_max),
+    );
     if z1 > z0 {
         out.centre.z = (z0 + z1) / 2.0;
         out.size.z = z1 - z0;
@@ -330,8 +339,16 @@ mod tests {
     #[test]
     fn a_face_seen_head_on_gets_depth_away_from_the_viewer_and_the_image_height() {
         // The front face of a 0.5 m chair at x = 3.75..4.25, seen from the origin.
-        let face = OrientedBox::new(Vec3::new(3.75, 0.0, 0.5), Vec3::new(0.5, 0.04, 0.6), std::f64::consts::FRAC_PI_2);
-        let view = ViewExtent { viewer: Vec2::new(0.0, 0.0), z_min: 0.0, z_max: 0.96 };
+        let face = OrientedBox::new(
+            Vec3::new(3.75, 0.0, 0.5),
+            Vec3::new(0.5, 0.04, 0.6),
+            std::f64::consts::FRAC_PI_2,
+        );
+        let view = ViewExtent {
+            viewer: Vec2::new(0.0, 0.0),
+            z_min: 0.0,
+            z_max: 0.96,
+        };
         let c = complete_box(&face, &view, 0.15, 1.0, 0.0);
         let chair = OrientedBox::new(Vec3::new(4.0, 0.0, 0.48), Vec3::new(0.5, 0.5, 0.96), 0.0);
         assert!(iou_3d(&c, &chair) > 0.8, "{c:?} iou {}", iou_3d(&c, &chair));

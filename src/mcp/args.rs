@@ -44,17 +44,28 @@ impl Phrase {
     pub fn validated(&self) -> Result<&str, Refusal> {
         let p = self.0.trim();
         if p.is_empty() {
-            return Err(Refusal::new("empty_phrase", "the phrase is empty", "Pass the object's name, e.g. \"chair\" or \"the red mug\"."));
+            return Err(Refusal::new(
+                "empty_phrase",
+                "the phrase is empty",
+                "Pass the object's name, e.g. \"chair\" or \"the red mug\".",
+            ));
         }
         if p.chars().count() > MAX_PHRASE_CHARS {
             return Err(Refusal::new(
                 "phrase_too_long",
-                format!("the phrase has {} characters; at most {MAX_PHRASE_CHARS} are accepted", p.chars().count()),
+                format!(
+                    "the phrase has {} characters; at most {MAX_PHRASE_CHARS} are accepted",
+                    p.chars().count()
+                ),
                 "Name one object class with at most a colour or size word; put relations (near, between) into separate calls.",
             ));
         }
         if p.chars().any(char::is_control) {
-            return Err(Refusal::new("control_character", "the phrase contains a control character", "Send plain text without newlines or control characters."));
+            return Err(Refusal::new(
+                "control_character",
+                "the phrase contains a control character",
+                "Send plain text without newlines or control characters.",
+            ));
         }
         Ok(p)
     }
@@ -160,7 +171,11 @@ pub struct PublishArgs {
 }
 
 /// Deserialize a tool's arguments, turning every serde complaint into a refusal.
-pub fn parse<T: for<'de> Deserialize<'de>>(tool: &str, args: Option<&serde_json::Map<String, serde_json::Value>>, usage: &str) -> Result<T, Refusal> {
+pub fn parse<T: for<'de> Deserialize<'de>>(
+    tool: &str,
+    args: Option<&serde_json::Map<String, serde_json::Value>>,
+    usage: &str,
+) -> Result<T, Refusal> {
     let value = serde_json::Value::Object(args.cloned().unwrap_or_default());
     serde_json::from_value(value).map_err(|e| {
         let msg = e.to_string();
@@ -183,21 +198,46 @@ mod tests {
 
     #[test]
     fn bad_arguments_become_refusals() {
-        let r = parse::<DriveToArgs>("drive_to", Some(&obj(serde_json::json!({"handle": 3}))), "{handle}");
-        assert!(r.as_ref().is_err_and(|r| r.code == "invalid_arguments" && r.hint.contains("Numbers")), "{r:?}");
-        let r = parse::<DriveToArgs>("drive_to", Some(&obj(serde_json::json!({"handle": "obj_1", "x": 2}))), "{handle}");
+        let r = parse::<DriveToArgs>(
+            "drive_to",
+            Some(&obj(serde_json::json!({"handle": 3}))),
+            "{handle}",
+        );
+        assert!(
+            r.as_ref()
+                .is_err_and(|r| r.code == "invalid_arguments" && r.hint.contains("Numbers")),
+            "{r:?}"
+        );
+        let r = parse::<DriveToArgs>(
+            "drive_to",
+            Some(&obj(serde_json::json!({"handle": "obj_1", "x": 2}))),
+            "{handle}",
+        );
         assert!(r.is_err_and(|r| r.message.contains("unknown field")));
         let r = parse::<PhraseArgs>("ground", None, "{phrase}");
         assert!(r.is_err_and(|r| r.message.contains("missing field")));
-        let ok = parse::<PublishArgs>("publish", Some(&obj(serde_json::json!({"handles": ["obj_1"]}))), "");
+        let ok = parse::<PublishArgs>(
+            "publish",
+            Some(&obj(serde_json::json!({"handles": ["obj_1"]}))),
+            "",
+        );
         assert!(ok.is_ok_and(|a| a.mode == PublishMode::Object));
     }
 
     #[test]
     fn phrases_are_checked() {
         assert_eq!(Phrase(" chair ".into()).validated().ok(), Some("chair"));
-        assert_eq!(Phrase("  ".into()).validated().err().map(|r| r.code), Some("empty_phrase"));
-        assert_eq!(Phrase("a\u{7}b".into()).validated().err().map(|r| r.code), Some("control_character"));
-        assert_eq!(Phrase("x".repeat(201)).validated().err().map(|r| r.code), Some("phrase_too_long"));
+        assert_eq!(
+            Phrase("  ".into()).validated().err().map(|r| r.code),
+            Some("empty_phrase")
+        );
+        assert_eq!(
+            Phrase("a\u{7}b".into()).validated().err().map(|r| r.code),
+            Some("control_character")
+        );
+        assert_eq!(
+            Phrase("x".repeat(201)).validated().err().map(|r| r.code),
+            Some("phrase_too_long")
+        );
     }
 }

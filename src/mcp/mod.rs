@@ -8,11 +8,11 @@
 pub mod args;
 pub mod refusal;
 pub mod results;
+pub mod schemas;
 pub mod server;
 pub mod session;
 pub mod tools;
 pub mod trace;
-pub mod schemas;
 
 /// Serve over stdio until the client closes stdin or the process gets SIGTERM; then the robot is
 /// left holding position (a waypoint at its current pose) before returning.

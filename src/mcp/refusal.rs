@@ -17,12 +17,20 @@ pub struct Refusal {
 
 impl Refusal {
     pub fn new(code: &'static str, message: impl Into<String>, hint: impl Into<String>) -> Self {
-        Self { code, message: message.into(), hint: hint.into() }
+        Self {
+            code,
+            message: message.into(),
+            hint: hint.into(),
+        }
     }
 
     /// A tool that a later part of the project builds.
     pub fn not_built(tool: &str, instead: &str) -> Self {
-        Refusal::new("not_built", format!("{tool} is not available in this build of the server"), instead.to_string())
+        Refusal::new(
+            "not_built",
+            format!("{tool} is not available in this build of the server"),
+            instead.to_string(),
+        )
     }
 
     /// The `isError` result: structured content plus a text copy.
@@ -37,13 +45,21 @@ impl Refusal {
 impl From<HandleError> for Refusal {
     fn from(e: HandleError) -> Self {
         let hint = match &e {
-            HandleError::Malformed(_) => "Use a handle exactly as a result gave it (obj_N or psg_N); call ground with a phrase to get object handles.",
-            HandleError::Unknown(_) => "Only handles this server returned are valid; call ground to find the object and use the handle it returns.",
-            HandleError::Stale(_) => "That handle belonged to an earlier question; call ground again to get a current handle.",
+            HandleError::Malformed(_) => {
+                "Use a handle exactly as a result gave it (obj_N or psg_N); call ground with a phrase to get object handles."
+            }
+            HandleError::Unknown(_) => {
+                "Only handles this server returned are valid; call ground to find the object and use the handle it returns."
+            }
+            HandleError::Stale(_) => {
+                "That handle belonged to an earlier question; call ground again to get a current handle."
+            }
             HandleError::WrongKind { want_kind, .. } if *want_kind == "object" => {
                 "This argument takes an object handle (obj_N) from ground, nearest or farthest."
             }
-            HandleError::WrongKind { .. } => "This argument takes a passage handle (psg_N) from between.",
+            HandleError::WrongKind { .. } => {
+                "This argument takes a passage handle (psg_N) from between."
+            }
         };
         Refusal::new(e.code(), e.to_string(), hint)
     }

@@ -12,7 +12,10 @@ pub fn files() -> Vec<(String, String)> {
         let input = serde_json::Value::Object(t.input_schema.as_ref().clone());
         out.push((format!("tools/{}.input.json", t.name), pretty(&input)));
         if let Some(o) = &t.output_schema {
-            out.push((format!("tools/{}.output.json", t.name), pretty(&serde_json::Value::Object(o.as_ref().clone()))));
+            out.push((
+                format!("tools/{}.output.json", t.name),
+                pretty(&serde_json::Value::Object(o.as_ref().clone())),
+            ));
         }
     }
     out

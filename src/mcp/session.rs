@@ -35,6 +35,16 @@ pub struct PassageRecord {
     pub midpoint: Vec2,
 }
 
+/// What one `ground` call learnt about a candidate, beyond its record.
+#[derive(Debug, Clone, Copy)]
+struct Sighting {
+    confidence: f64,
+    range_m: Option<f64>,
+    bearing: Bearing,
+    gate: Option<&'static str>,
+    face: u32,
+}
+
 /// What `ground` hands back besides its result: the face to show the model.
 pub struct GroundOutput {
     pub result: GroundResult,
@@ -57,7 +67,11 @@ fn round(v: f64, k: f64) -> f64 {
 }
 
 fn robot_pose(p: &Pose) -> RobotPose {
-    RobotPose { x: round(p.x, 1000.0), y: round(p.y, 1000.0), yaw_deg: round(p.yaw_rad.to_degrees(), 10.0) }
+    RobotPose {
+        x: round(p.x, 1000.0),
+        y: round(p.y, 1000.0),
+        yaw_deg: round(p.yaw_rad.to_degrees(), 10.0),
+    }
 }
 
 fn frame_kind(f: &SensorFrame) -> &'static str {
@@ -71,8 +85,16 @@ fn frame_kind(f: &SensorFrame) -> &'static str {
 }
 
 impl Session {
-    pub fn new(config: Config, platform: Box<dyn Platform>, model: Box<dyn ControllerModel>, trace: Option<Trace>) -> Self {
-        let params = StateParams { fusion: config.graph.params(), ..StateParams::default() };
+    pub fn new(
+        config: Config,
+        platform: Box<dyn Platform>,
+        model: Box<dyn ControllerModel>,
+        trace: Option<Trace>,
+    ) -> Self {
+        let params = StateParams {
+            fusion: config.graph.params(),
+            ..StateParams::default()
+        };
         let mut s = Session {
             config,
             platform,
@@ -111,11 +133,22 @@ impl Session {
                 }
             }
             if odometry > 0 {
-                let last = frames.iter().rev().find(|f| matches!(f.payload, SensorPayload::Odometry(_)));
+                let last = frames
+                    .iter()
+                    .rev()
+                    .find(|f| matches!(f.payload, SensorPayload::Odometry(_)));
                 if let Some(f) = last {
                     let p = f.pose;
-                    let pose = [round(p.x, 1000.0), round(p.y, 1000.0), round(p.yaw_rad, 1000.0)];
-                    t.event("frame", f.stamp_ns, json!({ "type": "odometry", "count": odometry, "pose": pose }));
+                    let pose = [
+                        round(p.x, 1000.0),
+                        round(p.y, 1000.0),
+                        round(p.yaw_rad, 1000.0),
+                    ];
+                    t.event(
+                        "frame",
+                        f.stamp_ns,
+                        json!({ "type": "odometry", "count": odometry, "pose": pose }),
+                    );
                 }
             }
         }
@@ -126,25 +159,45 @@ impl Session {
 
     fn require_pose(&self) -> Result<(u64, Pose), Refusal> {
         self.world.pose().ok_or_else(|| {
-            Refusal::new("no_odometry", "no odometry has arrived from the robot yet", "Wait a moment and call again; the platform may still be starting.")
+            Refusal::new(
+                "no_odometry",
+                "no odometry has arrived from the robot yet",
+                "Wait a moment and call again; the platform may still be starting.",
+            )
         })
     }
 
     // ---- ground ------------------------------------------------------------------------------
 
     /// `ground(phrase)`: faces of the current panorama to the VLM, each box lifted with the lidar.
-    pub async fn ground(&mut self, phrase: &str, grounder: &dyn Grounder) -> Result<GroundOutput, Refusal> {
+    pub async fn ground(
+        &mut self,
+        phrase: &str,
+        grounder: &dyn Grounder,
+    ) -> Result<GroundOutput, Refusal> {
         self.sync();
         let Some(frame) = self.platform.capture_image() else {
-            return Err(Refusal::new("no_camera_frame", "no camera image has arrived yet", "Wait a moment and call ground again."));
+            return Err(Refusal::new(
+                "no_camera_frame",
+                "no camera image has arrived yet",
+                "Wait a moment and call ground again.",
+            ));
         };
         self.world.ingest(frame);
         self.sync();
         if self.world.received.scans == 0 {
-            return Err(Refusal::new("no_scan", "no lidar scan has arrived yet, so nothing can be measured", "Wait a moment and call ground again."));
+            return Err(Refusal::new(
+                "no_scan",
+                "no lidar scan has arrived yet, so nothing can be measured",
+                "Wait a moment and call ground again.",
+            ));
         }
         let Some(img) = self.world.image.clone() else {
-            return Err(Refusal::new("no_camera_frame", "no camera image is held", "Wait a moment and call ground again."));
+            return Err(Refusal::new(
+                "no_camera_frame",
+                "no camera image is held",
+                "Wait a moment and call ground again.",
+            ));
         };
         // The frame carries the sensor pose at its stamp (the platform looks it up in odometry).
         let pose = img.pose;
@@ -153,15 +206,24 @@ impl Session {
             fov_rad: self.config.faces.fov_deg.to_radians(),
             size_px: self.config.faces.size_px,
         };
-        let faces = faces(&img.image, &fp).map_err(|e| Refusal::new("bad_camera_frame", e.to_string(), "The camera image could not be used; call ground again."))?;
+        let faces = faces(&img.image, &fp).map_err(|e| {
+            Refusal::new(
+                "bad_camera_frame",
+                e.to_string(),
+                "The camera image could not be used; call ground again.",
+            )
+        })?;
         let format = grounder.face_format();
         let mut encoded = Vec::with_capacity(faces.len());
         for f in &faces {
-            encoded.push(f.encode(format).map_err(|e| Refusal::new("bad_camera_frame", e.to_string(), "Call ground again."))?);
+            encoded.push(f.encode(format).map_err(|e| {
+                Refusal::new("bad_camera_frame", e.to_string(), "Call ground again.")
+            })?);
         }
         // Ask about every face at once; answers are used in face order, so the result does not
         // depend on which reply came first.
-        let answers = futures::future::join_all(encoded.iter().map(|e| grounder.ground(phrase, e))).await;
+        let answers =
+            futures::future::join_all(encoded.iter().map(|e| grounder.ground(phrase, e))).await;
         let mut per_face = Vec::with_capacity(answers.len());
         for a in answers {
             match a {
@@ -174,7 +236,7 @@ impl Session {
         let params = self.config.lift.params();
         let cam_z = self.config.lift.camera_offset_z_m;
         let mut order: Vec<Handle> = Vec::new();
-        let mut info: BTreeMap<Handle, (f64, Option<f64>, Bearing, Option<&'static str>, u32)> = BTreeMap::new();
+        let mut info: BTreeMap<Handle, Sighting> = BTreeMap::new();
         let mut unmeasured_seen: Vec<(String, Bearing, Handle)> = Vec::new();
         for (face, boxes) in faces.iter().zip(&per_face) {
             for b in boxes {
@@ -182,11 +244,23 @@ impl Session {
                     &self.world.scan_map,
                     &self.priors,
                     &params,
-                    &LiftInput { face: &face.model, bbox_px: b.bbox_2d, sensor_pose: pose, camera_offset_z_m: cam_z, label: &b.label },
+                    &LiftInput {
+                        face: &face.model,
+                        bbox_px: b.bbox_2d,
+                        sensor_pose: pose,
+                        camera_offset_z_m: cam_z,
+                        label: &b.label,
+                    },
                 );
                 let (handle, range, gate) = match &l.outcome {
                     LiftOutcome::Measured(m) if m.bbox.is_some() => {
-                        let obs = Observation::measured(&b.label, b.confidence, m.support.clone(), img.stamp_ns, Provenance::Ground);
+                        let obs = Observation::measured(
+                            &b.label,
+                            b.confidence,
+                            m.support.clone(),
+                            img.stamp_ns,
+                            Provenance::Ground,
+                        );
                         let mut obs = obs;
                         obs.bearing = Some(l.bearing);
                         obs.view = Some(m.view);
@@ -200,12 +274,20 @@ impl Session {
                         // The same unmeasured thing seen in two overlapping faces: one handle.
                         let label = normalise_label(&b.label);
                         let dup = unmeasured_seen.iter().find(|(lab, br, _)| {
-                            *lab == label && wrap_angle(br.azimuth_rad - l.bearing.azimuth_rad).abs() < 3f64.to_radians()
+                            *lab == label
+                                && wrap_angle(br.azimuth_rad - l.bearing.azimuth_rad).abs()
+                                    < 3f64.to_radians()
                         });
                         let h = match dup {
                             Some((_, _, h)) => *h,
                             None => {
-                                let h = self.world.graph.observe(Observation::unmeasured(&b.label, b.confidence, l.bearing, img.stamp_ns, Provenance::Ground));
+                                let h = self.world.graph.observe(Observation::unmeasured(
+                                    &b.label,
+                                    b.confidence,
+                                    l.bearing,
+                                    img.stamp_ns,
+                                    Provenance::Ground,
+                                ));
                                 unmeasured_seen.push((label, l.bearing, h));
                                 h
                             }
@@ -213,9 +295,15 @@ impl Session {
                         (h, None, gate)
                     }
                 };
-                if !info.contains_key(&handle) {
+                if let std::collections::btree_map::Entry::Vacant(e) = info.entry(handle) {
                     order.push(handle);
-                    info.insert(handle, (b.confidence, range, l.bearing, gate, face.index));
+                    e.insert(Sighting {
+                        confidence: b.confidence,
+                        range_m: range,
+                        bearing: l.bearing,
+                        gate,
+                        face: face.index,
+                    });
                 }
             }
         }
@@ -223,8 +311,19 @@ impl Session {
         let mut candidates = Vec::new();
         let mut labels: Vec<String> = Vec::new();
         for h in &order {
-            let Some(rec) = self.world.graph.get(*h) else { continue };
-            let Some((conf, range, bearing, gate, face)) = info.get(h).copied() else { continue };
+            let Some(rec) = self.world.graph.get(*h) else {
+                continue;
+            };
+            let Some(Sighting {
+                confidence: conf,
+                range_m: range,
+                bearing,
+                gate,
+                face,
+            }) = info.get(h).copied()
+            else {
+                continue;
+            };
             labels.push(normalise_label(&rec.label));
             candidates.push(Candidate {
                 handle: rec.handle.to_string(),
@@ -232,16 +331,26 @@ impl Session {
                 confidence: round(conf, 1000.0),
                 measured: rec.measured(),
                 range_m: range.map(|r| round(r, 100.0)),
-                bearing_deg: round(wrap_angle(bearing.azimuth_rad - pose.yaw_rad).to_degrees(), 10.0),
+                bearing_deg: round(
+                    wrap_angle(bearing.azimuth_rad - pose.yaw_rad).to_degrees(),
+                    10.0,
+                ),
                 elevation_deg: round(bearing.elevation_rad.to_degrees(), 10.0),
                 bbox: rec.bbox.as_ref().map(BoxOut::from),
                 gate: gate.map(str::to_string),
                 face,
             });
         }
-        let head = phrase.split_whitespace().last().map(normalise_label).unwrap_or_default();
+        let head = phrase
+            .split_whitespace()
+            .last()
+            .map(normalise_label)
+            .unwrap_or_default();
         let now = self.platform.now_ns();
-        let live: Vec<Handle> = candidates.iter().filter_map(|c| crate::handle::Handle::parse(&c.handle).ok()).collect();
+        let live: Vec<Handle> = candidates
+            .iter()
+            .filter_map(|c| crate::handle::Handle::parse(&c.handle).ok())
+            .collect();
         let earlier_seen: Vec<EarlierSeen> = self
             .world
             .graph
@@ -269,7 +378,15 @@ impl Session {
         }
         let best_face = candidates.first().map(|c| c.face);
         let face = best_face.and_then(|i| faces.into_iter().find(|f| f.index == i));
-        Ok(GroundOutput { result: GroundResult { phrase: phrase.to_string(), candidates, earlier_seen, robot: robot_pose(&pose) }, face })
+        Ok(GroundOutput {
+            result: GroundResult {
+                phrase: phrase.to_string(),
+                candidates,
+                earlier_seen,
+                robot: robot_pose(&pose),
+            },
+            face,
+        })
     }
 
     // ---- comparatives ------------------------------------------------------------------------
@@ -280,7 +397,11 @@ impl Session {
 
     fn comparative_refusal(e: ComparativeError) -> Refusal {
         match e {
-            ComparativeError::OnlyAnchor => Refusal::new("no_candidates", e.to_string(), "Pass the candidates' handles from ground; the anchor is never its own answer."),
+            ComparativeError::OnlyAnchor => Refusal::new(
+                "no_candidates",
+                e.to_string(),
+                "Pass the candidates' handles from ground; the anchor is never its own answer.",
+            ),
             ComparativeError::Unmeasured(h) => Refusal::new(
                 "unmeasured",
                 format!("{h} has no measured box, so distances to it are unknown"),
@@ -295,7 +416,12 @@ impl Session {
     }
 
     /// `nearest` / `farthest`.
-    pub fn comparative(&mut self, candidates: &[String], anchor: &str, which: Extreme) -> Result<ComparativeResult, Refusal> {
+    pub fn comparative(
+        &mut self,
+        candidates: &[String],
+        anchor: &str,
+        which: Extreme,
+    ) -> Result<ComparativeResult, Refusal> {
         self.sync();
         let a = self.object(anchor)?.clone();
         let mut recs: Vec<&ObjectRecord> = Vec::new();
@@ -305,14 +431,28 @@ impl Session {
                 recs.push(r);
             }
         }
-        let (best, d) = comparative::extreme(&recs, &a, which).map_err(Self::comparative_refusal)?;
+        let (best, d) =
+            comparative::extreme(&recs, &a, which).map_err(Self::comparative_refusal)?;
         let mut ranking: Vec<Ranked> = recs
             .iter()
             .filter(|r| r.handle != a.handle)
-            .filter_map(|r| Some(Ranked { handle: r.handle.to_string(), distance_m: round(crate::geometry::object_distance(&r.bbox?, &a.bbox?), 1000.0) }))
+            .filter_map(|r| {
+                Some(Ranked {
+                    handle: r.handle.to_string(),
+                    distance_m: round(crate::geometry::object_distance(&r.bbox?, &a.bbox?), 1000.0),
+                })
+            })
             .collect();
-        ranking.sort_by(|x, y| x.distance_m.total_cmp(&y.distance_m).then(x.handle.cmp(&y.handle)));
-        let skipped_unmeasured = recs.iter().filter(|r| r.handle != a.handle && !r.measured()).map(|r| r.handle.to_string()).collect();
+        ranking.sort_by(|x, y| {
+            x.distance_m
+                .total_cmp(&y.distance_m)
+                .then(x.handle.cmp(&y.handle))
+        });
+        let skipped_unmeasured = recs
+            .iter()
+            .filter(|r| r.handle != a.handle && !r.measured())
+            .map(|r| r.handle.to_string())
+            .collect();
         Ok(ComparativeResult {
             handle: best.handle.to_string(),
             label: best.label.clone(),
@@ -328,19 +468,46 @@ impl Session {
         self.sync();
         let (ra, rb) = (self.object(a)?.clone(), self.object(b)?.clone());
         if ra.handle == rb.handle {
-            return Err(Refusal::new("same_object", format!("{a} and {b} are the same object"), "Pass two different objects."));
+            return Err(Refusal::new(
+                "same_object",
+                format!("{a} and {b} are the same object"),
+                "Pass two different objects.",
+            ));
         }
         if self.world.traversable.is_empty() {
-            return Err(Refusal::new("no_traversable_area", "the traversable area has not arrived yet", "Wait a moment and call again."));
+            return Err(Refusal::new(
+                "no_traversable_area",
+                "the traversable area has not arrived yet",
+                "Wait a moment and call again.",
+            ));
         }
-        let (passage, midpoint) = comparative::between(&ra, &rb, &self.world.traversable, self.config.geometry.midpoint_search_m).map_err(Self::comparative_refusal)?;
+        let (passage, midpoint) = comparative::between(
+            &ra,
+            &rb,
+            &self.world.traversable,
+            self.config.geometry.midpoint_search_m,
+        )
+        .map_err(Self::comparative_refusal)?;
         // The same pair asked twice gets the same passage handle.
-        let existing = self.passages.values().find(|p| (p.a, p.b) == (ra.handle, rb.handle) || (p.a, p.b) == (rb.handle, ra.handle)).map(|p| p.handle);
+        let existing = self
+            .passages
+            .values()
+            .find(|p| (p.a, p.b) == (ra.handle, rb.handle) || (p.a, p.b) == (rb.handle, ra.handle))
+            .map(|p| p.handle);
         let handle = match existing {
             Some(h) => h,
             None => {
                 let h = self.world.graph.mint_passage();
-                self.passages.insert(h, PassageRecord { handle: h, a: ra.handle, b: rb.handle, passage, midpoint });
+                self.passages.insert(
+                    h,
+                    PassageRecord {
+                        handle: h,
+                        a: ra.handle,
+                        b: rb.handle,
+                        passage,
+                        midpoint,
+                    },
+                );
                 h
             }
         };
@@ -356,8 +523,14 @@ impl Session {
     // ---- drive_to ----------------------------------------------------------------------------
 
     fn passage(&self, text: &str) -> Result<&PassageRecord, Refusal> {
-        let h = self.world.graph.registry().resolve_kind(text, HandleKind::Passage)?;
-        self.passages.get(&h).ok_or_else(|| Refusal::from(crate::handle::HandleError::Stale(text.to_string())))
+        let h = self
+            .world
+            .graph
+            .registry()
+            .resolve_kind(text, HandleKind::Passage)?;
+        self.passages
+            .get(&h)
+            .ok_or_else(|| Refusal::from(crate::handle::HandleError::Stale(text.to_string())))
     }
 
     /// `drive_to(handle)`: choose the waypoint with the controller model, send it, and watch
@@ -388,9 +561,17 @@ impl Session {
             HandleKind::Object => {
                 let r = self.object(handle)?;
                 match (r.bbox, r.bearing) {
-                    (Some(b), _) => (Target::Object { centre: b.centre.xy() }, Goal::Footprint(b), d.arrival_tolerance_m, String::new()),
+                    (Some(b), _) => (
+                        Target::Object {
+                            centre: b.centre.xy(),
+                        },
+                        Goal::Footprint(b),
+                        d.arrival_tolerance_m,
+                        String::new(),
+                    ),
                     (None, Some(br)) => {
-                        let step = Vec2::new(br.azimuth_rad.cos(), br.azimuth_rad.sin()) * d.unmeasured_step_m;
+                        let step = Vec2::new(br.azimuth_rad.cos(), br.azimuth_rad.sin())
+                            * d.unmeasured_step_m;
                         let at = pose.xy() + step;
                         (
                             Target::Point { at },
@@ -402,12 +583,23 @@ impl Session {
                             ),
                         )
                     }
-                    (None, None) => return Err(Refusal::new("unmeasured", format!("{handle} has neither a box nor a bearing"), "Call ground to find it again.")),
+                    (None, None) => {
+                        return Err(Refusal::new(
+                            "unmeasured",
+                            format!("{handle} has neither a box nor a bearing"),
+                            "Call ground to find it again.",
+                        ));
+                    }
                 }
             }
             HandleKind::Passage => {
                 let p = self.passage(handle)?;
-                (Target::Point { at: p.midpoint }, Goal::Point(p.midpoint), d.point_tolerance_m, String::new())
+                (
+                    Target::Point { at: p.midpoint },
+                    Goal::Point(p.midpoint),
+                    d.point_tolerance_m,
+                    String::new(),
+                )
             }
         };
         let plan = self.model.plan(&self.world, &pose, &target);
@@ -424,7 +616,9 @@ impl Session {
         let verdict = loop {
             self.platform.advance(poll_ns);
             self.sync();
-            let Some((stamp, p)) = self.world.pose() else { continue };
+            let Some((stamp, p)) = self.world.pose() else {
+                continue;
+            };
             let v = watch.observe(stamp, p.xy());
             if v != Verdict::Continue {
                 break v;
@@ -449,7 +643,10 @@ impl Session {
             handle: h.to_string(),
             pose: robot_pose(&end),
             distance_m: round(distance, 100.0),
-            predicted_rest: [round(plan.predicted_rest.x, 1000.0), round(plan.predicted_rest.y, 1000.0)],
+            predicted_rest: [
+                round(plan.predicted_rest.x, 1000.0),
+                round(plan.predicted_rest.y, 1000.0),
+            ],
             prediction_error_m: round(plan.predicted_rest.distance(end.xy()), 100.0),
             waypoints_sent: 1,
             elapsed_s: round(end_ns.saturating_sub(start_ns) as f64 / 1e9, 100.0),
@@ -459,14 +656,24 @@ impl Session {
 
     fn send_waypoint(&mut self, w: Pose2D) -> Result<(), Refusal> {
         self.trace("pose2d", json!({ "x": w.x, "y": w.y, "theta": w.theta }));
-        self.platform.send_waypoint(w).map_err(|e| Refusal::new("platform_error", e.to_string(), "The robot is not reachable; check the platform and call again."))
+        self.platform.send_waypoint(w).map_err(|e| {
+            Refusal::new(
+                "platform_error",
+                e.to_string(),
+                "The robot is not reachable; check the platform and call again.",
+            )
+        })
     }
 
     /// Hold position: a waypoint at the robot's current pose (cancellation, shutdown).
     pub fn hold_position(&mut self) {
         self.sync();
         if let Some((_, p)) = self.world.pose() {
-            let _ = self.send_waypoint(Pose2D { x: p.x, y: p.y, theta: p.yaw_rad });
+            let _ = self.send_waypoint(Pose2D {
+                x: p.x,
+                y: p.y,
+                theta: p.yaw_rad,
+            });
         }
     }
 
@@ -477,15 +684,35 @@ impl Session {
         self.sync();
         let r = self.object(handle)?.clone();
         let Some(b) = r.bbox else {
-            return Err(Refusal::new("unmeasured", format!("{} has no measured box to publish", r.handle), format!("Call drive_to {} and ground it again, so the lidar measures it.", r.handle)));
+            return Err(Refusal::new(
+                "unmeasured",
+                format!("{} has no measured box to publish", r.handle),
+                format!(
+                    "Call drive_to {} and ground it again, so the lidar measures it.",
+                    r.handle
+                ),
+            ));
         };
-        let marker = Marker { ns: r.label.clone(), id: i32::try_from(r.handle.number).unwrap_or(i32::MAX), bbox: b };
+        let marker = Marker {
+            ns: r.label.clone(),
+            id: i32::try_from(r.handle.number).unwrap_or(i32::MAX),
+            bbox: b,
+        };
         self.trace(
             "marker",
             json!({ "ns": marker.ns, "id": marker.id, "centre": [b.centre.x, b.centre.y, b.centre.z], "size": [b.size.x, b.size.y, b.size.z], "yaw": b.yaw_rad }),
         );
-        self.platform.send_marker(marker).map_err(|e| Refusal::new("platform_error", e.to_string(), "Call publish again."))?;
-        Ok(PublishResult { sent: "marker".into(), handle: Some(r.handle.to_string()), label: Some(r.label), bbox: Some(BoxOut::from(&b)), count: None, counted: Vec::new() })
+        self.platform
+            .send_marker(marker)
+            .map_err(|e| Refusal::new("platform_error", e.to_string(), "Call publish again."))?;
+        Ok(PublishResult {
+            sent: "marker".into(),
+            handle: Some(r.handle.to_string()),
+            label: Some(r.label),
+            bbox: Some(BoxOut::from(&b)),
+            count: None,
+            counted: Vec::new(),
+        })
     }
 
     pub fn publish_count(&mut self, handles: &[String]) -> Result<PublishResult, Refusal> {
@@ -499,7 +726,9 @@ impl Session {
         }
         let count = i32::try_from(distinct.len()).unwrap_or(i32::MAX);
         self.trace("count", json!({ "count": count }));
-        self.platform.send_count(count).map_err(|e| Refusal::new("platform_error", e.to_string(), "Call publish again."))?;
+        self.platform
+            .send_count(count)
+            .map_err(|e| Refusal::new("platform_error", e.to_string(), "Call publish again."))?;
         Ok(PublishResult {
             sent: "count".into(),
             handle: None,
@@ -540,5 +769,107 @@ impl Session {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contract::PlatformError;
+    use crate::motion::model::NullModel;
+    use crate::perception::faces::EncodedFace;
+    use crate::perception::grounder::GroundFuture;
 
+    /// A platform that has produced nothing yet (a robot still starting), or only odometry.
+    struct Silent {
+        odometry: bool,
+        image: bool,
+    }
 
+    impl Platform for Silent {
+        fn now_ns(&self) -> u64 {
+            0
+        }
+        fn drain_frames(&mut self) -> Vec<SensorFrame> {
+            if !self.odometry {
+                return Vec::new();
+            }
+            let pose = Pose::new(0.0, 0.0, 0.75, 0.0);
+            let odo = crate::contract::Odometry {
+                pose,
+                speed_mps: 0.0,
+                yaw_rate_rps: 0.0,
+            };
+            vec![SensorFrame {
+                stamp_ns: 0,
+                pose,
+                payload: SensorPayload::Odometry(odo),
+            }]
+        }
+        fn capture_image(&mut self) -> Option<SensorFrame> {
+            let image = crate::contract::Image {
+                width: 1920,
+                height: 640,
+                rgb: vec![0; 1920 * 640 * 3],
+            };
+            let pose = Pose::new(0.0, 0.0, 0.75, 0.0);
+            self.image.then_some(SensorFrame {
+                stamp_ns: 0,
+                pose,
+                payload: SensorPayload::Image(image),
+            })
+        }
+        fn advance(&mut self, _duration_ns: u64) {}
+        fn send_waypoint(&mut self, _w: Pose2D) -> Result<(), PlatformError> {
+            Ok(())
+        }
+        fn send_marker(&mut self, _m: Marker) -> Result<(), PlatformError> {
+            Ok(())
+        }
+        fn send_count(&mut self, _c: i32) -> Result<(), PlatformError> {
+            Ok(())
+        }
+    }
+
+    struct NeverAsked;
+    impl Grounder for NeverAsked {
+        fn ground<'a>(&'a self, _phrase: &'a str, _face: &'a EncodedFace) -> GroundFuture<'a> {
+            Box::pin(async { panic!("the grounder must not be asked without a camera frame") })
+        }
+    }
+
+    #[test]
+    fn no_camera_frame_no_scan_and_no_odometry_are_refusals() {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .build()
+            .expect("runtime");
+        let mut s = Session::new(
+            Config::default(),
+            Box::new(Silent {
+                odometry: false,
+                image: false,
+            }),
+            Box::new(NullModel),
+            None,
+        );
+        let r = rt.block_on(s.ground("chair", &NeverAsked));
+        assert_eq!(r.err().map(|e| e.code), Some("no_camera_frame"));
+        assert_eq!(
+            s.drive_to("obj_1", &[]).err().map(|e| e.code),
+            Some("no_odometry")
+        );
+        // A camera image but no lidar scan yet: nothing can be measured.
+        let mut s = Session::new(
+            Config::default(),
+            Box::new(Silent {
+                odometry: true,
+                image: true,
+            }),
+            Box::new(NullModel),
+            None,
+        );
+        let r = rt.block_on(s.ground("chair", &NeverAsked));
+        assert_eq!(r.err().map(|e| e.code), Some("no_scan"));
+        assert_eq!(
+            s.between("obj_1", "obj_2").err().map(|e| e.code),
+            Some("unknown_handle")
+        );
+    }
+}

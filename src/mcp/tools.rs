@@ -8,10 +8,24 @@ use super::args::*;
 use super::results::*;
 
 /// Tool names, in the order `tools/list` gives them.
-pub const TOOL_NAMES: [&str; 10] =
-    ["ground", "expand_vocab", "verify_present", "nearest", "farthest", "between", "drive_to", "explore", "orbit", "publish"];
+pub const TOOL_NAMES: [&str; 10] = [
+    "ground",
+    "expand_vocab",
+    "verify_present",
+    "nearest",
+    "farthest",
+    "between",
+    "drive_to",
+    "explore",
+    "orbit",
+    "publish",
+];
 
-fn tool<A: schemars::JsonSchema + 'static, R: schemars::JsonSchema + 'static>(name: &'static str, description: &'static str, annotations: ToolAnnotations) -> Tool {
+fn tool<A: schemars::JsonSchema + 'static, R: schemars::JsonSchema + 'static>(
+    name: &'static str,
+    description: &'static str,
+    annotations: ToolAnnotations,
+) -> Tool {
     Tool::new(name, description, Arc::new(serde_json::Map::new()))
         .with_input_schema::<A>()
         .with_output_schema::<R>()
@@ -19,11 +33,19 @@ fn tool<A: schemars::JsonSchema + 'static, R: schemars::JsonSchema + 'static>(na
 }
 
 fn read_only(title: &str) -> ToolAnnotations {
-    ToolAnnotations::with_title(title).read_only(true).destructive(false).idempotent(true).open_world(false)
+    ToolAnnotations::with_title(title)
+        .read_only(true)
+        .destructive(false)
+        .idempotent(true)
+        .open_world(false)
 }
 
 fn motion(title: &str) -> ToolAnnotations {
-    ToolAnnotations::with_title(title).read_only(false).destructive(false).idempotent(false).open_world(true)
+    ToolAnnotations::with_title(title)
+        .read_only(false)
+        .destructive(false)
+        .idempotent(false)
+        .open_world(true)
 }
 
 /// Every tool's definition.
@@ -77,7 +99,11 @@ pub fn all() -> Vec<Tool> {
         tool::<PublishArgs, PublishResult>(
             "publish",
             "Publish the answer. mode object (default): one object handle, sent as the object-reference marker with its measured box. mode count: the number of distinct objects among the handles (the server counts; merged duplicates count once), sent as the numerical answer. For instruction following, the path driven is the answer and nothing needs publishing.",
-            ToolAnnotations::with_title("Publish the answer").read_only(false).destructive(true).idempotent(false).open_world(true),
+            ToolAnnotations::with_title("Publish the answer")
+                .read_only(false)
+                .destructive(true)
+                .idempotent(false)
+                .open_world(true),
         ),
     ]
 }
@@ -91,7 +117,9 @@ pub fn usage(name: &str) -> &'static str {
         "drive_to" => "{\"handle\": \"obj_1\", \"avoid\": [\"psg_1\"]}",
         "explore" => "{\"avoid\": []}",
         "orbit" => "{\"handle\": \"obj_1\"}",
-        "publish" => "{\"handles\": [\"obj_1\"], \"mode\": \"object\"} or {\"handles\": [\"obj_1\", \"obj_4\"], \"mode\": \"count\"}",
+        "publish" => {
+            "{\"handles\": [\"obj_1\"], \"mode\": \"object\"} or {\"handles\": [\"obj_1\", \"obj_4\"], \"mode\": \"count\"}"
+        }
         _ => "",
     }
 }

@@ -18,7 +18,9 @@ impl Trace {
     }
 
     pub fn create(path: &std::path::Path) -> std::io::Result<Self> {
-        Ok(Self::new(Box::new(std::io::BufWriter::new(std::fs::File::create(path)?))))
+        Ok(Self::new(Box::new(std::io::BufWriter::new(
+            std::fs::File::create(path)?,
+        ))))
     }
 
     /// Write one event. A failing sink is reported once and then ignored: tracing never stops a run.

@@ -53,6 +53,13 @@ impl ControllerModel for NullModel {
     fn plan(&self, _world: &WorldState, pose: &Pose, target: &Target) -> Plan {
         let p = target.point();
         let theta = (p - pose.xy()).angle();
-        Plan { waypoint: Pose2D { x: p.x, y: p.y, theta }, predicted_rest: p }
+        Plan {
+            waypoint: Pose2D {
+                x: p.x,
+                y: p.y,
+                theta,
+            },
+            predicted_rest: p,
+        }
     }
 }

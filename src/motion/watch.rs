@@ -57,7 +57,13 @@ pub struct DriveWatch {
 
 impl DriveWatch {
     pub fn new(params: WatchParams, goal: Goal, start_ns: u64) -> Self {
-        Self { params, goal, start_ns, recent: VecDeque::new(), inside_since_ns: None }
+        Self {
+            params,
+            goal,
+            start_ns,
+            recent: VecDeque::new(),
+            inside_since_ns: None,
+        }
     }
 
     pub fn goal(&self) -> &Goal {
@@ -68,14 +74,23 @@ impl DriveWatch {
     pub fn observe(&mut self, stamp_ns: u64, p: Vec2) -> Verdict {
         let d = self.goal.distance(p);
         self.recent.push_back((stamp_ns, p));
-        while self.recent.front().is_some_and(|(s, _)| stamp_ns - s > self.params.stall_window_ns) {
+        while self
+            .recent
+            .front()
+            .is_some_and(|(s, _)| stamp_ns - s > self.params.stall_window_ns)
+        {
             self.recent.pop_front();
         }
         if d <= self.params.arrival_tolerance_m {
             let since = *self.inside_since_ns.get_or_insert(stamp_ns);
             let settled = stamp_ns - since >= self.params.settle_ns;
             let at_rest = stamp_ns - since >= 1_000_000_000
-                && self.recent.iter().rev().take_while(|(s, _)| stamp_ns - s <= 1_000_000_000).all(|(_, q)| q.distance(p) < 0.02);
+                && self
+                    .recent
+                    .iter()
+                    .rev()
+                    .take_while(|(s, _)| stamp_ns - s <= 1_000_000_000)
+                    .all(|(_, q)| q.distance(p) < 0.02);
             if d <= self.params.arrival_tolerance_m / 2.0 || settled || at_rest {
                 return Verdict::Arrived;
             }
@@ -86,7 +101,11 @@ impl DriveWatch {
         if elapsed >= self.params.stall_window_ns {
             // Progress over the window: the farthest any sample got from the oldest one in it.
             if let Some((_, oldest)) = self.recent.front() {
-                let moved = self.recent.iter().map(|(_, q)| q.distance(*oldest)).fold(0.0, f64::max);
+                let moved = self
+                    .recent
+                    .iter()
+                    .map(|(_, q)| q.distance(*oldest))
+                    .fold(0.0, f64::max);
                 if moved < self.params.stall_progress_m {
                     return Verdict::Stalled;
                 }
@@ -107,7 +126,13 @@ mod tests {
     const S: u64 = 1_000_000_000;
 
     fn params() -> WatchParams {
-        WatchParams { arrival_tolerance_m: 1.25, stall_window_ns: 5 * S, stall_progress_m: 0.1, step_budget_ns: 60 * S, settle_ns: 3 * S }
+        WatchParams {
+            arrival_tolerance_m: 1.25,
+            stall_window_ns: 5 * S,
+            stall_progress_m: 0.1,
+            step_budget_ns: 60 * S,
+            settle_ns: 3 * S,
+        }
     }
 
     #[test]
@@ -122,7 +147,10 @@ mod tests {
         let mut w = DriveWatch::new(params(), Goal::Footprint(table), 0);
         assert_eq!(w.observe(S, Vec2::new(3.0, 0.0)), Verdict::Continue);
         assert_eq!(w.observe(S + S / 2, Vec2::new(3.0, 0.0)), Verdict::Continue);
-        assert_eq!(w.observe(2 * S + S / 10, Vec2::new(3.0, 0.0)), Verdict::Arrived);
+        assert_eq!(
+            w.observe(2 * S + S / 10, Vec2::new(3.0, 0.0)),
+            Verdict::Arrived
+        );
     }
 
     #[test]

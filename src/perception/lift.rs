@@ -260,10 +260,21 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
         let d = dir(cx, y).normalized();
         origin.z + horizontal_m * d.z / d.x.hypot(d.y).max(1e-9)
     };
-    let view = ViewExtent { viewer: origin.xy(), z_min: z_at(y1), z_max: z_at(y0) };
+    let view = ViewExtent {
+        viewer: origin.xy(),
+        z_min: z_at(y1),
+        z_max: z_at(y0),
+    };
     let floor = pose.z - params.sensor_height_m;
-    let bbox = (support.len() >= params.min_fit_points)
-        .then(|| complete_box(&fit_box(&support), &view, params.min_depth_m, params.max_completed_depth_m, floor));
+    let bbox = (support.len() >= params.min_fit_points).then(|| {
+        complete_box(
+            &fit_box(&support),
+            &view,
+            params.min_depth_m,
+            params.max_completed_depth_m,
+            floor,
+        )
+    });
     Lift {
         bearing,
         outcome: LiftOutcome::Measured(Measured {

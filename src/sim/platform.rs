@@ -16,7 +16,12 @@ pub struct SimPlatform {
 
 impl SimPlatform {
     pub fn new(world: SimWorld) -> Self {
-        Self { world, markers: Vec::new(), counts: Vec::new(), waypoints: Vec::new() }
+        Self {
+            world,
+            markers: Vec::new(),
+            counts: Vec::new(),
+            waypoints: Vec::new(),
+        }
     }
     pub fn world(&self) -> &SimWorld {
         &self.world

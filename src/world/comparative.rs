@@ -39,9 +39,14 @@ pub fn extreme<'a>(
     which: Extreme,
 ) -> Result<(&'a ObjectRecord, f64), ComparativeError> {
     let a = measured(anchor)?;
-    let others: Vec<&&ObjectRecord> = candidates.iter().filter(|c| c.handle != anchor.handle).collect();
-    let mut scored: Vec<(&ObjectRecord, f64)> =
-        others.iter().filter_map(|c| c.bbox.map(|b| (**c, object_distance(&b, &a)))).collect();
+    let others: Vec<&&ObjectRecord> = candidates
+        .iter()
+        .filter(|c| c.handle != anchor.handle)
+        .collect();
+    let mut scored: Vec<(&ObjectRecord, f64)> = others
+        .iter()
+        .filter_map(|c| c.bbox.map(|b| (**c, object_distance(&b, &a))))
+        .collect();
     if scored.is_empty() {
         return Err(match others.first() {
             Some(c) => ComparativeError::Unmeasured(c.handle),

@@ -247,7 +247,13 @@ impl ObjectGraph {
     fn fit(&self, support: &[Vec3], view: Option<&ViewExtent>) -> OrientedBox {
         let b = fit_box(support);
         match view {
-            Some(v) => complete_box(&b, v, self.params.min_depth_m, self.params.max_completed_depth_m, self.params.floor_z_m),
+            Some(v) => complete_box(
+                &b,
+                v,
+                self.params.min_depth_m,
+                self.params.max_completed_depth_m,
+                self.params.floor_z_m,
+            ),
             None => b,
         }
     }
@@ -344,7 +350,11 @@ impl ObjectGraph {
 /// The union of two views' vertical extents, keeping the newer viewer.
 fn union_view(old: Option<ViewExtent>, new: Option<ViewExtent>) -> Option<ViewExtent> {
     match (old, new) {
-        (Some(o), Some(n)) => Some(ViewExtent { viewer: n.viewer, z_min: o.z_min.min(n.z_min), z_max: o.z_max.max(n.z_max) }),
+        (Some(o), Some(n)) => Some(ViewExtent {
+            viewer: n.viewer,
+            z_min: o.z_min.min(n.z_min),
+            z_max: o.z_max.max(n.z_max),
+        }),
         (o, n) => n.or(o),
     }
 }

@@ -16,14 +16,20 @@ pub fn fixture(name: &str) -> String {
 }
 
 pub fn runtime() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("tokio runtime")
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("tokio runtime")
 }
 
 /// `serve --sim SCENE` plus extra arguments.
 pub async fn serve_sim(scene: &str, extra: &[&str]) -> SpawnedServer {
     let mut args: Vec<String> = vec!["serve".into(), "--sim".into(), fixture(scene)];
     args.extend(extra.iter().map(|s| s.to_string()));
-    SpawnedServer::launch(&binary(), &args).await.expect("server launches")
+    SpawnedServer::launch(&binary(), &args)
+        .await
+        .expect("server launches")
 }
 
 /// The structured content of a result.
@@ -59,7 +65,12 @@ pub fn candidates(r: &Value, head: &str) -> Vec<String> {
         .map(|a| {
             a.iter()
                 .filter(|c| c["label"].as_str().is_some_and(|l| l.ends_with(head)))
-                .map(|c| (c["measured"].as_bool().unwrap_or(false), c["handle"].as_str().unwrap_or("").to_string()))
+                .map(|c| {
+                    (
+                        c["measured"].as_bool().unwrap_or(false),
+                        c["handle"].as_str().unwrap_or("").to_string(),
+                    )
+                })
                 .collect()
         })
         .unwrap_or_default();
