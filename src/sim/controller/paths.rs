@@ -8,8 +8,11 @@
 //! metre of every path of a group is exactly the group's *start path* (`phi = s1 * r`), which is
 //! what the planner publishes, so blocking a start segment blocks the whole group.
 //!
-//! The [`CorrespondenceGrid`] lists, for each small voxel of the scale-1 library frame, the paths
-//! passing within `searchRadius` 0.45 of the voxel's centre, as bitsets: blocking is a lookup.
+//! The [`CorrespondenceGrid`] lists, for each voxel of the platform's fan-shaped grid (161 x 451
+//! voxels of 0.02 from x = 0 to 3.2 forward, widening from +-0.45 to +-4.5 sideways), the paths
+//! passing within `searchRadius` 0.45 of the voxel's centre, as bitsets: blocking is a lookup. As
+//! on the platform, an obstacle behind the start of a rotated library is off the grid and blocks
+//! nothing in that rotation, even within the search radius of the start.
 //!
 //! ```
 //! use embodied_nav_mcp::sim::controller::paths::{PathLibrary, PathLibraryParams};
@@ -38,9 +41,17 @@ pub struct PathLibraryParams {
     pub start_sample_spacing_m: f64,
     /// A voxel marks every path passing within this distance of it, scale-1 metres (`searchRadius 0.45`).
     pub search_radius: f64,
-    /// Voxel edge of the correspondence grid, scale-1 metres (`voxelSize 0.02`): a point anywhere
-    /// in a voxel stands for its centre, so the clearance is exact to half a diagonal (0.014 m).
+    /// Voxel edge of the correspondence grid in its own (fan) coordinates (`voxelSize 0.02`).
     pub voxel_m: f64,
+    /// Forward reach of the grid, scale-1 metres (`offsetX 3.2`): voxel rows sit at
+    /// `x = offsetX - voxel * i` for `i` in `0..=offsetX / voxel` (161 rows, x = 3.2 down to 0), so
+    /// **points behind the start of a rotated library (x < -voxel/2) block none of its paths**.
+    pub grid_offset_x_m: f64,
+    /// Lateral half-width of the grid at `offsetX`, scale-1 metres (`offsetY 4.5`, 451 columns). The
+    /// grid is a fan: a column's lateral coordinate is scaled by `scaleY = x / offsetX +
+    /// searchRadius / offsetY * (offsetX - x) / offsetX`, from 0.1 at the vehicle (+-0.45 m) to 1 at
+    /// `offsetX` (+-4.5 m), as in `path_generator.m` and `localPlanner.cpp`.
+    pub grid_offset_y_m: f64,
 }
 
 impl Default for PathLibraryParams {
@@ -53,6 +64,8 @@ impl Default for PathLibraryParams {
             start_sample_spacing_m: 0.01,
             search_radius: 0.45,
             voxel_m: 0.02,
+            grid_offset_x_m: 3.2,
+            grid_offset_y_m: 4.5,
         }
     }
 }
@@ -69,11 +82,13 @@ pub struct LibraryPath {
     pub end_dir_deg: f64,
 }
 
-/// For each voxel of the scale-1 library frame, the set of paths passing within the search radius.
+/// For each voxel of the platform's fan-shaped grid over the scale-1 library frame, the set of
+/// paths passing within the search radius of the voxel's centre (`correspondences.txt`).
 #[derive(Clone, PartialEq)]
 pub struct CorrespondenceGrid {
-    x0_m: f64,
-    y0_m: f64,
+    offset_x_m: f64,
+    offset_y_m: f64,
+    search_radius: f64,
     voxel_m: f64,
     nx: usize,
     ny: usize,
@@ -97,11 +112,32 @@ impl CorrespondenceGrid {
     pub fn words(&self) -> usize {
         self.words
     }
+    /// Lateral scale of the fan at forward coordinate `x_m` (`scaleY` of `localPlanner.cpp`).
+    fn scale_y(&self, x_m: f64) -> f64 {
+        x_m / self.offset_x_m
+            + self.search_radius / self.offset_y_m * (self.offset_x_m - x_m) / self.offset_x_m
+    }
+
+    /// Centre of voxel (`ix`, `iy`) in the scale-1 library frame.
+    fn voxel_centre(&self, ix: usize, iy: usize) -> Vec2 {
+        let x = self.offset_x_m - self.voxel_m * ix as f64;
+        Vec2::new(
+            x,
+            self.scale_y(x) * (self.offset_y_m - self.voxel_m * iy as f64),
+        )
+    }
+
     /// The bitset of paths passing near the scale-1 library-frame point `p`, if `p` is on the grid.
+    /// The index arithmetic is the platform's, C `int` truncation included: a point maps to the
+    /// voxel row `int((offsetX + voxel/2 - x) / voxel)`, so only `x` in about (-0.01, 3.22] is on the
+    /// grid, and laterally `int((offsetY + voxel/2 - y / scaleY) / voxel)`.
     pub fn paths_near(&self, p: Vec2) -> Option<&[u64]> {
-        let ix = ((p.x - self.x0_m) / self.voxel_m).floor();
-        let iy = ((p.y - self.y0_m) / self.voxel_m).floor();
-        if ix < 0.0 || iy < 0.0 || ix >= self.nx as f64 || iy >= self.ny as f64 {
+        let fx = (self.offset_x_m + self.voxel_m / 2.0 - p.x) / self.voxel_m;
+        let scale_y = self.scale_y(p.x);
+        let fy = (self.offset_y_m + self.voxel_m / 2.0 - p.y / scale_y) / self.voxel_m;
+        // `trunc` is C's float-to-int conversion; (-1, 0) truncates to row/column 0 as there.
+        let (ix, iy) = (fx.trunc(), fy.trunc());
+        if !(fx > -1.0 && fy > -1.0 && ix < self.nx as f64 && iy < self.ny as f64) {
             return None;
         }
         let cell = ix as usize * self.ny + iy as usize;
@@ -212,49 +248,56 @@ impl PathLibrary {
         self.start_paths.len()
     }
 
+    /// The correspondence grid: for each path sample, the fan voxels whose centres lie within the
+    /// search radius of it (the generator's range search, done from the path side).
     fn correspondences(paths: &[LibraryPath], params: &PathLibraryParams) -> CorrespondenceGrid {
-        let radius = params.search_radius;
-        let (mut min, mut max) = (Vec2::new(0.0, 0.0), Vec2::new(0.0, 0.0));
-        for p in paths.iter().flat_map(|p| p.points.iter()) {
-            min = Vec2::new(min.x.min(p.x), min.y.min(p.y));
-            max = Vec2::new(max.x.max(p.x), max.y.max(p.y));
-        }
         let voxel = params.voxel_m;
-        let x0 = min.x - radius - voxel;
-        let y0 = min.y - radius - voxel;
-        let nx = ((max.x + radius + voxel - x0) / voxel).ceil() as usize;
-        let ny = ((max.y + radius + voxel - y0) / voxel).ceil() as usize;
+        let nx = (params.grid_offset_x_m / voxel).round() as usize + 1;
+        let ny = (2.0 * params.grid_offset_y_m / voxel).round() as usize + 1;
         let words = paths.len().div_ceil(64);
-        let mut bits = vec![0u64; nx * ny * words];
-        let reach = (radius / voxel).ceil() as i64 + 1;
+        let mut grid = CorrespondenceGrid {
+            offset_x_m: params.grid_offset_x_m,
+            offset_y_m: params.grid_offset_y_m,
+            search_radius: params.search_radius,
+            voxel_m: voxel,
+            nx,
+            ny,
+            words,
+            bits: vec![0u64; nx * ny * words],
+        };
+        let radius = params.search_radius;
         let r2 = radius * radius;
         for (id, path) in paths.iter().enumerate() {
             let (word, bit) = (id / 64, 1u64 << (id % 64));
             for p in &path.points {
-                let cx = ((p.x - x0) / voxel).floor() as i64;
-                let cy = ((p.y - y0) / voxel).floor() as i64;
-                for ix in (cx - reach).max(0)..=(cx + reach).min(nx as i64 - 1) {
-                    let centre_x = x0 + (ix as f64 + 0.5) * voxel;
-                    for iy in (cy - reach).max(0)..=(cy + reach).min(ny as i64 - 1) {
-                        let centre_y = y0 + (iy as f64 + 0.5) * voxel;
-                        let (dx, dy) = (centre_x - p.x, centre_y - p.y);
-                        if dx * dx + dy * dy <= r2 {
-                            let cell = ix as usize * ny + iy as usize;
-                            bits[cell * words + word] |= bit;
+                // Rows whose x lies within the radius of the sample.
+                let row = |x: f64| (grid.offset_x_m - x) / voxel;
+                let ix_lo = row(p.x + radius).floor().max(0.0) as usize;
+                let ix_hi = (row(p.x - radius).ceil().max(0.0) as usize).min(nx - 1);
+                for ix in ix_lo..=ix_hi {
+                    let x = grid.offset_x_m - voxel * ix as f64;
+                    let dx = x - p.x;
+                    let half = r2 - dx * dx;
+                    if half < 0.0 {
+                        continue;
+                    }
+                    let half = half.sqrt();
+                    let scale_y = grid.scale_y(x);
+                    let col = |y: f64| (grid.offset_y_m - y / scale_y) / voxel;
+                    let iy_lo = col(p.y + half).floor().max(0.0) as usize;
+                    let iy_hi = (col(p.y - half).ceil().max(0.0) as usize).min(ny - 1);
+                    for iy in iy_lo..=iy_hi {
+                        let c = grid.voxel_centre(ix, iy);
+                        let (ddx, ddy) = (c.x - p.x, c.y - p.y);
+                        if ddx * ddx + ddy * ddy <= r2 {
+                            let cell = ix * ny + iy;
+                            grid.bits[cell * words + word] |= bit;
                         }
                     }
                 }
             }
         }
-        CorrespondenceGrid {
-            x0_m: x0,
-            y0_m: y0,
-            voxel_m: voxel,
-            nx,
-            ny,
-            words,
-            bits,
-        }
+        grid
     }
 }
 
@@ -316,12 +359,20 @@ mod tests {
         assert!(is_set(near, straight));
         let far = lib.grid.paths_near(Vec2::new(1.5, 0.52)).unwrap();
         assert!(!is_set(far, straight));
-        // Behind the robot, beyond the radius: no path at all.
-        let behind = lib.grid.paths_near(Vec2::new(-0.6, 0.0));
-        assert!(behind.is_none_or(|b| b.iter().all(|w| *w == 0)));
-        // A point on the far left is nowhere near the rightmost group.
-        let left = lib.grid.paths_near(Vec2::new(0.5, 1.2)).unwrap();
+        // Behind the start, even within the radius of it: off the platform's grid, no path at all.
+        assert!(lib.grid.paths_near(Vec2::new(-0.6, 0.0)).is_none());
+        assert!(lib.grid.paths_near(Vec2::new(-0.05, 0.1)).is_none());
+        // Level with the start, within the radius: every path (they all start at the origin).
+        let beside = lib.grid.paths_near(Vec2::new(0.0, 0.4)).unwrap();
+        assert!((0..lib.paths.len()).all(|i| is_set(beside, i)));
+        let wide = lib.grid.paths_near(Vec2::new(0.0, 0.5));
+        assert!(wide.is_none_or(|b| !is_set(b, straight)));
+        // A point on the left is nowhere near the rightmost group.
+        let left = lib.grid.paths_near(Vec2::new(1.0, 1.2)).unwrap();
         assert!((0..49).all(|i| !is_set(left, i)));
+        assert!((0..lib.paths.len()).any(|i| is_set(left, i)));
+        // The fan narrows towards the vehicle: (0.5, 1.2) is off the platform's grid.
+        assert!(lib.grid.paths_near(Vec2::new(0.5, 1.2)).is_none());
     }
 
     #[test]
