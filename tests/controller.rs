@@ -250,9 +250,16 @@ fn gap_room(gap_m: f64) -> Scene {
     with_unfiltered_area(room("gap", bounds, walls), bounds)
 }
 
-/// The gap scenes run on exact lidar ranges: with the default 0.02 m range noise, the terrain map
-/// keeps every noisy return within `noDecayDis` 4 m, and the noise's tail narrows a 0.5 m gap
-/// (0.025 m of margin a side at path scale 0.5) until the robot stalls inside it.
+/// The gap scenes run on exact lidar ranges, because a faithful platform with a noisy lidar does
+/// not reliably pass a 0.5 m gap. At path scale 0.5 the corridor radius is 0.225 m, 0.025 m less
+/// than the half-gap. Terrain analysis keeps every 0.05 m voxel within `noDecayDis` 4 m for good,
+/// so the noise tail (returns 0.05 to 0.07 m in front of the wall ends, 2.5 to 3.5 sigma at 0.02 m)
+/// adds voxels beyond the 0.2 m boundary of the planner's voxel grid (|y| = 0.2). Those voxels
+/// hold only outliers, so their centroids sit at |y| of 0.18 to 0.20 m, inside the corridor. Two of
+/// them block every path, and the robot stops in the gap. Measured on the default lidar
+/// (seed 0): stopped at x 2.98, with eight such centroids of 3 to 5 returns each within 0.21 m.
+/// Sigma 0.008 m (the `velodyne_simulator` VLP-16 default) passes with seeds 0 and 1 and fails
+/// with seed 2. Sigma 0.012 m and 0.015 m fail with some seeds too.
 fn gap_world(gap_m: f64) -> SimWorld {
     let params = WorldParams {
         lidar: LidarParams::default().noiseless(),
@@ -377,3 +384,4 @@ fn sim_drive_rejects_malformed_waypoints() {
     assert!(out.stdout.is_empty());
     assert!(String::from_utf8_lossy(&out.stderr).contains("waypoint"));
 }
+
