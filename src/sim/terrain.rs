@@ -17,10 +17,15 @@
 //!    vehicleHeight` (1.5 m) in a cell with at least `minBlockPointNum` 10 samples, with
 //!    intensity = `z - ground`.
 //!
-//! Not imitated: dynamic-obstacle clearing (`clearDyObs`) and `/map_clearing`, because simulated
-//! scenes are static, so nothing seen ever moves away; and the platform's lazy re-down-sampling of a
-//! 1 m terrain voxel (only after 100 new points or 2 s), which is replaced by the exact per-update
-//! decay above.
+//! Not imitated: `/map_clearing`; the platform's lazy re-down-sampling of a 1 m terrain voxel
+//! (only after 100 new points or 2 s), which the exact per-update decay above replaces; and
+//! dynamic-obstacle clearing (`clearDyObs`). Clearing has effects in a static scene too. It hides a
+//! 0.2 m cell whose stored points lie in the lidar's vertical field (+-16 degrees, or within 0.2 m
+//! of sensor height) and above `minDyObsRelZ` when the current sweep has no return above that
+//! height in the cell: surfaces occluded now, and anything within `minDyObsDis` 0.3 m that the
+//! lidar cannot see there (below about 0.68 m at 0.25 m range). It does not thin the noise in
+//! front of a surface, because the surface's own returns keep its cell. Leaving it out keeps low
+//! obstacles near the robot in the map where the platform would forget them.
 //!
 //! Cost: flat arrays and one hash map keyed by the packed integer voxel; the per-cell sample lists
 //! are reused between updates, so an update allocates nothing per point.

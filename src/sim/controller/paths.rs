@@ -4,7 +4,8 @@
 //! A path is written in polar form, `(r cos phi(r), r sin phi(r))` for `r` in `0..3 m` at scale 1,
 //! with `phi` passing through the bends `(0, 0)`, `(1, s1)`, `(2, s2)`, `(3, s3)` (degrees). The 7
 //! *start groups* have `s1` in -27..+27 degrees in 9 degree steps; each group continues with 49 paths
-//! (`s2` within +-27 of `s1`, `s3` within +-27 of `s2`, both in 9 degree steps): 343 paths. The first
+//! (`s2` within +-17.55 of `s1` in 5.85 degree steps, `s3` within +-11.41 of `s2` in 3.80 degree
+//! steps: the generator's `scale 0.65` per segment): 343 paths. The first
 //! metre of every path of a group is exactly the group's *start path* (`phi = s1 * r`), which is
 //! what the planner publishes, so blocking a start segment blocks the whole group.
 //!
@@ -33,6 +34,10 @@ pub struct PathLibraryParams {
     pub max_bend_deg: f64,
     /// Bend step, degrees (`deltaAngle = angle / 3` = 9).
     pub bend_step_deg: f64,
+    /// Shrink of the bend range and step per segment (`scale 0.65`): the second segment bends
+    /// within +-17.55 degrees of the first in 5.85 degree steps, the third within +-11.41 of the
+    /// second in 3.80 degree steps, so no path ends more than 56 degrees off the axis.
+    pub bend_scale: f64,
     /// Length of one segment at scale 1, metres (`dis 1.0`); a path has three.
     pub segment_length_m: f64,
     /// Sample spacing of the full paths used for blocking, metres (scale 1).
@@ -59,6 +64,7 @@ impl Default for PathLibraryParams {
         Self {
             max_bend_deg: 27.0,
             bend_step_deg: 9.0,
+            bend_scale: 0.65,
             segment_length_m: 1.0,
             sample_spacing_m: 0.05,
             start_sample_spacing_m: 0.01,
@@ -211,9 +217,10 @@ impl PathLibrary {
                     .map(|&r| polar_point(r, bend_angle_deg(r, seg, [s1, s1, s1])))
                     .collect(),
             );
+            let k = params.bend_scale;
             for &d2 in &bends {
                 for &d3 in &bends {
-                    let s = [s1, s1 + d2, s1 + d2 + d3];
+                    let s = [s1, s1 + d2 * k, s1 + d2 * k + d3 * k * k];
                     let points: Vec<Vec2> = radii
                         .iter()
                         .map(|&r| polar_point(r, bend_angle_deg(r, seg, s)))
@@ -379,7 +386,8 @@ mod tests {
     fn end_direction_is_twice_the_end_bearing() {
         let lib = PathLibrary::shared_default();
         let p = &lib.paths[0];
-        // s1 = -27, s2 = -54, s3 = -81 degrees: end bearing -81, end direction -162.
-        assert!((p.end_dir_deg + 162.0).abs() < 1e-6, "{}", p.end_dir_deg);
+        // s1 = -27, s2 = -44.55, s3 = -55.96 degrees (scale 0.65): end direction -111.9.
+        let end = -(27.0 + 27.0 * 0.65 + 27.0 * 0.65 * 0.65);
+        assert!((p.end_dir_deg - 2.0 * end).abs() < 1e-6, "{}", p.end_dir_deg);
     }
 }
