@@ -384,4 +384,3 @@ fn sim_drive_rejects_malformed_waypoints() {
     assert!(out.stdout.is_empty());
     assert!(String::from_utf8_lossy(&out.stderr).contains("waypoint"));
 }
-

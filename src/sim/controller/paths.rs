@@ -388,6 +388,10 @@ mod tests {
         let p = &lib.paths[0];
         // s1 = -27, s2 = -44.55, s3 = -55.96 degrees (scale 0.65): end direction -111.9.
         let end = -(27.0 + 27.0 * 0.65 + 27.0 * 0.65 * 0.65);
-        assert!((p.end_dir_deg - 2.0 * end).abs() < 1e-6, "{}", p.end_dir_deg);
+        assert!(
+            (p.end_dir_deg - 2.0 * end).abs() < 1e-6,
+            "{}",
+            p.end_dir_deg
+        );
     }
 }
