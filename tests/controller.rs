@@ -256,10 +256,11 @@ fn gap_room(gap_m: f64) -> Scene {
 /// so the noise tail (returns 0.05 to 0.07 m in front of the wall ends, 2.5 to 3.5 sigma at 0.02 m)
 /// adds voxels beyond the 0.2 m boundary of the planner's voxel grid (|y| = 0.2). Those voxels
 /// hold only outliers, so their centroids sit at |y| of 0.18 to 0.20 m, inside the corridor. Two of
-/// them block every path, and the robot stops in the gap. Measured on the default lidar
-/// (seed 0): stopped at x 2.98, with eight such centroids of 3 to 5 returns each within 0.21 m.
-/// Sigma 0.008 m (the `velodyne_simulator` VLP-16 default) passes with seeds 0 and 1 and fails
-/// with seed 2. Sigma 0.012 m and 0.015 m fail with some seeds too.
+/// them block every path, and the robot stops in the gap. Measured on the default lidar (seed 0,
+/// before the path library fix): stopped at x 2.98, with eight such centroids of 3 to 5 returns
+/// each within 0.21 m. With the current library, sigma 0.02 m stops at the gap mouth (x 2.95 with
+/// seed 0, x 2.91 with seed 1). Sigma 0.008 m (the `velodyne_simulator` VLP-16 default) crosses
+/// with seeds 0, 1 and 2.
 fn gap_world(gap_m: f64) -> SimWorld {
     let params = WorldParams {
         lidar: LidarParams::default().noiseless(),
