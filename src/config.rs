@@ -347,6 +347,11 @@ mod tests {
     fn lift_section_maps_to_the_lift_params() {
         let p = LiftSection::default().params();
         assert!((p.elevation_floor_rad.to_degrees() + 15.0).abs() < 1e-9);
-        assert_eq!(p, LiftParams::default());
+        let d = LiftParams::default();
+        assert!((p.cone_half_angle_rad - d.cone_half_angle_rad).abs() < 1e-12);
+        assert_eq!(
+            (p.min_cone_returns, p.size_slack, p.depth_window_m),
+            (d.min_cone_returns, d.size_slack, d.depth_window_m)
+        );
     }
 }

@@ -141,6 +141,19 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
     })
 }
 
+/// The simulator's figures, then the server's (on the flat: it has chairs in view at the spawn).
+fn bench(args: sim::cli::BenchArgs) -> anyhow::Result<()> {
+    let server_only = args.server_only;
+    if !server_only {
+        sim::cli::bench(args)?;
+    }
+    let flat = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes/flat.json");
+    let scene = sim::scene_io::load_scene(&flat)?;
+    let v = eval::bench::run(&scene, &flat, 20)?;
+    println!("{}", serde_json::json!({ "server": v }));
+    Ok(())
+}
+
 fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
@@ -158,7 +171,7 @@ fn main() -> std::process::ExitCode {
             eprintln!("wrote {n} schema files to {}", args.out.display());
         }),
         Command::Sim(cmd) => sim::cli::run(cmd),
-        Command::Bench(args) => sim::cli::bench(args),
+        Command::Bench(args) => bench(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -3,5 +3,6 @@
 //! agents and the corpus runner come with the evaluation issues. `eval/` may name the simulator
 //! (ARCHITECTURE invariant 6) to score against ground truth.
 
+pub mod bench;
 pub mod client;
 pub mod demo;

@@ -126,34 +126,70 @@ impl Gnomonic {
     }
 }
 
-/// Resample a gnomonic face from an RGB equirectangular image (bilinear, wrapping in azimuth).
-/// `rgb` is row-major, 3 bytes a pixel, `pano.width * pano.height` pixels.
-pub fn resample_face(pano: &Equirect, rgb: &[u8], face: &Gnomonic) -> Vec<u8> {
-    let n = face.size as usize;
-    let (w, h) = (pano.width as i64, pano.height as i64);
-    let mut out = vec![0u8; n * n * 3];
-    for y in 0..n {
-        for x in 0..n {
-            let d = face.direction_of(x as f64 + 0.5, y as f64 + 0.5);
-            let (u, v) = pano.project(d);
-            // Pixel centres sit at integer + 0.5 in (u, v).
-            let (fu, fv) = (u - 0.5, v - 0.5);
-            let (u0, v0) = (fu.floor(), fv.floor());
-            let (au, av) = (fu - u0, fv - v0);
-            let (u0, v0) = (u0 as i64, v0 as i64);
-            let px = |c: i64, r: i64, ch: usize| -> f64 {
-                let c = c.rem_euclid(w);
-                let r = r.clamp(0, h - 1);
-                rgb[((r * w + c) * 3) as usize + ch] as f64
-            };
-            for ch in 0..3 {
-                let top = px(u0, v0, ch) * (1.0 - au) + px(u0 + 1, v0, ch) * au;
-                let bot = px(u0, v0 + 1, ch) * (1.0 - au) + px(u0 + 1, v0 + 1, ch) * au;
-                out[(y * n + x) * 3 + ch] = (top * (1.0 - av) + bot * av).round() as u8;
+/// The sampling of one gnomonic face from an equirectangular image of one size, precomputed: for
+/// every face pixel, the four panorama pixels around the point its ray projects to and the bilinear
+/// weights (8-bit fixed point). Building it costs the trigonometry; applying it is integer
+/// arithmetic, so a caller that cuts the same faces from every frame builds it once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResampleMap {
+    size: usize,
+    /// Byte offsets of the (top-left, top-right, bottom-left, bottom-right) neighbours.
+    taps: Vec<[u32; 4]>,
+    /// Weights of the right column and the bottom row, 0..=256.
+    weights: Vec<(u16, u16)>,
+}
+
+impl ResampleMap {
+    pub fn new(pano: &Equirect, face: &Gnomonic) -> Self {
+        let n = face.size as usize;
+        let (w, h) = (pano.width as i64, pano.height as i64);
+        let mut taps = Vec::with_capacity(n * n);
+        let mut weights = Vec::with_capacity(n * n);
+        let off =
+            |c: i64, r: i64| -> u32 { ((r.clamp(0, h - 1) * w + c.rem_euclid(w)) * 3) as u32 };
+        for y in 0..n {
+            for x in 0..n {
+                let d = face.direction_of(x as f64 + 0.5, y as f64 + 0.5);
+                let (u, v) = pano.project(d);
+                // Pixel centres sit at integer + 0.5 in (u, v).
+                let (fu, fv) = (u - 0.5, v - 0.5);
+                let (u0, v0) = (fu.floor(), fv.floor());
+                let (au, av) = (
+                    ((fu - u0) * 256.0).round() as u16,
+                    ((fv - v0) * 256.0).round() as u16,
+                );
+                let (c, r) = (u0 as i64, v0 as i64);
+                taps.push([off(c, r), off(c + 1, r), off(c, r + 1), off(c + 1, r + 1)]);
+                weights.push((au, av));
             }
         }
+        Self {
+            size: n,
+            taps,
+            weights,
+        }
     }
-    out
+
+    /// The face's RGB pixels from `rgb` (row-major RGB8 of the panorama this map was built for).
+    pub fn apply(&self, rgb: &[u8]) -> Vec<u8> {
+        let mut out = vec![0u8; self.size * self.size * 3];
+        for (i, (t, &(au, av))) in self.taps.iter().zip(&self.weights).enumerate() {
+            let (au, av) = (au as u32, av as u32);
+            for ch in 0..3 {
+                let p = |k: usize| rgb.get(t[k] as usize + ch).copied().unwrap_or(0) as u32;
+                let top = p(0) * (256 - au) + p(1) * au;
+                let bot = p(2) * (256 - au) + p(3) * au;
+                out[i * 3 + ch] = ((top * (256 - av) + bot * av + (1 << 15)) >> 16) as u8;
+            }
+        }
+        out
+    }
+}
+
+/// Resample a gnomonic face from an RGB equirectangular image (bilinear, wrapping in azimuth,
+/// clamping rows). `rgb` is row-major, 3 bytes a pixel, `pano.width * pano.height` pixels.
+pub fn resample_face(pano: &Equirect, rgb: &[u8], face: &Gnomonic) -> Vec<u8> {
+    ResampleMap::new(pano, face).apply(rgb)
 }
 
 #[cfg(test)]

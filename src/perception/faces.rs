@@ -32,13 +32,15 @@
 use std::fmt;
 
 use image::codecs::jpeg::JpegEncoder;
-use image::codecs::png::PngEncoder;
+use image::codecs::png::{CompressionType, FilterType as PngFilter, PngEncoder};
 use image::imageops::FilterType;
 use image::{ExtendedColorType, ImageEncoder, RgbImage};
 use rayon::prelude::*;
 
 use crate::contract::Image;
-use crate::geometry::camera::{Equirect, Gnomonic, resample_face};
+use std::sync::{Arc, Mutex};
+
+use crate::geometry::camera::{Equirect, Gnomonic, ResampleMap};
 
 /// How the panorama is cut.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -268,17 +270,51 @@ pub fn faces(pano: &Image, params: &FaceParams) -> Result<Vec<Face>, FaceError> 
             "faces sample beyond the panorama's vertical field of view; edge rows are clamped"
         );
     }
-    let faces = params
-        .models()
-        .into_par_iter()
+    let maps = sampling_maps(&camera, params);
+    let faces = maps
+        .par_iter()
         .enumerate()
-        .map(|(index, model)| Face {
+        .map(|(index, (model, map))| Face {
             index: index as u32,
-            model,
-            rgb: resample_face(&camera, &pano.rgb, &model),
+            model: *model,
+            rgb: map.apply(&pano.rgb),
         })
         .collect();
     Ok(faces)
+}
+
+type Maps = Arc<Vec<(Gnomonic, ResampleMap)>>;
+/// Panorama width and height, face count, field of view bits, face size.
+type MapKey = (u32, u32, u32, u64, u32);
+
+/// The faces' sampling maps for this panorama size and these parameters, built once and kept: the
+/// server cuts the same faces from every frame, and building a map is the trigonometric part.
+fn sampling_maps(camera: &Equirect, params: &FaceParams) -> Maps {
+    static CACHE: Mutex<Option<(MapKey, Maps)>> = Mutex::new(None);
+    let key = (
+        camera.width,
+        camera.height,
+        params.count,
+        params.fov_rad.to_bits(),
+        params.size_px,
+    );
+    let mut cache = CACHE
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some((k, maps)) = cache.as_ref() {
+        if *k == key {
+            return maps.clone();
+        }
+    }
+    let maps: Maps = Arc::new(
+        params
+            .models()
+            .into_par_iter()
+            .map(|m| (m, ResampleMap::new(camera, &m)))
+            .collect(),
+    );
+    *cache = Some((key, maps.clone()));
+    maps
 }
 
 /// Lossless PNG of a face.
@@ -286,7 +322,9 @@ pub fn encode_png(face: &Face) -> Result<Vec<u8>, FaceError> {
     // The encoder panics on a buffer of the wrong length: check first.
     check_len(face)?;
     let mut out = Vec::new();
-    PngEncoder::new(&mut out).write_image(
+    // Fast compression: the face crosses loopback or a LAN once, and the default level costs tens
+    // of milliseconds a face (ground's budget is 25 ms for all four); lossless either way.
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, PngFilter::Sub).write_image(
         &face.rgb,
         face.width(),
         face.height(),

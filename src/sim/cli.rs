@@ -44,6 +44,9 @@ pub struct BenchArgs {
     /// Skip the 10-minute episode (the slowest figure).
     #[arg(long)]
     pub skip_episode: bool,
+    /// Only the server's figures (ground, cone query, MCP round trip).
+    #[arg(long)]
+    pub server_only: bool,
 }
 
 pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
