@@ -146,3 +146,34 @@ fn a_scripted_session_traces_identically_twice() {
     }
     assert!(a == b, "the two traces differ");
 }
+
+/// The README's main command works: `demo` answers its question and draws the run.
+#[test]
+fn the_demo_runs_and_draws_the_run() {
+    let dir = std::env::temp_dir().join(format!("enm-demo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let (png, trace) = (dir.join("demo.png"), dir.join("trace.jsonl"));
+    let out = std::process::Command::new(binary())
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "demo",
+            "--out",
+            &png.display().to_string(),
+            "--trace",
+            &trace.display().to_string(),
+        ])
+        .output()
+        .expect("demo runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "demo failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for step in [">>> ground", ">>> nearest", ">>> drive_to", ">>> publish"] {
+        assert!(stdout.contains(step), "{step} missing:\n{stdout}");
+    }
+    assert!(stdout.contains("\"sent\":\"marker\""), "{stdout}");
+    let img = image::open(&png).expect("a PNG");
+    assert!(img.width() > 100 && img.height() > 100);
+}

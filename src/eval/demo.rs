@@ -50,17 +50,27 @@ fn show(step: &str, args: &Value, r: &rmcp::model::CallToolResult) {
     }
 }
 
+/// Handles listed under `field`, the measured ones first (a comparative needs measured boxes).
 fn handles_of(r: &rmcp::model::CallToolResult, field: &str) -> Vec<String> {
-    r.structured_content
+    let mut rows: Vec<(bool, String)> = r
+        .structured_content
         .as_ref()
         .and_then(|v| v.get(field))
         .and_then(Value::as_array)
         .map(|a| {
             a.iter()
-                .filter_map(|c| c.get("handle").and_then(Value::as_str).map(str::to_string))
+                .filter_map(|c| {
+                    let h = c.get("handle").and_then(Value::as_str)?;
+                    Some((
+                        c.get("measured").and_then(Value::as_bool).unwrap_or(false),
+                        h.to_string(),
+                    ))
+                })
                 .collect()
         })
-        .unwrap_or_default()
+        .unwrap_or_default();
+    rows.sort_by_key(|(measured, _)| !*measured);
+    rows.into_iter().map(|(_, h)| h).collect()
 }
 
 pub fn run(args: &DemoArgs) -> anyhow::Result<()> {

@@ -665,6 +665,19 @@ impl Session {
         })
     }
 
+    /// The forward camera face now (for attaching to motion results): the view after the move.
+    pub fn forward_face(&mut self) -> Option<Face> {
+        let frame = self.platform.capture_image()?;
+        self.world.ingest(frame);
+        let img = self.world.image.as_ref()?;
+        let fp = FaceParams {
+            count: self.config.faces.count,
+            fov_rad: self.config.faces.fov_deg.to_radians(),
+            size_px: self.config.faces.size_px,
+        };
+        faces(&img.image, &fp).ok()?.into_iter().next()
+    }
+
     /// Hold position: a waypoint at the robot's current pose (cancellation, shutdown).
     pub fn hold_position(&mut self) {
         self.sync();
