@@ -65,6 +65,9 @@ fn find_the_chair_closest_to_the_table_drive_there_and_publish() {
             .await
             .expect("drive_to");
         assert_eq!(structured(&drive)["status"], "arrived", "{drive:?}");
+        // Motion results carry the view after the move, ground results the face the candidates are in.
+        assert_eq!(embodied_nav_mcp::eval::client::image_count(&drive), 1);
+        assert_eq!(embodied_nav_mcp::eval::client::image_count(&chairs), 1);
         // From close by, look again: the record's box is refitted over every view so far.
         let again = s
             .call("ground", json!({"phrase": "chair"}))

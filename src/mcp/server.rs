@@ -82,17 +82,7 @@ impl NavServer {
                 let out = session.ground(&phrase, self.grounder.as_ref()).await?;
                 let mut r = Self::ok(&out.result);
                 if session.config.output.attach_images {
-                    if let Some(face) = &out.face {
-                        let o = &session.config.output;
-                        if let Ok(jpeg) =
-                            thumbnail_jpeg(face, o.thumbnail_px, o.thumbnail_jpeg_quality)
-                        {
-                            r.content.push(ContentBlock::image(
-                                base64::engine::general_purpose::STANDARD.encode(jpeg),
-                                "image/jpeg",
-                            ));
-                        }
-                    }
+                    attach_face(&mut r, out.face.as_ref(), &session.config);
                 }
                 let body = serde_json::to_value(&out.result).unwrap_or_default();
                 (r, body)
@@ -124,10 +114,13 @@ impl NavServer {
                 let a: DriveToArgs = args::parse(name, arguments, usage)?;
                 let avoid: Vec<String> = a.avoid.into_iter().map(|h| h.0).collect();
                 let out = tokio::task::block_in_place(|| session.drive_to(&a.handle.0, &avoid))?;
-                (
-                    Self::ok(&out),
-                    serde_json::to_value(&out).unwrap_or_default(),
-                )
+                let mut r = Self::ok(&out);
+                if session.config.output.attach_images {
+                    // The view after the move, so the model sees where it arrived.
+                    let face = session.forward_face();
+                    attach_face(&mut r, face.as_ref(), &session.config);
+                }
+                (r, serde_json::to_value(&out).unwrap_or_default())
             }
             "publish" => {
                 let a: PublishArgs = args::parse(name, arguments, usage)?;
@@ -179,6 +172,23 @@ impl NavServer {
         };
         session.trace("result", json!({ "tool": name, "result": body }));
         Ok(result)
+    }
+}
+
+/// Attach a camera face, downscaled, as image content.
+fn attach_face(
+    r: &mut CallToolResult,
+    face: Option<&crate::perception::faces::Face>,
+    config: &crate::config::Config,
+) {
+    let o = &config.output;
+    if let Some(jpeg) =
+        face.and_then(|f| thumbnail_jpeg(f, o.thumbnail_px, o.thumbnail_jpeg_quality).ok())
+    {
+        r.content.push(ContentBlock::image(
+            base64::engine::general_purpose::STANDARD.encode(jpeg),
+            "image/jpeg",
+        ));
     }
 }
 

@@ -201,11 +201,7 @@ impl Session {
         };
         // The frame carries the sensor pose at its stamp (the platform looks it up in odometry).
         let pose = img.pose;
-        let fp = FaceParams {
-            count: self.config.faces.count,
-            fov_rad: self.config.faces.fov_deg.to_radians(),
-            size_px: self.config.faces.size_px,
-        };
+        let fp = self.face_params();
         let faces = faces(&img.image, &fp).map_err(|e| {
             Refusal::new(
                 "bad_camera_frame",
@@ -665,16 +661,20 @@ impl Session {
         })
     }
 
+    fn face_params(&self) -> FaceParams {
+        FaceParams {
+            count: self.config.faces.count,
+            fov_rad: self.config.faces.fov_deg.to_radians(),
+            size_px: self.config.faces.size_px,
+        }
+    }
+
     /// The forward camera face now (for attaching to motion results): the view after the move.
     pub fn forward_face(&mut self) -> Option<Face> {
         let frame = self.platform.capture_image()?;
         self.world.ingest(frame);
         let img = self.world.image.as_ref()?;
-        let fp = FaceParams {
-            count: self.config.faces.count,
-            fov_rad: self.config.faces.fov_deg.to_radians(),
-            size_px: self.config.faces.size_px,
-        };
+        let fp = self.face_params();
         faces(&img.image, &fp).ok()?.into_iter().next()
     }
 
