@@ -258,6 +258,26 @@ impl ObjectGraph {
         }
     }
 
+    /// Record `h`'s support pooled with `extra` (downsampled), the views' union, and the box refitted
+    /// to the pool (`None` when too few points support one).
+    fn pooled(
+        &self,
+        h: Handle,
+        extra: Vec<Vec3>,
+        view: Option<ViewExtent>,
+    ) -> (Vec<Vec3>, Option<ViewExtent>, Option<OrientedBox>) {
+        let (mut pool, old_view) = self
+            .records
+            .get(&h)
+            .map(|r| (r.support.clone(), r.view))
+            .unwrap_or_default();
+        pool.extend(extra);
+        self.downsample(&mut pool);
+        let view = union_view(old_view, view);
+        let fitted = (pool.len() >= 4).then(|| self.fit(&pool, view.as_ref()));
+        (pool, view, fitted)
+    }
+
     /// Fold in an observation; returns the handle of the record it updated or created.
     pub fn observe(&mut self, obs: Observation) -> Handle {
         let mut support = obs.support.clone();
@@ -265,19 +285,11 @@ impl ObjectGraph {
         let bbox = (support.len() >= 4).then(|| self.fit(&support, obs.view.as_ref()));
         if let Some(b) = &bbox {
             if let Some(h) = self.match_record(&obs.label, b) {
-                let (mut merged, old_view) = self
-                    .records
-                    .get(&h)
-                    .map(|r| (r.support.clone(), r.view))
-                    .unwrap_or_default();
-                merged.extend(support);
-                self.downsample(&mut merged);
-                let view = union_view(old_view, obs.view);
-                let fitted = self.fit(&merged, view.as_ref());
+                let (merged, view, fitted) = self.pooled(h, support, obs.view);
                 if let Some(r) = self.records.get_mut(&h) {
                     r.view = view;
                     r.support = merged;
-                    r.bbox = Some(fitted);
+                    r.bbox = fitted.or(r.bbox);
                     r.observations += 1;
                     r.confidence = r.confidence.max(obs.confidence);
                     r.last_seen_ns = r.last_seen_ns.max(obs.stamp_ns);
@@ -324,15 +336,7 @@ impl ObjectGraph {
             return Err(HandleError::Stale(loser.to_string()));
         };
         self.registry.merge(loser, survivor)?;
-        let mut pooled = self
-            .records
-            .get(&survivor)
-            .map(|r| r.support.clone())
-            .unwrap_or_default();
-        pooled.extend(l.support);
-        self.downsample(&mut pooled);
-        let view = union_view(self.records.get(&survivor).and_then(|r| r.view), l.view);
-        let fitted = (pooled.len() >= 4).then(|| self.fit(&pooled, view.as_ref()));
+        let (pooled, view, fitted) = self.pooled(survivor, l.support, l.view);
         if let Some(r) = self.records.get_mut(&survivor) {
             r.support = pooled;
             r.bbox = fitted.or(r.bbox);
