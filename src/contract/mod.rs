@@ -5,10 +5,12 @@
 //! Platform time is `stamp_ns`, nanoseconds since the platform started; in simulation it advances
 //! only when the platform is stepped (ARCHITECTURE invariant 8).
 
+pub mod detect;
 pub mod platform;
 pub mod sensors;
 pub mod vlm;
 
+pub use detect::{Detection, Detector, DetectorError, LabelMatcher, Mask, SharedMatcher};
 pub use platform::{Marker, Platform, PlatformError};
 pub use sensors::{
     Image, Odometry, PointXyzi, Pose2D, RegisteredScan, SensorFrame, SensorPayload, TerrainMap,

@@ -18,6 +18,7 @@ use serde::Serialize;
 use serde_json::json;
 use tokio::sync::Mutex;
 
+use crate::mcp::session::NoControl;
 use crate::perception::faces::thumbnail_jpeg;
 use crate::perception::grounder::Grounder;
 use crate::world::comparative::Extreme;
@@ -113,7 +114,9 @@ impl NavServer {
             "drive_to" => {
                 let a: DriveToArgs = args::parse(name, arguments, usage)?;
                 let avoid: Vec<String> = a.avoid.into_iter().map(|h| h.0).collect();
-                let out = tokio::task::block_in_place(|| session.drive_to(&a.handle.0, &avoid))?;
+                let out = tokio::task::block_in_place(|| {
+                    session.drive_to(&a.handle.0, &avoid, &mut NoControl)
+                })?;
                 let mut r = Self::ok(&out);
                 if session.config.output.attach_images {
                     // The view after the move, so the model sees where it arrived.

@@ -7,5 +7,6 @@
 pub mod faces;
 pub mod grounder;
 pub mod lift;
+pub mod onnx;
 pub mod size_prior;
 pub mod vlm_client;

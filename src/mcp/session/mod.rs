@@ -2,6 +2,14 @@
 //! `between`, and the operations behind the tools. The MCP layer (`server.rs`) parses arguments and
 //! shapes results; this file does the work, calling the pure cores (lift, fusion, comparatives,
 //! drive watching) and the platform at the edge.
+//!
+//! The work is split by tool family: `ground.rs` (ground), `drive.rs` (drive_to and the motion
+//! helpers), this file (state, sync, comparatives, publish).
+
+mod drive;
+mod ground;
+
+pub use drive::{DriveControl, NoControl};
 
 use std::collections::BTreeMap;
 
@@ -157,7 +165,7 @@ impl Session {
         }
     }
 
-    fn require_pose(&self) -> Result<(u64, Pose), Refusal> {
+    pub(crate) fn require_pose(&self) -> Result<(u64, Pose), Refusal> {
         self.world.pose().ok_or_else(|| {
             Refusal::new(
                 "no_odometry",
@@ -167,227 +175,9 @@ impl Session {
         })
     }
 
-    // ---- ground ------------------------------------------------------------------------------
-
-    /// `ground(phrase)`: faces of the current panorama to the VLM, each box lifted with the lidar.
-    pub async fn ground(
-        &mut self,
-        phrase: &str,
-        grounder: &dyn Grounder,
-    ) -> Result<GroundOutput, Refusal> {
-        self.sync();
-        let Some(frame) = self.platform.capture_image() else {
-            return Err(Refusal::new(
-                "no_camera_frame",
-                "no camera image has arrived yet",
-                "Wait a moment and call ground again.",
-            ));
-        };
-        self.world.ingest(frame);
-        self.sync();
-        if self.world.received.scans == 0 {
-            return Err(Refusal::new(
-                "no_scan",
-                "no lidar scan has arrived yet, so nothing can be measured",
-                "Wait a moment and call ground again.",
-            ));
-        }
-        let Some(img) = self.world.image.clone() else {
-            return Err(Refusal::new(
-                "no_camera_frame",
-                "no camera image is held",
-                "Wait a moment and call ground again.",
-            ));
-        };
-        // The frame carries the sensor pose at its stamp (the platform looks it up in odometry).
-        let pose = img.pose;
-        let fp = self.face_params();
-        let faces = faces(&img.image, &fp).map_err(|e| {
-            Refusal::new(
-                "bad_camera_frame",
-                e.to_string(),
-                "The camera image could not be used; call ground again.",
-            )
-        })?;
-        let format = grounder.face_format();
-        let mut encoded = Vec::with_capacity(faces.len());
-        for f in &faces {
-            encoded.push(f.encode(format).map_err(|e| {
-                Refusal::new("bad_camera_frame", e.to_string(), "Call ground again.")
-            })?);
-        }
-        // Ask about every face at once; answers are used in face order, so the result does not
-        // depend on which reply came first.
-        let answers =
-            futures::future::join_all(encoded.iter().map(|e| grounder.ground(phrase, e))).await;
-        let mut per_face = Vec::with_capacity(answers.len());
-        for a in answers {
-            match a {
-                Ok(boxes) => per_face.push(boxes),
-                Err(e) => return Err(Refusal::new(e.code(), e.to_string(), e.hint())),
-            }
-        }
-        self.trace("vlm_boxes", json!({ "phrase": phrase, "per_face": per_face.iter().map(Vec::len).collect::<Vec<_>>() }));
-
-        let params = self.config.lift.params();
-        let cam_z = self.config.lift.camera_offset_z_m;
-        let mut order: Vec<Handle> = Vec::new();
-        let mut info: BTreeMap<Handle, Sighting> = BTreeMap::new();
-        let mut unmeasured_seen: Vec<(String, Bearing, Handle)> = Vec::new();
-        for (face, boxes) in faces.iter().zip(&per_face) {
-            for b in boxes {
-                let l = lift(
-                    &self.world.scan_map,
-                    &self.priors,
-                    &params,
-                    &LiftInput {
-                        face: &face.model,
-                        bbox_px: b.bbox_2d,
-                        sensor_pose: pose,
-                        camera_offset_z_m: cam_z,
-                        label: &b.label,
-                    },
-                );
-                let (handle, range, gate) = match &l.outcome {
-                    LiftOutcome::Measured(m) if m.bbox.is_some() => {
-                        let obs = Observation::measured(
-                            &b.label,
-                            b.confidence,
-                            m.support.clone(),
-                            img.stamp_ns,
-                            Provenance::Ground,
-                        );
-                        let mut obs = obs;
-                        obs.bearing = Some(l.bearing);
-                        obs.view = Some(m.view);
-                        (self.world.graph.observe(obs), Some(m.range_m), None)
-                    }
-                    other => {
-                        let gate = match other {
-                            LiftOutcome::Gated(g) => Some(g.code()),
-                            LiftOutcome::Measured(_) => Some("too_few_points"),
-                        };
-                        // The same unmeasured thing seen in two overlapping faces: one handle.
-                        let label = normalise_label(&b.label);
-                        let dup = unmeasured_seen.iter().find(|(lab, br, _)| {
-                            *lab == label
-                                && wrap_angle(br.azimuth_rad - l.bearing.azimuth_rad).abs()
-                                    < 3f64.to_radians()
-                        });
-                        let h = match dup {
-                            Some((_, _, h)) => *h,
-                            None => {
-                                let h = self.world.graph.observe(Observation::unmeasured(
-                                    &b.label,
-                                    b.confidence,
-                                    l.bearing,
-                                    img.stamp_ns,
-                                    Provenance::Ground,
-                                ));
-                                unmeasured_seen.push((label, l.bearing, h));
-                                h
-                            }
-                        };
-                        (h, None, gate)
-                    }
-                };
-                if let std::collections::btree_map::Entry::Vacant(e) = info.entry(handle) {
-                    order.push(handle);
-                    e.insert(Sighting {
-                        confidence: b.confidence,
-                        range_m: range,
-                        bearing: l.bearing,
-                        gate,
-                        face: face.index,
-                    });
-                }
-            }
-        }
-
-        let mut candidates = Vec::new();
-        let mut labels: Vec<String> = Vec::new();
-        for h in &order {
-            let Some(rec) = self.world.graph.get(*h) else {
-                continue;
-            };
-            let Some(Sighting {
-                confidence: conf,
-                range_m: range,
-                bearing,
-                gate,
-                face,
-            }) = info.get(h).copied()
-            else {
-                continue;
-            };
-            labels.push(normalise_label(&rec.label));
-            candidates.push(Candidate {
-                handle: rec.handle.to_string(),
-                label: rec.label.clone(),
-                confidence: round(conf, 1000.0),
-                measured: rec.measured(),
-                range_m: range.map(|r| round(r, 100.0)),
-                bearing_deg: round(
-                    wrap_angle(bearing.azimuth_rad - pose.yaw_rad).to_degrees(),
-                    10.0,
-                ),
-                elevation_deg: round(bearing.elevation_rad.to_degrees(), 10.0),
-                bbox: rec.bbox.as_ref().map(BoxOut::from),
-                gate: gate.map(str::to_string),
-                face,
-            });
-        }
-        let head = phrase
-            .split_whitespace()
-            .last()
-            .map(normalise_label)
-            .unwrap_or_default();
-        let now = self.platform.now_ns();
-        let live: Vec<Handle> = candidates
-            .iter()
-            .filter_map(|c| crate::handle::Handle::parse(&c.handle).ok())
-            .collect();
-        let earlier_seen: Vec<EarlierSeen> = self
-            .world
-            .graph
-            .records()
-            .filter(|r| !live.contains(&r.handle))
-            .filter(|r| {
-                let l = normalise_label(&r.label);
-                labels.contains(&l) || l == head || l.ends_with(&format!(" {head}"))
-            })
-            .map(|r| EarlierSeen {
-                handle: r.handle.to_string(),
-                label: r.label.clone(),
-                measured: r.measured(),
-                bbox: r.bbox.as_ref().map(BoxOut::from),
-                distance_m: r.bbox.map(|b| round(b.distance_xy(pose.xy()), 100.0)),
-                last_seen_s_ago: round(now.saturating_sub(r.last_seen_ns) as f64 / 1e9, 10.0),
-            })
-            .collect();
-        if candidates.is_empty() && earlier_seen.is_empty() {
-            return Err(Refusal::new(
-                "nothing_found",
-                format!("no \"{phrase}\" is visible from here and none was seen before"),
-                "Call explore to look elsewhere, or rephrase with a more common name for the object (\"sofa\" rather than \"settee\").",
-            ));
-        }
-        let best_face = candidates.first().map(|c| c.face);
-        let face = best_face.and_then(|i| faces.into_iter().find(|f| f.index == i));
-        Ok(GroundOutput {
-            result: GroundResult {
-                phrase: phrase.to_string(),
-                candidates,
-                earlier_seen,
-                robot: robot_pose(&pose),
-            },
-            face,
-        })
-    }
-
     // ---- comparatives ------------------------------------------------------------------------
 
-    fn object(&self, text: &str) -> Result<&ObjectRecord, Refusal> {
+    pub(crate) fn object(&self, text: &str) -> Result<&ObjectRecord, Refusal> {
         self.world.graph.resolve(text).map_err(Refusal::from)
     }
 
@@ -518,7 +308,7 @@ impl Session {
 
     // ---- drive_to ----------------------------------------------------------------------------
 
-    fn passage(&self, text: &str) -> Result<&PassageRecord, Refusal> {
+    pub(crate) fn passage(&self, text: &str) -> Result<&PassageRecord, Refusal> {
         let h = self
             .world
             .graph
@@ -529,139 +319,7 @@ impl Session {
             .ok_or_else(|| Refusal::from(crate::handle::HandleError::Stale(text.to_string())))
     }
 
-    /// `drive_to(handle)`: choose the waypoint with the controller model, send it, and watch
-    /// odometry until arrived, stalled or out of budget. Platform time passes inside.
-    pub fn drive_to(&mut self, handle: &str, avoid: &[String]) -> Result<DriveResult, Refusal> {
-        self.sync();
-        for a in avoid {
-            match crate::handle::Handle::parse(a)?.kind {
-                HandleKind::Object => {
-                    self.object(a)?;
-                }
-                HandleKind::Passage => {
-                    self.passage(a)?;
-                }
-            }
-        }
-        if !avoid.is_empty() {
-            return Err(Refusal::new(
-                "keep_out_unsupported",
-                "this build's controller model cannot plan around keep-outs yet",
-                "Call drive_to without avoid, choosing intermediate targets that stay clear of the area.",
-            ));
-        }
-        let (start_ns, pose) = self.require_pose()?;
-        let h = crate::handle::Handle::parse(handle)?;
-        let d = self.config.drive.clone();
-        let (target, goal, tolerance, mut note) = match h.kind {
-            HandleKind::Object => {
-                let r = self.object(handle)?;
-                match (r.bbox, r.bearing) {
-                    (Some(b), _) => (
-                        Target::Object {
-                            centre: b.centre.xy(),
-                        },
-                        Goal::Footprint(b),
-                        d.arrival_tolerance_m,
-                        String::new(),
-                    ),
-                    (None, Some(br)) => {
-                        let step = Vec2::new(br.azimuth_rad.cos(), br.azimuth_rad.sin())
-                            * d.unmeasured_step_m;
-                        let at = pose.xy() + step;
-                        (
-                            Target::Point { at },
-                            Goal::Point(at),
-                            0.3,
-                            format!(
-                                "{} is unmeasured: stepped {:.1} m along its bearing. Call ground again from here to measure it.",
-                                r.handle, d.unmeasured_step_m
-                            ),
-                        )
-                    }
-                    (None, None) => {
-                        return Err(Refusal::new(
-                            "unmeasured",
-                            format!("{handle} has neither a box nor a bearing"),
-                            "Call ground to find it again.",
-                        ));
-                    }
-                }
-            }
-            HandleKind::Passage => {
-                let p = self.passage(handle)?;
-                (
-                    Target::Point { at: p.midpoint },
-                    Goal::Point(p.midpoint),
-                    d.point_tolerance_m,
-                    String::new(),
-                )
-            }
-        };
-        let plan = self.model.plan(&self.world, &pose, &target);
-        self.send_waypoint(plan.waypoint)?;
-        let params = WatchParams {
-            arrival_tolerance_m: tolerance,
-            stall_window_ns: (d.stall_window_s * 1e9) as u64,
-            stall_progress_m: d.stall_progress_m,
-            step_budget_ns: (d.step_budget_s * 1e9) as u64,
-            settle_ns: (d.settle_s * 1e9) as u64,
-        };
-        let poll_ns = ((d.poll_s * 1e9) as u64).max(1_000_000);
-        let mut watch = DriveWatch::new(params, goal, start_ns);
-        let verdict = loop {
-            self.platform.advance(poll_ns);
-            self.sync();
-            let Some((stamp, p)) = self.world.pose() else {
-                continue;
-            };
-            let v = watch.observe(stamp, p.xy());
-            if v != Verdict::Continue {
-                break v;
-            }
-        };
-        let (end_ns, end) = self.require_pose()?;
-        let status = match verdict {
-            Verdict::Arrived => DriveStatus::Arrived,
-            Verdict::Stalled => DriveStatus::Stalled,
-            _ => DriveStatus::Moved,
-        };
-        if note.is_empty() {
-            note = match status {
-                DriveStatus::Arrived => "Arrived. Call ground to look around from here.".into(),
-                DriveStatus::Moved => "Still on the way when the step budget ran out: call drive_to again to continue.".into(),
-                DriveStatus::Stalled => "The robot stopped short: its planner found no free path. Try another target or approach.".into(),
-            };
-        }
-        let distance = watch.goal().distance(end.xy());
-        Ok(DriveResult {
-            status,
-            handle: h.to_string(),
-            pose: robot_pose(&end),
-            distance_m: round(distance, 100.0),
-            predicted_rest: [
-                round(plan.predicted_rest.x, 1000.0),
-                round(plan.predicted_rest.y, 1000.0),
-            ],
-            prediction_error_m: round(plan.predicted_rest.distance(end.xy()), 100.0),
-            waypoints_sent: 1,
-            elapsed_s: round(end_ns.saturating_sub(start_ns) as f64 / 1e9, 100.0),
-            note,
-        })
-    }
-
-    fn send_waypoint(&mut self, w: Pose2D) -> Result<(), Refusal> {
-        self.trace("pose2d", json!({ "x": w.x, "y": w.y, "theta": w.theta }));
-        self.platform.send_waypoint(w).map_err(|e| {
-            Refusal::new(
-                "platform_error",
-                e.to_string(),
-                "The robot is not reachable; check the platform and call again.",
-            )
-        })
-    }
-
-    fn face_params(&self) -> FaceParams {
+    pub(crate) fn face_params(&self) -> FaceParams {
         FaceParams {
             count: self.config.faces.count,
             fov_rad: self.config.faces.fov_deg.to_radians(),
@@ -670,26 +328,6 @@ impl Session {
     }
 
     /// The forward camera face now (for attaching to motion results): the view after the move.
-    pub fn forward_face(&mut self) -> Option<Face> {
-        let frame = self.platform.capture_image()?;
-        self.world.ingest(frame);
-        let img = self.world.image.as_ref()?;
-        let fp = self.face_params();
-        faces(&img.image, &fp).ok()?.into_iter().next()
-    }
-
-    /// Hold position: a waypoint at the robot's current pose (cancellation, shutdown).
-    pub fn hold_position(&mut self) {
-        self.sync();
-        if let Some((_, p)) = self.world.pose() {
-            let _ = self.send_waypoint(Pose2D {
-                x: p.x,
-                y: p.y,
-                theta: p.yaw_rad,
-            });
-        }
-    }
-
     // ---- publish -----------------------------------------------------------------------------
 
     /// `publish`: one object as the Marker answer, or the count of distinct records.
@@ -865,7 +503,9 @@ mod tests {
         let r = rt.block_on(s.ground("chair", &NeverAsked));
         assert_eq!(r.err().map(|e| e.code), Some("no_camera_frame"));
         assert_eq!(
-            s.drive_to("obj_1", &[]).err().map(|e| e.code),
+            s.drive_to("obj_1", &[], &mut NoControl)
+                .err()
+                .map(|e| e.code),
             Some("no_odometry")
         );
         // A camera image but no lidar scan yet: nothing can be measured.
