@@ -286,6 +286,83 @@ pub struct Config {
     pub drive: DriveSection,
     pub geometry: GeometrySection,
     pub output: OutputSection,
+    pub perception: PerceptionSection,
+}
+
+/// `[perception]`: the 2 Hz perception process (`perception::builder`). Defaults are the paper's
+/// (Experimental Setup) where it gives a number.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PerceptionSection {
+    /// Run the perception process at all (off: the graph grows only by `ground`).
+    pub enabled: bool,
+    /// Tick period, seconds of platform time (2 Hz).
+    pub tick_s: f64,
+    /// Detector score floor for admission (paper: 0.4).
+    pub admission_score: f64,
+    /// The floor `verify_present` lowers its class to.
+    pub verify_score: f64,
+    /// Same-image detections overlapping by more than this mask IoU are one object (paper: 0.8).
+    pub mask_iou: f64,
+    /// Fewest on-surface lidar returns for an observation (paper: 10).
+    pub min_surface_returns: usize,
+    /// Novel-viewpoint gate: frames from within this distance of the last processed pose are
+    /// skipped, metres (paper: 0.3).
+    pub novel_viewpoint_m: f64,
+    /// Box erosion on each side when the detector gives no mask, as a fraction of the box.
+    pub box_erode_fraction: f64,
+    /// A range gap splitting a mask's points into surfaces, metres.
+    pub surface_gap_m: f64,
+    /// Farthest lifted point from the camera, metres.
+    pub max_range_m: f64,
+    /// A cluster larger than the class prior's maximum times this is refused as mask bleed.
+    pub size_slack: f64,
+    /// The graph's merge pass runs every this many processed frames.
+    pub merge_every: u32,
+    /// Processed frames `verify_present` re-checks.
+    pub recent_frames: usize,
+}
+
+impl Default for PerceptionSection {
+    fn default() -> Self {
+        let p = crate::perception::builder::PerceptionParams::default();
+        Self {
+            enabled: true,
+            tick_s: p.tick_s,
+            admission_score: p.admission_score,
+            verify_score: p.verify_score,
+            mask_iou: p.mask_iou,
+            min_surface_returns: p.min_surface_returns,
+            novel_viewpoint_m: p.novel_viewpoint_m,
+            box_erode_fraction: p.box_erode_fraction,
+            surface_gap_m: p.surface_gap_m,
+            max_range_m: p.max_range_m,
+            size_slack: p.size_slack,
+            merge_every: p.merge_every,
+            recent_frames: p.recent_frames,
+        }
+    }
+}
+
+impl PerceptionSection {
+    pub fn params(&self, lift: &LiftSection) -> crate::perception::builder::PerceptionParams {
+        crate::perception::builder::PerceptionParams {
+            tick_s: self.tick_s,
+            admission_score: self.admission_score,
+            verify_score: self.verify_score,
+            mask_iou: self.mask_iou,
+            min_surface_returns: self.min_surface_returns,
+            novel_viewpoint_m: self.novel_viewpoint_m,
+            box_erode_fraction: self.box_erode_fraction,
+            surface_gap_m: self.surface_gap_m,
+            max_range_m: self.max_range_m,
+            floor_clearance_m: lift.params().floor_clearance_m,
+            sensor_height_m: lift.params().sensor_height_m,
+            size_slack: self.size_slack,
+            merge_every: self.merge_every,
+            recent_frames: self.recent_frames,
+        }
+    }
 }
 
 /// Why a configuration file was refused.

@@ -452,7 +452,7 @@ fn every_fixture_loads_and_looks_like_a_room() {
 
 #[test]
 fn fixture_labels_are_one_fifth_outside_the_prior_vocabulary() {
-    let vocab_text = std::fs::read_to_string(repo().join("fixtures/vocab/prior100.txt")).unwrap();
+    let vocab_text = std::fs::read_to_string(repo().join("data/vocab_prior100.txt")).unwrap();
     let vocab: BTreeSet<&str> = vocab_text
         .lines()
         .map(str::trim)

@@ -174,3 +174,48 @@ pub struct PublishResult {
 pub struct HandlesResult {
     pub handles: Vec<String>,
 }
+
+/// `expand_vocab`.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct VocabResult {
+    pub phrase: String,
+    /// Classes added to the detector's vocabulary for the rest of the question.
+    pub added: Vec<String>,
+    /// Parts of the phrase the vocabulary already held, and as which class.
+    pub already_present: Vec<PresentClass>,
+    /// Parts a fixed vocabulary has no class for (the detector cannot see them; ground still can).
+    pub unavailable: Vec<String>,
+    /// Classes in the vocabulary now.
+    pub vocabulary_size: usize,
+    pub detector: String,
+}
+
+/// A phrase part matched to a class held.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct PresentClass {
+    pub class: String,
+    /// Label-matcher similarity of the part to the class, 0 to 1.
+    pub similarity: f64,
+}
+
+/// `verify_present`.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct VerifyResult {
+    pub phrase: String,
+    /// The detector class checked.
+    pub class: String,
+    pub found: bool,
+    /// The best record of the class (highest score in the re-check, else the nearest record held).
+    pub handle: Option<String>,
+    pub label: Option<String>,
+    pub confidence: Option<f64>,
+    pub measured: bool,
+    pub bbox: Option<BoxOut>,
+    /// Records of the class the re-check observed.
+    pub observed: Vec<String>,
+    /// The admission threshold now in force for the class.
+    pub threshold: f64,
+    /// Recent frames re-checked.
+    pub frames_checked: usize,
+    pub note: String,
+}

@@ -149,13 +149,23 @@ impl NavServer {
                     serde_json::to_value(&out).unwrap_or_default(),
                 )
             }
-            "expand_vocab" | "verify_present" => {
+            "expand_vocab" => {
                 let a: PhraseArgs = args::parse(name, arguments, usage)?;
-                a.phrase.validated()?;
-                return Err(Refusal::not_built(
-                    name,
-                    "Use ground with the phrase instead: it asks the vision model directly.",
-                ));
+                let phrase = a.phrase.validated()?.to_string();
+                let out = tokio::task::block_in_place(|| session.expand_vocab(&phrase))?;
+                (
+                    Self::ok(&out),
+                    serde_json::to_value(&out).unwrap_or_default(),
+                )
+            }
+            "verify_present" => {
+                let a: PhraseArgs = args::parse(name, arguments, usage)?;
+                let phrase = a.phrase.validated()?.to_string();
+                let out = tokio::task::block_in_place(|| session.verify_present(&phrase))?;
+                (
+                    Self::ok(&out),
+                    serde_json::to_value(&out).unwrap_or_default(),
+                )
             }
             "explore" => {
                 let _: ExploreArgs = args::parse(name, arguments, usage)?;

@@ -56,14 +56,14 @@ pub fn all() -> Vec<Tool> {
             "Find objects matching a phrase in the robot's current camera view. The camera image is split into faces, a vision model boxes the phrase, and the lidar measures each box's range and size. Returns a handle (obj_N) for every candidate with its label, confidence, whether it was measured, range and bearing from the robot, and its map-frame box; plus, separately, objects of the same class seen earlier and no longer in view. An unmeasured candidate (a gate refused its lift) still gets a handle: drive_to it and ground again. Refuses with nothing_found when nothing matches: then explore or rephrase.",
             read_only("Ground a phrase"),
         ),
-        tool::<PhraseArgs, HandlesResult>(
+        tool::<PhraseArgs, VocabResult>(
             "expand_vocab",
             "Add the classes of a phrase to the background detector's vocabulary for the rest of the question, so that objects of that class are recorded whenever they come into view. Call it at the start for every object class the question names.",
             read_only("Expand the detector vocabulary"),
         ),
-        tool::<PhraseArgs, HandlesResult>(
+        tool::<PhraseArgs, VerifyResult>(
             "verify_present",
-            "Check harder whether a phrase's object is in recent views: lowers the detector's admission threshold for that class and re-checks recent frames. Returns a handle, or not found.",
+            "Check harder whether a phrase's object is in recent views: lowers the detector's admission threshold for that class (for the rest of the question) and re-checks the recent frames. Returns found with the best handle (from the re-check, else the nearest record of the class seen earlier), or found false. Use it before answering that something is absent, and for small objects ground misses.",
             read_only("Verify an object is present"),
         ),
         tool::<ComparativeArgs, ComparativeResult>(

@@ -227,44 +227,19 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
     }
 
     // Box fit: scan points whose direction projects inside the 2D box, near the median range.
-    let corners = [dir(x0, y0), dir(x1, y0), dir(x0, y1), dir(x1, y1)];
-    let frustum_half = corners
-        .iter()
-        .map(|c| angle_between(*c, face.direction_of(cx, cy)))
-        .fold(0.0, f64::max);
-    let wide = map.cone_returns(&ConeQuery {
+    let support: Vec<Vec3> = frustum_points(
+        map,
+        face,
+        pose,
         origin,
-        azimuth_rad: bearing.azimuth_rad,
-        elevation_rad: bearing.elevation_rad,
-        half_angle_rad: frustum_half,
-        max_range_m: (range_m + params.depth_window_m).min(params.max_range_m),
-    });
-    let support: Vec<Vec3> = wide
-        .points
-        .iter()
-        .zip(&wide.ranges_m)
-        .filter(|(p, r)| {
-            if (**r - range_m).abs() > params.depth_window_m || p.z < floor_z {
-                return false;
-            }
-            let d_cam = (**p - origin).rotated_z(-pose.yaw_rad);
-            face.project(d_cam)
-                .is_some_and(|(x, y)| x >= x0 && x <= x1 && y >= y0 && y <= y1)
-        })
-        .map(|(p, _)| *p)
-        .collect();
-    // The image box's top and bottom edges at the surface's horizontal range: the object's height
-    // as the pixels see it (the lidar's rings are 2 degrees apart and miss the bottom at range).
-    let horizontal_m = range_m * bearing.elevation_rad.cos();
-    let z_at = |y: f64| {
-        let d = dir(cx, y).normalized();
-        origin.z + horizontal_m * d.z / d.x.hypot(d.y).max(1e-9)
-    };
-    let view = ViewExtent {
-        viewer: origin.xy(),
-        z_min: z_at(y1),
-        z_max: z_at(y0),
-    };
+        input.bbox_px,
+        (range_m + params.depth_window_m).min(params.max_range_m),
+    )
+    .into_iter()
+    .filter(|f| (f.range_m - range_m).abs() <= params.depth_window_m && f.point.z >= floor_z)
+    .map(|f| f.point)
+    .collect();
+    let view = view_extent(face, origin, input.bbox_px, range_m, bearing.elevation_rad);
     let floor = pose.z - params.sensor_height_m;
     let bbox = (support.len() >= params.min_fit_points).then(|| {
         complete_box(
@@ -285,6 +260,84 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
             support,
             view,
         }),
+    }
+}
+
+/// A scan point seen through a face: where it is, its range from the camera, and its pixel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrustumPoint {
+    pub point: Vec3,
+    pub range_m: f64,
+    pub px: (f64, f64),
+}
+
+/// The accumulated scan's points within `max_range_m` of the camera at `origin` (the sensor `pose`
+/// raised to the camera) that project inside `bbox_px` of `face`. Shared by `ground`'s lift (box
+/// fit) and the perception loop's mask lift.
+pub fn frustum_points(
+    map: &ScanMap,
+    face: &Gnomonic,
+    pose: &Pose,
+    origin: Vec3,
+    bbox_px: [f64; 4],
+    max_range_m: f64,
+) -> Vec<FrustumPoint> {
+    let [x0, y0, x1, y1] = bbox_px;
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let centre = face.direction_of(cx, cy);
+    let corners = [
+        face.direction_of(x0, y0),
+        face.direction_of(x1, y0),
+        face.direction_of(x0, y1),
+        face.direction_of(x1, y1),
+    ];
+    let half = corners
+        .iter()
+        .map(|c| angle_between(*c, centre))
+        .fold(0.0, f64::max);
+    let axis = to_map(pose, centre);
+    let wide = map.cone_returns(&ConeQuery {
+        origin,
+        azimuth_rad: axis.y.atan2(axis.x),
+        elevation_rad: axis.z.clamp(-1.0, 1.0).asin(),
+        half_angle_rad: half,
+        max_range_m,
+    });
+    wide.points
+        .iter()
+        .zip(&wide.ranges_m)
+        .filter_map(|(p, r)| {
+            let d_cam = (*p - origin).rotated_z(-pose.yaw_rad);
+            let (x, y) = face.project(d_cam)?;
+            (x >= x0 && x <= x1 && y >= y0 && y <= y1).then_some(FrustumPoint {
+                point: *p,
+                range_m: *r,
+                px: (x, y),
+            })
+        })
+        .collect()
+}
+
+/// What the image saw of an object's height: the box's top and bottom edges at the surface's
+/// horizontal range (the lidar's rings are 2 degrees apart and miss the bottom at range).
+pub fn view_extent(
+    face: &Gnomonic,
+    origin: Vec3,
+    bbox_px: [f64; 4],
+    range_m: f64,
+    elevation_rad: f64,
+) -> ViewExtent {
+    let [x0, y0, x1, y1] = bbox_px;
+    let cx = (x0 + x1) / 2.0;
+    let horizontal_m = range_m * elevation_rad.cos();
+    let z_at = |y: f64| {
+        let d = face.direction_of(cx, y).normalized();
+        origin.z + horizontal_m * d.z / d.x.hypot(d.y).max(1e-9)
+    };
+    ViewExtent {
+        viewer: origin.xy(),
+        z_min: z_at(y1),
+        z_max: z_at(y0),
     }
 }
 

@@ -4,9 +4,11 @@
 //! holds the noun size priors the implied-size gate checks against. All pure (invariant 5), except
 //! [`vlm_client`], the HTTP [`grounder::Grounder`] that asks a VLM for boxes on [`faces`].
 
+pub mod builder;
 pub mod faces;
 pub mod grounder;
 pub mod lift;
 pub mod onnx;
 pub mod size_prior;
 pub mod vlm_client;
+pub mod vocab;

@@ -16,6 +16,7 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 
+use crate::contract::SharedMatcher;
 use crate::geometry::{Bearing, OrientedBox, Vec3, ViewExtent, complete_box, fit_box, iou_3d};
 use crate::handle::{Handle, HandleError, HandleKind, Registry};
 
@@ -152,12 +153,32 @@ pub fn normalise_label(label: &str) -> String {
     }
 }
 
+/// When two labels agree: equal after [`normalise_label`], or the same class to the label matcher.
+#[derive(Clone, Default)]
+struct Agreement(Option<SharedMatcher>);
+
+impl std::fmt::Debug for Agreement {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.0 {
+            Some(m) => write!(f, "Agreement({})", m.name()),
+            None => f.write_str("Agreement(normalised)"),
+        }
+    }
+}
+
+impl Agreement {
+    fn agree(&self, a: &str, b: &str) -> bool {
+        normalise_label(a) == normalise_label(b) || self.0.as_ref().is_some_and(|m| m.same(a, b))
+    }
+}
+
 /// The graph.
 #[derive(Debug, Clone)]
 pub struct ObjectGraph {
     params: FusionParams,
     registry: Registry,
     records: BTreeMap<Handle, ObjectRecord>,
+    agreement: Agreement,
 }
 
 impl ObjectGraph {
@@ -166,7 +187,18 @@ impl ObjectGraph {
             params,
             registry: Registry::default(),
             records: BTreeMap::new(),
+            agreement: Agreement::default(),
         }
+    }
+
+    /// Let labels agree through `matcher` as well as by normalised equality ("sofa" and "couch").
+    pub fn set_matcher(&mut self, matcher: SharedMatcher) {
+        self.agreement = Agreement(Some(matcher));
+    }
+
+    /// Whether two labels name the same class here.
+    pub fn labels_agree(&self, a: &str, b: &str) -> bool {
+        self.agreement.agree(a, b)
     }
 
     pub fn registry(&self) -> &Registry {
@@ -208,10 +240,9 @@ impl ObjectGraph {
 
     /// The record a measured observation belongs to: same label, and overlapping or near.
     fn match_record(&self, label: &str, bbox: &OrientedBox) -> Option<Handle> {
-        let want = normalise_label(label);
         self.records
             .values()
-            .filter(|r| normalise_label(&r.label) == want)
+            .filter(|r| self.agreement.agree(&r.label, label))
             .filter_map(|r| {
                 let b = r.bbox.as_ref()?;
                 let iou = iou_3d(b, bbox);
@@ -348,6 +379,47 @@ impl ObjectGraph {
             r.view = view;
         }
         Ok(survivor)
+    }
+}
+
+impl ObjectGraph {
+    /// Join duplicates: measured records whose labels agree and whose boxes overlap by at least
+    /// `min_iou` or contain each other's centres. The record with more observations survives (ties:
+    /// the older handle); the loser's handle resolves to it. Returns the (loser, survivor) pairs.
+    pub fn merge_pass(&mut self) -> Vec<(Handle, Handle)> {
+        let mut merged = Vec::new();
+        loop {
+            let measured: Vec<(Handle, String, OrientedBox, u32)> = self
+                .records
+                .values()
+                .filter_map(|r| {
+                    r.bbox
+                        .map(|b| (r.handle, r.label.clone(), b, r.observations))
+                })
+                .collect();
+            let mut pair = None;
+            'outer: for (i, a) in measured.iter().enumerate() {
+                for b in &measured[i + 1..] {
+                    if !self.agreement.agree(&a.1, &b.1) {
+                        continue;
+                    }
+                    let overlap = iou_3d(&a.2, &b.2) >= self.params.min_iou
+                        || a.2.contains(b.2.centre)
+                        || b.2.contains(a.2.centre);
+                    if overlap {
+                        pair = Some(if b.3 > a.3 { (a.0, b.0) } else { (b.0, a.0) });
+                        break 'outer;
+                    }
+                }
+            }
+            let Some((loser, survivor)) = pair else {
+                return merged;
+            };
+            if self.merge(loser, survivor).is_err() {
+                return merged;
+            }
+            merged.push((loser, survivor));
+        }
     }
 }
 

@@ -12,6 +12,7 @@ impl Session {
         grounder: &dyn Grounder,
     ) -> Result<GroundOutput, Refusal> {
         self.sync();
+        self.note_phrase(phrase);
         let Some(frame) = self.platform.capture_image() else {
             return Err(Refusal::new(
                 "no_camera_frame",
@@ -183,6 +184,8 @@ impl Session {
             .iter()
             .filter_map(|c| crate::handle::Handle::parse(&c.handle).ok())
             .collect();
+        let parts = crate::perception::vocab::class_phrases(phrase);
+        let matcher = self.matcher.clone();
         let earlier_seen: Vec<EarlierSeen> = self
             .world
             .graph
@@ -190,7 +193,10 @@ impl Session {
             .filter(|r| !live.contains(&r.handle))
             .filter(|r| {
                 let l = normalise_label(&r.label);
-                labels.contains(&l) || l == head || l.ends_with(&format!(" {head}"))
+                labels.contains(&l)
+                    || l == head
+                    || l.ends_with(&format!(" {head}"))
+                    || parts.iter().any(|p| matcher.same(&r.label, p))
             })
             .map(|r| EarlierSeen {
                 handle: r.handle.to_string(),

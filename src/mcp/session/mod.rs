@@ -8,6 +8,7 @@
 
 mod drive;
 mod ground;
+mod perceive;
 
 pub use drive::{DriveControl, NoControl};
 
@@ -16,7 +17,7 @@ use std::collections::BTreeMap;
 use serde_json::json;
 
 use crate::config::Config;
-use crate::contract::{Marker, Platform, Pose2D, SensorFrame, SensorPayload};
+use crate::contract::{Marker, Platform, Pose2D, SensorFrame, SensorPayload, SharedMatcher};
 use crate::geometry::{Bearing, Passage, Pose, Vec2, wrap_angle};
 use crate::handle::{Handle, HandleKind};
 use crate::motion::model::{ControllerModel, Target};
@@ -68,6 +69,12 @@ pub struct Session {
     pub priors: SizePriors,
     pub model: Box<dyn ControllerModel>,
     pub trace: Option<Trace>,
+    /// The 2 Hz perception process, when the platform has a detector.
+    pub perception: Option<crate::perception::builder::Perception>,
+    /// Phrase-to-class similarity (vocabulary, fusion's label agreement, earlier-seen records).
+    pub matcher: SharedMatcher,
+    /// Class phrases the model named this question (ground, expand_vocab, verify_present).
+    pub question_phrases: Vec<String>,
 }
 
 fn round(v: f64, k: f64) -> f64 {
@@ -111,6 +118,9 @@ impl Session {
             priors: SizePriors::builtin(),
             model,
             trace,
+            perception: None,
+            matcher: std::sync::Arc::new(crate::perception::vocab::NormalisedMatcher),
+            question_phrases: Vec::new(),
         };
         s.sync();
         s
@@ -163,6 +173,7 @@ impl Session {
         for f in frames {
             self.world.ingest(f);
         }
+        self.perceive_if_due();
     }
 
     pub(crate) fn require_pose(&self) -> Result<(u64, Pose), Refusal> {

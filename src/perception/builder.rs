@@ -1,0 +1,644 @@
+//! The perception process: at 2 Hz of platform time, the panorama's faces go through the detector;
+//! each admitted detection's mask selects the scan points that project into it; those points are
+//! split into surfaces along the range and the nearest surface with enough returns is the object;
+//! the observation is fused into the object graph by identity (paper, Methodology "Perception";
+//! Experimental Setup: score floor 0.4, NMS 0.5, mask IoU 0.8, at least 10 on-surface returns,
+//! a 0.3 m novel-viewpoint gate, a prior of 100 indoor classes).
+//!
+//! [`mask_lift`] and [`dedup_masks`] are pure; [`Perception`] holds the detector, the vocabulary
+//! and the tick state, and is driven by the session: in simulation in lockstep with platform time
+//! (every tick completes before time moves on, so nothing is skipped; ARCHITECTURE invariant 8).
+
+use std::collections::VecDeque;
+
+use serde::Serialize;
+
+use crate::contract::{Detection, Detector, DetectorError, Image, LabelMatcher, Mask};
+use crate::geometry::camera::Gnomonic;
+use crate::geometry::{Bearing, Pose, Vec2, Vec3, ViewExtent, fit_box};
+use crate::handle::Handle;
+use crate::world::graph::{Observation, Provenance};
+use crate::world::state::{StampedImage, WorldState};
+
+use super::faces::{FaceParams, faces};
+use super::lift::{frustum_points, view_extent};
+use super::size_prior::SizePriors;
+use super::vocab::{Placement, Vocabulary, prior_classes};
+
+/// Thresholds of the perception process. Defaults are the paper's where it gives one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PerceptionParams {
+    /// Tick period in platform time (s): 2 Hz.
+    pub tick_s: f64,
+    /// Detector score floor for admission (paper: 0.4).
+    pub admission_score: f64,
+    /// The floor `verify_present` lowers a class to (ours: 0.15; the paper lowers without a number).
+    pub verify_score: f64,
+    /// Two detections in one face whose masks overlap by more than this IoU are one object; the
+    /// higher score keeps it (paper: mask IoU 0.8).
+    pub mask_iou: f64,
+    /// Fewest returns on the object's surface for an observation (paper: 10).
+    pub min_surface_returns: usize,
+    /// A frame from within this distance of the last processed pose adds nothing new (paper: 0.3 m).
+    pub novel_viewpoint_m: f64,
+    /// Without a segmentation mask the box is eroded by this fraction of its width and height on
+    /// each side, so its corners (background) select no points.
+    pub box_erode_fraction: f64,
+    /// A gap along the range larger than this splits a mask's points into surfaces; the nearest
+    /// surface with enough returns is the object, the rest is what lies behind it (m).
+    pub surface_gap_m: f64,
+    /// Points farther than this from the camera are not lifted: beyond it a detection is too small
+    /// to measure reliably (m).
+    pub max_range_m: f64,
+    /// Points less than this above the floor are floor (m).
+    pub floor_clearance_m: f64,
+    /// Sensor height above the floor (m): the floor lies at `sensor z - this`.
+    pub sensor_height_m: f64,
+    /// A lifted cluster larger than the class's prior maximum times this is mask bleed, not the
+    /// object.
+    pub size_slack: f64,
+    /// Run the graph's merge pass every this many processed frames.
+    pub merge_every: u32,
+    /// Processed frames kept for `verify_present` to re-check.
+    pub recent_frames: usize,
+}
+
+impl Default for PerceptionParams {
+    fn default() -> Self {
+        Self {
+            tick_s: 0.5,
+            admission_score: 0.4,
+            verify_score: 0.15,
+            mask_iou: 0.8,
+            min_surface_returns: 10,
+            novel_viewpoint_m: 0.3,
+            box_erode_fraction: 0.15,
+            surface_gap_m: 0.3,
+            max_range_m: 10.0,
+            floor_clearance_m: 0.05,
+            sensor_height_m: 0.75,
+            size_slack: 2.0,
+            merge_every: 10,
+            recent_frames: 6,
+        }
+    }
+}
+
+/// Running counts, for the trace, `nav://graph` and the note's figures.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct PerceptionStats {
+    /// Ticks that came due.
+    pub ticks: u64,
+    /// Frames run through the detector.
+    pub processed: u64,
+    /// Frames skipped by the novel-viewpoint gate.
+    pub skipped_viewpoint: u64,
+    /// Ticks with no new camera frame (live only: the platform had nothing newer).
+    pub skipped_stale: u64,
+    /// Detections reported / admitted by the per-class threshold / lifted into observations.
+    pub detections: u64,
+    pub admitted: u64,
+    pub lifted: u64,
+    /// Admitted detections refused: too few surface returns, or an implausible size.
+    pub too_few_returns: u64,
+    pub implausible_size: u64,
+    /// Observations that minted a record / updated one; records merged away.
+    pub minted: u64,
+    pub updated: u64,
+    pub merged: u64,
+    /// Detector failures (the frame is skipped; the error is logged).
+    pub detector_errors: u64,
+}
+
+/// A detection lifted onto the scan: the points of its nearest surface.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaskLift {
+    pub support: Vec<Vec3>,
+    /// Median range of the surface from the camera (m).
+    pub range_m: f64,
+    pub bearing: Bearing,
+    pub view: ViewExtent,
+}
+
+/// Why an admitted detection made no observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MaskReject {
+    TooFewReturns { found: usize, needed: usize },
+    ImpliedSize { size_m: f64, max_m: f64 },
+}
+
+/// The box shrunk by `fraction` of its size on each side, as a mask.
+pub fn eroded_box(bbox_px: [f64; 4], fraction: f64) -> Mask {
+    let [x0, y0, x1, y1] = bbox_px;
+    let (w, h) = ((x1 - x0).max(0.0), (y1 - y0).max(0.0));
+    let (ex, ey) = (w * fraction, h * fraction);
+    let (ax, ay) = ((x0 + ex).floor().max(0.0), (y0 + ey).floor().max(0.0));
+    let (bx, by) = (
+        (x1 - ex).ceil().max(ax + 1.0),
+        (y1 - ey).ceil().max(ay + 1.0),
+    );
+    Mask::rect(ax as u32, ay as u32, (bx - ax) as u32, (by - ay) as u32)
+}
+
+fn mask_of(d: &Detection, fraction: f64) -> Mask {
+    d.mask
+        .clone()
+        .unwrap_or_else(|| eroded_box(d.bbox_px, fraction))
+}
+
+/// Intersection over union of two masks.
+pub fn mask_iou(a: &Mask, b: &Mask) -> f64 {
+    let (x0, y0) = (a.x0.max(b.x0), a.y0.max(b.y0));
+    let (x1, y1) = (
+        (a.x0 + a.width).min(b.x0 + b.width),
+        (a.y0 + a.height).min(b.y0 + b.height),
+    );
+    let mut inter = 0usize;
+    for y in y0..y1.max(y0) {
+        for x in x0..x1.max(x0) {
+            if a.contains(x as i64, y as i64) && b.contains(x as i64, y as i64) {
+                inter += 1;
+            }
+        }
+    }
+    let union = a.area() + b.area() - inter;
+    if union == 0 {
+        0.0
+    } else {
+        inter as f64 / union as f64
+    }
+}
+
+/// Detections of one image with duplicates across classes removed: of two whose masks overlap by
+/// more than `max_iou`, the higher score stays (ties: the earlier).
+pub fn dedup_masks(mut dets: Vec<Detection>, max_iou: f64, erode: f64) -> Vec<Detection> {
+    dets.sort_by(|a, b| b.score.total_cmp(&a.score));
+    let masks: Vec<Mask> = dets.iter().map(|d| mask_of(d, erode)).collect();
+    let mut keep: Vec<usize> = Vec::new();
+    for i in 0..dets.len() {
+        if keep
+            .iter()
+            .all(|&k| mask_iou(&masks[k], &masks[i]) <= max_iou)
+        {
+            keep.push(i);
+        }
+    }
+    keep.into_iter().map(|i| dets[i].clone()).collect()
+}
+
+/// Lift one detection: the accumulated scan's points projecting into its mask (the face seen from
+/// the sensor `pose` at the image's stamp), off the floor, split into surfaces along the range; the
+/// nearest surface with at least `min_surface_returns` is the object.
+pub fn mask_lift(
+    map: &crate::world::scan_map::ScanMap,
+    face: &Gnomonic,
+    pose: &Pose,
+    camera_offset_z_m: f64,
+    det: &Detection,
+    priors: &SizePriors,
+    params: &PerceptionParams,
+) -> Result<MaskLift, MaskReject> {
+    let origin = pose.position() + Vec3::new(0.0, 0.0, camera_offset_z_m);
+    let mask = mask_of(det, params.box_erode_fraction);
+    let floor_z = pose.z - params.sensor_height_m + params.floor_clearance_m;
+    let mut pts: Vec<(f64, Vec3)> =
+        frustum_points(map, face, pose, origin, det.bbox_px, params.max_range_m)
+            .into_iter()
+            .filter(|f| f.point.z >= floor_z && mask.contains(f.px.0 as i64, f.px.1 as i64))
+            .map(|f| (f.range_m, f.point))
+            .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let needed = params.min_surface_returns.max(1);
+    let mut start = 0;
+    let mut surface: Option<&[(f64, Vec3)]> = None;
+    for i in 1..=pts.len() {
+        if i == pts.len() || pts[i].0 - pts[i - 1].0 > params.surface_gap_m {
+            if i - start >= needed {
+                surface = Some(&pts[start..i]);
+                break;
+            }
+            start = i;
+        }
+    }
+    let Some(surface) = surface else {
+        return Err(MaskReject::TooFewReturns {
+            found: pts.len(),
+            needed,
+        });
+    };
+    let support: Vec<Vec3> = surface.iter().map(|(_, p)| *p).collect();
+    let fitted = fit_box(&support);
+    let size_m = fitted.size.x.max(fitted.size.y);
+    let max_m = priors.range_for(&det.label).max_m * params.size_slack;
+    if size_m > max_m {
+        return Err(MaskReject::ImpliedSize { size_m, max_m });
+    }
+    let range_m = surface[(surface.len() - 1) / 2].0;
+    let [x0, y0, x1, y1] = det.bbox_px;
+    let axis = face
+        .direction_of((x0 + x1) / 2.0, (y0 + y1) / 2.0)
+        .rotated_z(pose.yaw_rad)
+        .normalized();
+    let bearing = Bearing {
+        origin,
+        azimuth_rad: axis.y.atan2(axis.x),
+        elevation_rad: axis.z.clamp(-1.0, 1.0).asin(),
+    };
+    let view = view_extent(face, origin, det.bbox_px, range_m, bearing.elevation_rad);
+    Ok(MaskLift {
+        support,
+        range_m,
+        bearing,
+        view,
+    })
+}
+
+/// What one processed frame did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FrameReport {
+    /// Records observed (minted or updated), in detection order, with their class and score.
+    pub observed: Vec<(Handle, String, f64)>,
+}
+
+/// A class restriction for re-checking frames (`verify_present`).
+#[derive(Debug, Clone, Copy)]
+pub struct Only<'a> {
+    pub class: &'a str,
+}
+
+/// The perception process's state.
+pub struct Perception {
+    pub params: PerceptionParams,
+    detector: Box<dyn Detector>,
+    vocab: Vocabulary,
+    last_viewpoint: Option<Vec2>,
+    last_stamp_ns: Option<u64>,
+    next_tick_ns: u64,
+    frames_since_merge: u32,
+    recent: VecDeque<StampedImage>,
+    pub stats: PerceptionStats,
+}
+
+impl std::fmt::Debug for Perception {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Perception")
+            .field("detector", &self.detector.name())
+            .field("classes", &self.vocab.classes().len())
+            .field("stats", &self.stats)
+            .finish()
+    }
+}
+
+impl Perception {
+    /// A process around `detector`. An open-vocabulary detector starts on the 100-class prior; a
+    /// fixed one on its baked classes.
+    pub fn new(
+        mut detector: Box<dyn Detector>,
+        params: PerceptionParams,
+    ) -> Result<Self, DetectorError> {
+        let vocab = if detector.vocabulary_fixed() {
+            Vocabulary::new(detector.vocabulary())
+        } else {
+            let v = Vocabulary::new(prior_classes());
+            detector.set_vocabulary(&v.classes())?;
+            v
+        };
+        Ok(Perception {
+            params,
+            detector,
+            vocab,
+            last_viewpoint: None,
+            last_stamp_ns: None,
+            next_tick_ns: 0,
+            frames_since_merge: 0,
+            recent: VecDeque::new(),
+            stats: PerceptionStats::default(),
+        })
+    }
+
+    pub fn detector_name(&self) -> &str {
+        self.detector.name()
+    }
+
+    pub fn vocabulary(&self) -> &Vocabulary {
+        &self.vocab
+    }
+
+    fn tick_ns(&self) -> u64 {
+        ((self.params.tick_s * 1e9) as u64).max(1)
+    }
+
+    /// Whether a tick is due at platform time `now_ns`; if so, the next is scheduled.
+    pub fn take_tick(&mut self, now_ns: u64) -> bool {
+        if now_ns < self.next_tick_ns {
+            return false;
+        }
+        let t = self.tick_ns();
+        self.next_tick_ns = (now_ns / t + 1) * t;
+        self.stats.ticks += 1;
+        true
+    }
+
+    /// Run one tick on the newest image: the novel-viewpoint gate, then [`Perception::process`].
+    pub fn tick(
+        &mut self,
+        world: &mut WorldState,
+        faces_params: &FaceParams,
+        camera_offset_z_m: f64,
+        priors: &SizePriors,
+    ) -> FrameReport {
+        let Some(img) = world.image.clone() else {
+            self.stats.skipped_stale += 1;
+            return FrameReport::default();
+        };
+        if self.last_stamp_ns == Some(img.stamp_ns) {
+            self.stats.skipped_stale += 1;
+            return FrameReport::default();
+        }
+        let here = img.pose.xy();
+        if self
+            .last_viewpoint
+            .is_some_and(|p| p.distance(here) < self.params.novel_viewpoint_m)
+        {
+            self.stats.skipped_viewpoint += 1;
+            return FrameReport::default();
+        }
+        self.last_viewpoint = Some(here);
+        self.last_stamp_ns = Some(img.stamp_ns);
+        let report = self.process(world, &img, faces_params, camera_offset_z_m, priors, None);
+        self.recent.push_back(img);
+        while self.recent.len() > self.params.recent_frames.max(1) {
+            self.recent.pop_front();
+        }
+        self.frames_since_merge += 1;
+        if self.frames_since_merge >= self.params.merge_every.max(1) {
+            self.frames_since_merge = 0;
+            self.stats.merged += world.graph.merge_pass().len() as u64;
+        }
+        report
+    }
+
+    /// Detect, lift and fuse one frame (no gate). `only` restricts to one class (re-checks).
+    pub fn process(
+        &mut self,
+        world: &mut WorldState,
+        img: &StampedImage,
+        faces_params: &FaceParams,
+        camera_offset_z_m: f64,
+        priors: &SizePriors,
+        only: Option<Only<'_>>,
+    ) -> FrameReport {
+        let mut report = FrameReport::default();
+        let Ok(cut) = faces(&img.image, faces_params) else {
+            self.stats.detector_errors += 1;
+            return report;
+        };
+        self.stats.processed += 1;
+        let floor = self.vocab.lowest_admission(self.params.admission_score);
+        for face in &cut {
+            let image = Image {
+                width: face.width(),
+                height: face.height(),
+                rgb: face.rgb.clone(),
+            };
+            let dets = match self.detector.detect(&image, img.stamp_ns, floor) {
+                Ok(d) => d,
+                Err(e) => {
+                    self.stats.detector_errors += 1;
+                    tracing::warn!(detector = self.detector.name(), error = %e, "detection failed; face skipped");
+                    continue;
+                }
+            };
+            self.stats.detections += dets.len() as u64;
+            let admitted: Vec<Detection> = dets
+                .into_iter()
+                .filter(|d| only.is_none_or(|o| o.class == d.label))
+                .filter(|d| d.score >= self.vocab.admission(&d.label, self.params.admission_score))
+                .collect();
+            let admitted = dedup_masks(
+                admitted,
+                self.params.mask_iou,
+                self.params.box_erode_fraction,
+            );
+            self.stats.admitted += admitted.len() as u64;
+            for d in admitted {
+                match mask_lift(
+                    &world.scan_map,
+                    &face.model,
+                    &img.pose,
+                    camera_offset_z_m,
+                    &d,
+                    priors,
+                    &self.params,
+                ) {
+                    Ok(l) => {
+                        self.stats.lifted += 1;
+                        let before = world.graph.len();
+                        let mut obs = Observation::measured(
+                            &d.label,
+                            d.score,
+                            l.support,
+                            img.stamp_ns,
+                            Provenance::Detector,
+                        );
+                        obs.bearing = Some(l.bearing);
+                        obs.view = Some(l.view);
+                        let h = world.graph.observe(obs);
+                        if world.graph.len() > before {
+                            self.stats.minted += 1;
+                        } else {
+                            self.stats.updated += 1;
+                        }
+                        report.observed.push((h, d.label.clone(), d.score));
+                    }
+                    Err(MaskReject::TooFewReturns { .. }) => self.stats.too_few_returns += 1,
+                    Err(MaskReject::ImpliedSize { .. }) => self.stats.implausible_size += 1,
+                }
+            }
+        }
+        report
+    }
+
+    /// `expand_vocab`: place the phrase's classes; the detector takes the new vocabulary.
+    pub fn expand(
+        &mut self,
+        phrase: &str,
+        matcher: &dyn LabelMatcher,
+    ) -> Result<Vec<Placement>, DetectorError> {
+        let fixed = self
+            .detector
+            .vocabulary_fixed()
+            .then(|| self.detector.vocabulary());
+        let before = self.vocab.clone();
+        let placed = self.vocab.place(phrase, matcher, fixed.as_deref());
+        if placed.iter().any(|p| matches!(p, Placement::Added { .. })) {
+            if let Err(e) = self.detector.set_vocabulary(&self.vocab.classes()) {
+                self.vocab = before;
+                return Err(e);
+            }
+        }
+        Ok(placed)
+    }
+
+    /// `verify_present`: lower the class's admission threshold and re-check the recent frames for
+    /// it. Returns the records observed, with their scores.
+    pub fn verify(
+        &mut self,
+        class: &str,
+        world: &mut WorldState,
+        faces_params: &FaceParams,
+        camera_offset_z_m: f64,
+        priors: &SizePriors,
+    ) -> (FrameReport, usize) {
+        self.vocab.lower(class, self.params.verify_score);
+        let frames: Vec<StampedImage> = self.recent.iter().cloned().collect();
+        let mut all = FrameReport::default();
+        for img in &frames {
+            let r = self.process(
+                world,
+                img,
+                faces_params,
+                camera_offset_z_m,
+                priors,
+                Some(Only { class }),
+            );
+            all.observed.extend(r.observed);
+        }
+        (all, frames.len())
+    }
+
+    /// A new question: the vocabulary back to its prior.
+    pub fn reset_question(&mut self) -> Result<(), DetectorError> {
+        self.vocab.reset();
+        if !self.detector.vocabulary_fixed() {
+            self.detector.set_vocabulary(&self.vocab.classes())?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::OrientedBox;
+    use crate::world::scan_map::{ScanMap, ScanMapParams};
+
+    fn det(label: &str, score: f64, bbox_px: [f64; 4]) -> Detection {
+        Detection {
+            label: label.into(),
+            score,
+            bbox_px,
+            mask: None,
+        }
+    }
+
+    #[test]
+    fn eroded_box_and_mask_iou() {
+        let m = eroded_box([100.0, 100.0, 200.0, 300.0], 0.1);
+        assert_eq!((m.x0, m.y0, m.width, m.height), (110, 120, 80, 160));
+        assert!(m.contains(110, 120) && !m.contains(109, 120) && !m.contains(190, 200));
+        assert!((mask_iou(&m, &m) - 1.0).abs() < 1e-12);
+        let other = Mask::rect(150, 120, 80, 160);
+        let iou = mask_iou(&m, &other);
+        assert!((iou - 40.0 / 120.0).abs() < 1e-9, "{iou}");
+    }
+
+    #[test]
+    fn duplicates_across_classes_keep_the_higher_score() {
+        let a = det("chair", 0.6, [10.0, 10.0, 110.0, 110.0]);
+        let b = det("armchair", 0.7, [11.0, 10.0, 111.0, 110.0]);
+        let c = det("table", 0.5, [200.0, 10.0, 300.0, 110.0]);
+        let kept = dedup_masks(vec![a, b, c], 0.8, 0.15);
+        let labels: Vec<&str> = kept.iter().map(|d| d.label.as_str()).collect();
+        assert_eq!(labels, vec!["armchair", "table"]);
+    }
+
+    /// A box's visible faces as accumulated returns, plus a wall behind it.
+    fn scene_map(obj: &OrientedBox) -> ScanMap {
+        let mut map = ScanMap::new(ScanMapParams::default());
+        let step = 0.03;
+        let (l, w, h) = (obj.size.x, obj.size.y, obj.size.z);
+        let (nx, ny, nz) = ((l / step) as i32, (w / step) as i32, (h / step) as i32);
+        for i in 0..=nx {
+            for j in 0..=ny {
+                for k in 0..=nz {
+                    if i == 0 || i == nx || j == 0 || j == ny || k == nz {
+                        let local = Vec2::new(
+                            -l / 2.0 + i as f64 * l / nx as f64,
+                            -w / 2.0 + j as f64 * w / ny as f64,
+                        );
+                        let p = obj.centre.xy() + local.rotated(obj.yaw_rad);
+                        let z = obj.z_min() + k as f64 * h / nz as f64;
+                        map.insert([p.x as f32, p.y as f32, z as f32]);
+                    }
+                }
+            }
+        }
+        // The wall 2 m behind, and the floor.
+        for j in -60..60 {
+            for k in 0..50 {
+                map.insert([obj.centre.x as f32 + 2.0, j as f32 * 0.05, k as f32 * 0.05]);
+            }
+        }
+        for i in 0..120 {
+            for j in -60..60 {
+                map.insert([i as f32 * 0.05, j as f32 * 0.05, 0.0]);
+            }
+        }
+        map
+    }
+
+    fn project(face: &Gnomonic, origin: Vec3, b: &OrientedBox) -> [f64; 4] {
+        let mut bb = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for c in b.corners_xy() {
+            for z in [b.z_min(), b.z_max()] {
+                if let Some((x, y)) = face.project(Vec3::new(c.x, c.y, z) - origin) {
+                    bb = [bb[0].min(x), bb[1].min(y), bb[2].max(x), bb[3].max(y)];
+                }
+            }
+        }
+        bb
+    }
+
+    #[test]
+    fn a_box_mask_lifts_the_object_not_the_wall_behind() {
+        let chair = OrientedBox::new(Vec3::new(3.0, 0.2, 0.45), Vec3::new(0.5, 0.5, 0.9), 0.2);
+        let map = scene_map(&chair);
+        let face = Gnomonic {
+            yaw_rad: 0.0,
+            fov_rad: 110f64.to_radians(),
+            size: 640,
+        };
+        let pose = Pose::new(0.0, 0.0, 0.75, 0.0);
+        let origin = pose.position() + Vec3::new(0.0, 0.0, 0.235);
+        let d = det("chair", 0.9, project(&face, origin, &chair));
+        let p = PerceptionParams::default();
+        let l =
+            mask_lift(&map, &face, &pose, 0.235, &d, &SizePriors::builtin(), &p).expect("lifted");
+        assert!(l.support.len() >= p.min_surface_returns);
+        assert!(
+            l.support.iter().all(|q| q.x < chair.centre.x + 0.6),
+            "no wall points"
+        );
+        assert!((l.range_m - 3.05).abs() < 0.35, "range {}", l.range_m);
+        // Nothing there: too few returns.
+        let empty = det("chair", 0.9, [10.0, 10.0, 40.0, 40.0]);
+        assert!(matches!(
+            mask_lift(
+                &map,
+                &face,
+                &pose,
+                0.235,
+                &empty,
+                &SizePriors::builtin(),
+                &p
+            ),
+            Err(MaskReject::TooFewReturns { .. })
+        ));
+    }
+}
