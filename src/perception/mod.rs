@@ -7,6 +7,7 @@
 pub mod faces;
 pub mod grounder;
 pub mod lift;
+pub mod matcher;
 pub mod onnx;
 pub mod size_prior;
 pub mod vlm_client;

@@ -52,3 +52,18 @@ pub fn ensure_runtime(configured: Option<&Path>) -> Result<PathBuf, DetectorErro
         Err(e) => Err(DetectorError::Runtime(e.clone())),
     }
 }
+
+/// The process's ONNX Runtime environment (loading it as [`ensure_runtime`] does), for building
+/// sessions: `ort` allows one environment per process and `Session::builder` needs it.
+pub fn environment(
+    configured: Option<&Path>,
+) -> Result<ort::environment::Environment, DetectorError> {
+    ensure_runtime(configured)?;
+    match RUNTIME.get() {
+        Some(Ok((env, _))) => Ok(env.clone()),
+        Some(Err(e)) => Err(DetectorError::Runtime(e.clone())),
+        None => Err(DetectorError::Runtime(
+            "ONNX Runtime not initialised".into(),
+        )),
+    }
+}

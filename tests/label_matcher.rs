@@ -1,0 +1,122 @@
+//! The MiniLM label matcher against the cosines measured in `../shared/models/README.md`, and the
+//! selection of a matcher (`matcher_from_env`). Skips, saying so, when the model files are not
+//! named (`eval "$(scripts/fetch_models.sh)"` names them).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use embodied_nav_mcp::contract::LabelMatcher;
+use embodied_nav_mcp::perception::matcher::minilm::{MiniLmMatcher, MiniLmParams};
+use embodied_nav_mcp::perception::matcher::{
+    MINILM_MODEL_ENV, MINILM_TOKENIZER_ENV, MatcherSettings, matcher_from_env,
+};
+
+fn model_files() -> Option<(PathBuf, PathBuf)> {
+    let model = std::env::var_os(MINILM_MODEL_ENV).map(PathBuf::from);
+    let tokenizer = std::env::var_os(MINILM_TOKENIZER_ENV).map(PathBuf::from);
+    match (model, tokenizer) {
+        (Some(m), Some(t)) => Some((m, t)),
+        _ => {
+            eprintln!(
+                "SKIP: {MINILM_MODEL_ENV} and {MINILM_TOKENIZER_ENV} unset; \
+                 run eval \"$(scripts/fetch_models.sh)\" to test the MiniLM matcher"
+            );
+            None
+        }
+    }
+}
+
+fn load() -> Option<MiniLmMatcher> {
+    let (m, t) = model_files()?;
+    match MiniLmMatcher::load(&m, &t, None, MiniLmParams::default()) {
+        Ok(x) => Some(x),
+        Err(e) => panic!("the model files are named but MiniLM does not load: {e}"),
+    }
+}
+
+#[test]
+fn minilm_reproduces_the_measured_cosines() {
+    let Some(m) = load() else { return };
+    // ../shared/models/README.md, measured with the same files.
+    for (a, b, expected) in [
+        ("sofa", "couch", 0.855),
+        ("fridge", "refrigerator", 0.965),
+        ("television", "tv", 0.958),
+        ("the plant in a pot", "potted plant", 0.852),
+    ] {
+        let c = m.cosine(a, b).expect("cosine");
+        eprintln!("{a} / {b}: {c:.3} (README {expected})");
+        assert!(
+            (c - expected).abs() <= 0.02,
+            "{a}/{b}: {c:.3}, README {expected}"
+        );
+        assert!(m.same(a, b), "{a}/{b} should be one class");
+        assert!((m.similarity(b, a) - m.similarity(a, b)).abs() < 1e-9);
+    }
+    for (a, b) in [
+        ("sofa", "refrigerator"),
+        ("tv", "potted plant"),
+        ("chair", "toilet"),
+        ("bed", "microwave"),
+    ] {
+        let s = m.similarity(a, b);
+        eprintln!("{a} / {b}: {s:.3}");
+        assert!(s < 0.6, "{a}/{b}: {s:.3} should be unrelated");
+        assert!(!m.same(a, b));
+    }
+    assert_eq!(m.similarity("Chair", "chair"), 1.0);
+}
+
+#[test]
+fn minilm_best_match_picks_the_class_and_is_cached() {
+    let Some(m) = load() else { return };
+    let prior: Vec<String> = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/vocab/prior100.txt"),
+    )
+    .expect("prior vocabulary")
+    .lines()
+    .map(str::trim)
+    .filter(|l| !l.is_empty())
+    .map(str::to_string)
+    .collect();
+    let pick = |phrase: &str| m.best_match(phrase, &prior).map(|(i, _)| prior[i].as_str());
+    assert_eq!(pick("couch"), Some("sofa"));
+    assert_eq!(pick("fridge"), Some("refrigerator"));
+    assert_eq!(pick("television"), Some("tv"));
+    assert_eq!(pick("the plant in a pot"), Some("potted plant"));
+    // Warm: every class embedded once. Then a frame's worth of calls is dot products only.
+    let t0 = Instant::now();
+    for _ in 0..30 {
+        let _ = m.best_match("couch", &prior);
+    }
+    let per_call_ms = t0.elapsed().as_secs_f64() * 1e3 / 30.0;
+    eprintln!(
+        "best_match over {} classes, cached: {per_call_ms:.3} ms",
+        prior.len()
+    );
+    // An inference is milliseconds; 100 of them would be far above this.
+    assert!(
+        per_call_ms < 20.0,
+        "best_match not cached: {per_call_ms} ms"
+    );
+}
+
+#[test]
+fn matcher_from_env_picks_minilm_with_files_and_lexical_without() {
+    let missing = MatcherSettings {
+        model_path: Some(PathBuf::from("/nonexistent/minilm.onnx")),
+        tokenizer_path: Some(PathBuf::from("/nonexistent/tokenizer.json")),
+        ..MatcherSettings::default()
+    };
+    let fallback = matcher_from_env(&missing);
+    assert_eq!(fallback.name(), "lexical");
+    assert!(fallback.same("couches", "sofa"));
+    assert_eq!(fallback.threshold(), 0.85);
+    if model_files().is_none() {
+        return;
+    }
+    let m = matcher_from_env(&MatcherSettings::default());
+    assert_eq!(m.name(), "minilm");
+    assert_eq!(m.threshold(), 0.7);
+    assert!(m.same("sofa", "couch"));
+}
