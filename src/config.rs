@@ -12,6 +12,9 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::camera::CAMERA_OFFSET_Z_M;
 use crate::perception::faces::FaceFormat as ClientFaceFormat;
 use crate::perception::lift::LiftParams;
+use crate::perception::matcher::MatcherSettings;
+use crate::perception::matcher::lexical::LexicalParams;
+use crate::perception::matcher::minilm::MiniLmParams;
 use crate::perception::vlm_client::{VlmConfig, VlmDialect as ClientDialect};
 use crate::world::graph::FusionParams;
 
@@ -275,6 +278,55 @@ impl Default for OutputSection {
     }
 }
 
+/// `[matcher]`: how phrases meet detector classes (the label matcher).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MatcherSection {
+    /// all-MiniLM-L6-v2 int8 ONNX file; absent: `$EMBODIED_NAV_MINILM_MODEL` (set by
+    /// `scripts/fetch_models.sh`, the project's standard variable), else the lexical matcher.
+    pub model_path: Option<String>,
+    /// Its `tokenizer.json`; absent: `$EMBODIED_NAV_MINILM_TOKENIZER`.
+    pub tokenizer_path: Option<String>,
+    /// MiniLM: same class at and above this cosine (0.7; see `MiniLmParams::threshold`).
+    pub minilm_threshold: f64,
+    /// MiniLM: tokens kept per phrase (32).
+    pub minilm_max_tokens: usize,
+    /// Lexical fallback: same class at and above this (0.85: a head-noun match, 0.9, passes).
+    pub lexical_threshold: f64,
+}
+
+impl Default for MatcherSection {
+    fn default() -> Self {
+        let (m, l) = (MiniLmParams::default(), LexicalParams::default());
+        Self {
+            model_path: None,
+            tokenizer_path: None,
+            minilm_threshold: m.threshold,
+            minilm_max_tokens: m.max_tokens,
+            lexical_threshold: l.threshold,
+        }
+    }
+}
+
+impl MatcherSection {
+    /// What `perception::matcher::matcher_from_env` takes.
+    pub fn settings(&self) -> MatcherSettings {
+        MatcherSettings {
+            model_path: self.model_path.as_ref().map(Into::into),
+            tokenizer_path: self.tokenizer_path.as_ref().map(Into::into),
+            ort_library: None,
+            minilm: MiniLmParams {
+                threshold: self.minilm_threshold,
+                max_tokens: self.minilm_max_tokens,
+            },
+            lexical: LexicalParams {
+                threshold: self.lexical_threshold,
+                ..LexicalParams::default()
+            },
+        }
+    }
+}
+
 /// The whole configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -286,6 +338,7 @@ pub struct Config {
     pub drive: DriveSection,
     pub geometry: GeometrySection,
     pub output: OutputSection,
+    pub matcher: MatcherSection,
 }
 
 /// Why a configuration file was refused.

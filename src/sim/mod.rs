@@ -12,13 +12,14 @@
 //! Parts: [`scene`] (the scene model), [`scene_io`] (loading and validation), [`import`] (the
 //! challenge's `object_list.txt`), [`generate`] (procedural scenes), [`palette`] and [`render`] (the
 //! 360 camera), [`lidar`], [`terrain`] (terrain analysis), [`traversable`], [`controller`] (waypoint
-//! converter, local planner, path follower), [`world`] (robot, clock, sensor schedule), [`vlm`] (the
+//! converter, local planner, path follower), [`detector`] (the palette detector), [`world`] (robot, clock, sensor schedule), [`vlm`] (the
 //! simulated VLM over HTTP), [`topdown`] (maps), [`cli`].
 
 pub mod bench;
 pub mod cli;
 pub mod colours;
 pub mod controller;
+pub mod detector;
 pub mod drive;
 pub mod generate;
 pub mod import;
