@@ -120,3 +120,91 @@ fn matcher_from_env_picks_minilm_with_files_and_lexical_without() {
     assert_eq!(m.threshold(), 0.7);
     assert!(m.same("sofa", "couch"));
 }
+
+fn prior() -> Vec<String> {
+    std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/vocab/prior100.txt"),
+    )
+    .expect("prior vocabulary")
+    .lines()
+    .map(str::trim)
+    .filter(|l| !l.is_empty())
+    .map(str::to_string)
+    .collect()
+}
+
+fn fixture_labels() -> Vec<String> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes");
+    let mut labels = std::collections::BTreeSet::new();
+    for entry in std::fs::read_dir(dir).expect("scenes") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "json") {
+            let v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&path).expect("read")).expect("json");
+            for o in v["objects"].as_array().into_iter().flatten() {
+                if let Some(l) = o["label"].as_str() {
+                    labels.insert(l.to_string());
+                }
+            }
+        }
+    }
+    labels.into_iter().collect()
+}
+
+#[test]
+fn fixture_labels_meet_the_prior_vocabulary_through_both_matchers() {
+    let prior = prior();
+    let lexical = matcher_from_env(&MatcherSettings {
+        model_path: Some(PathBuf::from("/nonexistent")),
+        ..MatcherSettings::default()
+    });
+    let minilm = load();
+    let mut agree = 0;
+    let labels = fixture_labels();
+    for l in &labels {
+        let pick =
+            |m: &dyn LabelMatcher| m.best_match(l, &prior).map(|(i, s)| (prior[i].clone(), s));
+        let lex = pick(lexical.as_ref());
+        let mini = minilm.as_ref().and_then(|m| pick(m));
+        eprintln!("{l:>20}: lexical {lex:?}  minilm {mini:?}");
+        if minilm.is_some() && mini.as_ref().map(|p| &p.0) == lex.as_ref().map(|p| &p.0) {
+            agree += 1;
+        }
+    }
+    // Compound labels find their head class through both.
+    for (label, class) in [
+        ("office chair", "chair"),
+        ("table lamp", "lamp"),
+        ("kitchen counter", "counter"),
+        ("tv remote", "remote"),
+    ] {
+        let got = lexical
+            .best_match(label, &prior)
+            .map(|(i, _)| prior[i].as_str());
+        assert_eq!(got, Some(class), "lexical: {label}");
+        if let Some(m) = &minilm {
+            let got = m.best_match(label, &prior).map(|(i, _)| prior[i].as_str());
+            assert_eq!(got, Some(class), "minilm: {label}");
+        }
+    }
+    if minilm.is_some() {
+        eprintln!(
+            "{agree} of {} fixture labels: same prior class from both",
+            labels.len()
+        );
+    }
+}
+
+#[test]
+fn the_matcher_section_of_the_configuration_reaches_the_settings() {
+    let c: embodied_nav_mcp::config::Config =
+        toml::from_str("[matcher]\nminilm_threshold = 0.75\nlexical_threshold = 0.8\n")
+            .expect("parses");
+    let s = c.matcher.settings();
+    assert_eq!(s.minilm.threshold, 0.75);
+    assert_eq!(s.lexical.threshold, 0.8);
+    assert_eq!(s.minilm.max_tokens, 32);
+    assert!(
+        toml::from_str::<embodied_nav_mcp::config::Config>("[matcher]\nthreshold = 0.7\n").is_err()
+    );
+}

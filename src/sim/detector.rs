@@ -753,9 +753,9 @@ mod tests {
                     mask.x0 + mask.width,
                     mask.y0 + mask.height,
                 ];
-                for k in 0..4 {
+                for (got, mask_edge) in det.bbox_px.iter().zip(b) {
                     assert!(
-                        (det.bbox_px[k] - b[k] as f64).abs() <= 2.0,
+                        (got - mask_edge as f64).abs() <= 2.0,
                         "box jitter over 2 px"
                     );
                 }
