@@ -208,3 +208,81 @@ fn the_matcher_section_of_the_configuration_reaches_the_settings() {
         toml::from_str::<embodied_nav_mcp::config::Config>("[matcher]\nthreshold = 0.7\n").is_err()
     );
 }
+
+/// The palette detector with the server's matchers and the prior vocabulary: objects whose label
+/// the matcher maps into the prior are reported as that class, others not at all.
+#[test]
+fn palette_detector_with_the_real_matchers_reports_prior_classes() {
+    use embodied_nav_mcp::contract::{Detector, Image};
+    use embodied_nav_mcp::geometry::Pose;
+    use embodied_nav_mcp::geometry::camera::{Equirect, Gnomonic, resample_face};
+    use embodied_nav_mcp::sim::detector::{PaletteDetector, PaletteDetectorParams};
+    use embodied_nav_mcp::sim::palette::Palette;
+    use embodied_nav_mcp::sim::render::render_panorama;
+    use embodied_nav_mcp::sim::scene_io::load_scene;
+
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene = load_scene(&dir.join("fixtures/scenes/living_room.json")).expect("scene");
+    let s = &scene.spawn;
+    let pano = render_panorama(
+        &scene,
+        &Palette::new(&scene),
+        &Pose::new(s.x, s.y, 0.0, s.yaw_rad),
+    );
+    let faces: Vec<Image> = Gnomonic::ring(4, 110f64.to_radians(), 640)
+        .iter()
+        .map(|g| Image {
+            width: 640,
+            height: 640,
+            rgb: resample_face(&Equirect::CHALLENGE, &pano.rgb, g),
+        })
+        .collect();
+    let prior = prior();
+    let mut matchers = vec![matcher_from_env(&MatcherSettings {
+        model_path: Some(PathBuf::from("/nonexistent")),
+        ..MatcherSettings::default()
+    })];
+    if model_files().is_some() {
+        matchers.push(matcher_from_env(&MatcherSettings::default()));
+    }
+    for matcher in matchers {
+        let mut d =
+            PaletteDetector::new(&scene, matcher.clone(), PaletteDetectorParams::exact(), 1);
+        d.set_vocabulary(&prior).expect("open vocabulary");
+        let (mut visible, mut in_vocab, mut reported) = (0, 0, 0);
+        for face in &faces {
+            let dets = d.detect(face, 0, 0.4).expect("detect");
+            let truth = d.last_truth().clone();
+            for (det, id) in dets.iter().zip(&truth.detection_ids) {
+                let v = truth
+                    .visible
+                    .iter()
+                    .find(|v| v.object_id == *id)
+                    .expect("visible");
+                assert_eq!(v.class.as_deref(), Some(det.label.as_str()));
+                assert!(
+                    matcher.same(&v.label, &det.label),
+                    "{} as {}",
+                    v.label,
+                    det.label
+                );
+                assert!(prior.contains(&det.label));
+            }
+            visible += truth.visible.len();
+            in_vocab += truth.visible.iter().filter(|v| v.class.is_some()).count();
+            reported += dets.len();
+        }
+        eprintln!(
+            "{}: {visible} sightings, {in_vocab} of them in the prior vocabulary, {reported} reported",
+            matcher.name()
+        );
+        assert_eq!(
+            reported, in_vocab,
+            "exact: every in-vocabulary sighting reported"
+        );
+        assert!(
+            in_vocab * 2 >= visible,
+            "{in_vocab} of {visible} in the prior"
+        );
+    }
+}
