@@ -8,6 +8,7 @@ pub mod builder;
 pub mod faces;
 pub mod grounder;
 pub mod lift;
+pub mod matcher;
 pub mod onnx;
 pub mod size_prior;
 pub mod vlm_client;
