@@ -366,6 +366,8 @@ pub struct PerceptionSection {
     pub box_erode_fraction: f64,
     /// A range gap splitting a mask's points into surfaces, metres.
     pub surface_gap_m: f64,
+    /// Sweeps stamped within this window before the image lift its detections, seconds.
+    pub sweep_window_s: f64,
     /// Farthest lifted point from the camera, metres.
     pub max_range_m: f64,
     /// A cluster larger than the class prior's maximum times this is refused as mask bleed.
@@ -389,6 +391,7 @@ impl Default for PerceptionSection {
             novel_viewpoint_m: p.novel_viewpoint_m,
             box_erode_fraction: p.box_erode_fraction,
             surface_gap_m: p.surface_gap_m,
+            sweep_window_s: p.sweep_window_s,
             max_range_m: p.max_range_m,
             size_slack: p.size_slack,
             merge_every: p.merge_every,
@@ -408,6 +411,7 @@ impl PerceptionSection {
             novel_viewpoint_m: self.novel_viewpoint_m,
             box_erode_fraction: self.box_erode_fraction,
             surface_gap_m: self.surface_gap_m,
+            sweep_window_s: self.sweep_window_s,
             max_range_m: self.max_range_m,
             floor_clearance_m: lift.params().floor_clearance_m,
             sensor_height_m: lift.params().sensor_height_m,

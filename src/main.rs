@@ -10,7 +10,6 @@ use clap::{Args, Parser, Subcommand};
 
 use embodied_nav_mcp::config::Config;
 use embodied_nav_mcp::mcp::server::NavServer;
-use embodied_nav_mcp::mcp::session::Session;
 use embodied_nav_mcp::mcp::trace::Trace;
 use embodied_nav_mcp::motion::model::NullModel;
 use embodied_nav_mcp::perception::vlm_client::VlmClient;
@@ -69,6 +68,9 @@ struct ServeArgs {
     /// Turn the simulated VLM's imperfections off (exact boxes, no misses).
     #[arg(long)]
     exact_vlm: bool,
+    /// Turn the simulated detector's imperfections off (scores 1, no misses or confusions).
+    #[arg(long)]
+    exact_detector: bool,
     /// With --sim: ground with the VLM at this base URL (config [vlm] dialect, model, key) instead of
     /// the simulated one, e.g. a real model served by vLLM or Ollama looking at rendered faces.
     #[arg(long, value_name = "URL")]
@@ -119,21 +121,18 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             }
         };
         let client = VlmClient::new(client_config)?;
-        let world = sim::world::SimWorld::new(
-            scene,
-            sim::world::WorldParams {
-                seed: args.seed,
-                ..Default::default()
-            },
-        );
-        let platform = sim::platform::SimPlatform::new(world);
         let trace = match &args.trace {
             Some(p) => Some(
                 Trace::create(p).with_context(|| format!("creating trace file {}", p.display()))?,
             ),
             None => None,
         };
-        let session = Session::new(config, Box::new(platform), Box::new(NullModel), trace);
+        let mut wiring = eval::wiring::SimSession::new(args.seed);
+        wiring.trace = trace;
+        if args.exact_detector {
+            wiring.detector = sim::detector::PaletteDetectorParams::exact();
+        }
+        let session = wiring.build(scene, config, Box::new(NullModel))?;
         let server = NavServer::new(session, Arc::new(client), args.question.clone());
         embodied_nav_mcp::mcp::serve_stdio(server).await?;
         drop(sim_vlm);

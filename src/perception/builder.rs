@@ -47,6 +47,10 @@ pub struct PerceptionParams {
     /// A gap along the range larger than this splits a mask's points into surfaces; the nearest
     /// surface with enough returns is the object, the rest is what lies behind it (m).
     pub surface_gap_m: f64,
+    /// A detection is lifted with the sweeps stamped within this window before the image (s): the
+    /// returns seen from about where the image was taken, so what the object hides (the wall behind,
+    /// seen from elsewhere) cannot join it. Fusion across frames gathers the other sides.
+    pub sweep_window_s: f64,
     /// Points farther than this from the camera are not lifted: beyond it a detection is too small
     /// to measure reliably (m).
     pub max_range_m: f64,
@@ -74,6 +78,7 @@ impl Default for PerceptionParams {
             novel_viewpoint_m: 0.3,
             box_erode_fraction: 0.15,
             surface_gap_m: 0.3,
+            sweep_window_s: 0.5,
             max_range_m: 10.0,
             floor_clearance_m: 0.05,
             sensor_height_m: 0.75,
@@ -209,10 +214,16 @@ pub fn mask_lift(
             .collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     let needed = params.min_surface_returns.max(1);
+    // A surface also ends where it runs deeper than the class can be: a cup's returns cannot span
+    // a metre of range, so the table top behind it is not the cup.
+    let max_depth_m = priors.range_for(&det.label).max_m;
     let mut start = 0;
     let mut surface: Option<&[(f64, Vec3)]> = None;
     for i in 1..=pts.len() {
-        if i == pts.len() || pts[i].0 - pts[i - 1].0 > params.surface_gap_m {
+        let split = i == pts.len()
+            || pts[i].0 - pts[i - 1].0 > params.surface_gap_m
+            || pts[i].0 - pts[start].0 > max_depth_m;
+        if split {
             if i - start >= needed {
                 surface = Some(&pts[start..i]);
                 break;
@@ -395,6 +406,11 @@ impl Perception {
         };
         self.stats.processed += 1;
         let floor = self.vocab.lowest_admission(self.params.admission_score);
+        let window_ns = (self.params.sweep_window_s * 1e9) as u64;
+        let visible = world.sweeps_map(
+            img.stamp_ns.saturating_sub(window_ns),
+            img.stamp_ns + 100_000_000,
+        );
         for face in &cut {
             let image = Image {
                 width: face.width(),
@@ -423,7 +439,7 @@ impl Perception {
             self.stats.admitted += admitted.len() as u64;
             for d in admitted {
                 match mask_lift(
-                    &world.scan_map,
+                    &visible,
                     &face.model,
                     &img.pose,
                     camera_offset_z_m,

@@ -20,6 +20,10 @@ pub struct StateParams {
     pub fusion: FusionParams,
     /// Cell edge of the traversable index (m).
     pub traversable_cell_m: f64,
+    /// Registered sweeps kept as they arrived (ns of platform time), so the perception process can
+    /// lift a detection with the returns seen from about where the image was taken (what is visible
+    /// from there) rather than the whole accumulated map, which holds what the object occludes too.
+    pub sweep_history_ns: u64,
 }
 
 impl Default for StateParams {
@@ -29,6 +33,7 @@ impl Default for StateParams {
             scan: ScanMapParams::default(),
             fusion: FusionParams::default(),
             traversable_cell_m: 0.25,
+            sweep_history_ns: 10_000_000_000,
         }
     }
 }
@@ -63,6 +68,8 @@ pub struct WorldState {
     pub image: Option<StampedImage>,
     pub graph: ObjectGraph,
     pub received: Received,
+    /// Recent registered sweeps by stamp (`StateParams::sweep_history_ns`).
+    sweeps: VecDeque<(u64, Vec<[f32; 3]>)>,
 }
 
 impl WorldState {
@@ -77,7 +84,21 @@ impl WorldState {
             image: None,
             graph: ObjectGraph::new(params.fusion),
             received: Received::default(),
+            sweeps: VecDeque::new(),
         }
+    }
+
+    /// The sweeps stamped within `[from_ns, to_ns]`, as one indexed map (voxel-deduplicated).
+    pub fn sweeps_map(&self, from_ns: u64, to_ns: u64) -> ScanMap {
+        let mut m = ScanMap::new(self.params.scan);
+        for (_, pts) in self
+            .sweeps
+            .iter()
+            .filter(|(s, _)| *s >= from_ns && *s <= to_ns)
+        {
+            m.extend(pts.iter().copied());
+        }
+        m
     }
 
     /// Fold in one frame.
@@ -89,8 +110,14 @@ impl WorldState {
             }
             SensorPayload::Scan(scan) => {
                 self.received.scans += 1;
-                self.scan_map
-                    .extend(scan.points.iter().map(|p| [p.x, p.y, p.z]));
+                let pts: Vec<[f32; 3]> = scan.points.iter().map(|p| [p.x, p.y, p.z]).collect();
+                self.scan_map.extend(pts.iter().copied());
+                self.sweeps.push_back((frame.stamp_ns, pts));
+                while self.sweeps.front().is_some_and(|(s, _)| {
+                    frame.stamp_ns.saturating_sub(*s) > self.params.sweep_history_ns
+                }) {
+                    self.sweeps.pop_front();
+                }
             }
             SensorPayload::Terrain(t) => {
                 self.received.terrain += 1;

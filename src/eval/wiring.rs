@@ -1,0 +1,65 @@
+//! Building a session on the embedded simulator: the platform, the palette detector behind the
+//! perception process, and one label matcher shared by the detector and the server (the detector
+//! honours the vocabulary through the same definition the server places classes with). Used by
+//! `serve --sim`, the demo, benchmarks and the tests that run episodes in process.
+
+use crate::config::Config;
+use crate::contract::SharedMatcher;
+use crate::mcp::session::Session;
+use crate::mcp::trace::Trace;
+use crate::motion::model::ControllerModel;
+use crate::perception::builder::Perception;
+use crate::perception::matcher::matcher_from_env;
+use crate::sim::detector::{PaletteDetector, PaletteDetectorParams};
+use crate::sim::platform::SimPlatform;
+use crate::sim::scene::Scene;
+use crate::sim::world::{SimWorld, WorldParams};
+
+/// How to build a simulated session.
+pub struct SimSession {
+    pub seed: u64,
+    /// The palette detector's imperfections (`PaletteDetectorParams::exact()` turns them off).
+    pub detector: PaletteDetectorParams,
+    pub world: WorldParams,
+    pub trace: Option<Trace>,
+    /// The matcher; `None`: [`matcher_from_env`] on the config's `[matcher]` section.
+    pub matcher: Option<SharedMatcher>,
+}
+
+impl SimSession {
+    pub fn new(seed: u64) -> Self {
+        SimSession {
+            seed,
+            detector: PaletteDetectorParams::default(),
+            world: WorldParams {
+                seed,
+                ..WorldParams::default()
+            },
+            trace: None,
+            matcher: None,
+        }
+    }
+
+    /// The session, with the perception process when `[perception] enabled`.
+    pub fn build(
+        self,
+        scene: Scene,
+        config: Config,
+        model: Box<dyn ControllerModel>,
+    ) -> anyhow::Result<Session> {
+        let matcher = self
+            .matcher
+            .unwrap_or_else(|| matcher_from_env(&config.matcher.settings()));
+        let perception = if config.perception.enabled {
+            let detector = PaletteDetector::new(&scene, matcher.clone(), self.detector, self.seed);
+            let params = config.perception.params(&config.lift);
+            Some(Perception::new(Box::new(detector), params)?)
+        } else {
+            None
+        };
+        let world = SimWorld::new(scene, self.world);
+        let session = Session::new(config, Box::new(SimPlatform::new(world)), model, self.trace)
+            .with_perception(perception, matcher);
+        Ok(session)
+    }
+}
