@@ -2,21 +2,32 @@
 //!
 //! Nothing is downloaded at build or run time: the library comes from the PyPI `onnxruntime` wheel,
 //! fetched and unpacked by `scripts/fetch_models.sh` (see `../shared/models/README.md`). Its path is
-//! the `[perception] ort_library` config field, else the `EMBODIED_NAV_ORT_LIB` environment
-//! variable. A missing file, a library that is not ONNX Runtime, or one older than 1.31 (the
-//! `api-31` feature) is a [`DetectorError::Runtime`], never a panic.
+//! the caller's configured one (`[detector] ort_library`), else the `EMBODIED_NAV_ORT_LIB`
+//! environment variable. A missing file, a file that is not a shared library, a library that is
+//! not ONNX Runtime, or one older than 1.31 (the `api-31` feature) is a
+//! [`DetectorError::Runtime`], never a panic.
+//!
+//! `ort` allows one environment per process and loads the library once, so the first successful
+//! load wins: later calls naming the same file (or none) get that environment, and a call naming a
+//! different file is refused rather than silently served by the first. A failed load leaves
+//! nothing behind, so a later call with a good path still succeeds.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
+
+use ort::environment::Environment;
 
 use crate::contract::detect::DetectorError;
 
 /// The environment variable naming `libonnxruntime.so`.
 pub const ORT_LIB_ENV: &str = "EMBODIED_NAV_ORT_LIB";
 
+/// The first four bytes of an ELF file (Linux shared libraries).
+const ELF_MAGIC: [u8; 4] = [0x7f, b'E', b'L', b'F'];
+
 /// The loaded environment (kept alive for the process) and the library it came from.
-static RUNTIME: OnceLock<Result<(ort::environment::Environment, PathBuf), String>> =
-    OnceLock::new();
+static RUNTIME: OnceLock<(Environment, PathBuf)> = OnceLock::new();
 static INIT: Mutex<()> = Mutex::new(());
 
 /// The library path: `configured`, else `$EMBODIED_NAV_ORT_LIB`.
@@ -26,29 +37,85 @@ pub fn library_path(configured: Option<&Path>) -> Option<PathBuf> {
         .or_else(|| std::env::var_os(ORT_LIB_ENV).map(PathBuf::from))
 }
 
+/// The checks that need no loading: a path is named, the file exists, and it is an ELF shared
+/// object. `dlopen` of anything else fails with a less helpful message.
+pub fn check_library_file(configured: Option<&Path>) -> Result<PathBuf, DetectorError> {
+    let Some(path) = library_path(configured) else {
+        return Err(DetectorError::Runtime(format!(
+            "no ONNX Runtime library named: set [detector] ort_library or {ORT_LIB_ENV} \
+             (scripts/fetch_models.sh unpacks one from the PyPI onnxruntime wheel)"
+        )));
+    };
+    if !path.is_file() {
+        return Err(DetectorError::Runtime(format!(
+            "{} does not exist (scripts/fetch_models.sh unpacks libonnxruntime.so from the PyPI \
+             onnxruntime==1.32.0 wheel)",
+            path.display()
+        )));
+    }
+    let mut magic = [0u8; 4];
+    let read = std::fs::File::open(&path).and_then(|mut f| f.read_exact(&mut magic));
+    if read.is_err() || magic != ELF_MAGIC {
+        return Err(DetectorError::Runtime(format!(
+            "{} is not a shared library (expected libonnxruntime.so.1.3x)",
+            path.display()
+        )));
+    }
+    Ok(path)
+}
+
 /// Load ONNX Runtime from `configured` (or the environment variable) the first time; later calls
-/// return the first outcome. Returns the path it was loaded from.
+/// return the loaded library's path. Returns the path it was loaded from.
 pub fn ensure_runtime(configured: Option<&Path>) -> Result<PathBuf, DetectorError> {
+    environment(configured).map(|(_, path)| path)
+}
+
+/// The process's ONNX Runtime environment (loading the library on the first call), for building
+/// sessions, with the library's path.
+pub fn environment(configured: Option<&Path>) -> Result<(Environment, PathBuf), DetectorError> {
+    let path = check_library_file(configured)?;
     let _guard = INIT.lock().unwrap_or_else(|p| p.into_inner());
-    let outcome = RUNTIME.get_or_init(|| {
-        let Some(path) = library_path(configured) else {
-            return Err(format!(
-                "no ONNX Runtime library named: set [perception] ort_library or {ORT_LIB_ENV} \
-                 (scripts/fetch_models.sh unpacks one from the PyPI onnxruntime wheel)"
-            ));
+    if let Some((env, loaded)) = RUNTIME.get() {
+        return if same_file(loaded, &path) {
+            Ok((env.clone(), loaded.clone()))
+        } else {
+            Err(DetectorError::Runtime(format!(
+                "ONNX Runtime is already loaded from {} in this process; one library per process, \
+                 so {} cannot be loaded too",
+                loaded.display(),
+                path.display()
+            )))
         };
-        if !path.is_file() {
-            return Err(format!("{} does not exist", path.display()));
-        }
-        let builder = ort::init_from(&path).map_err(|e| e.to_string())?;
-        let env = builder
-            .with_name("embodied-nav-mcp")
-            .build()
-            .map_err(|e| e.to_string())?;
-        Ok((env, path))
-    });
-    match outcome {
-        Ok((_, p)) => Ok(p.clone()),
-        Err(e) => Err(DetectorError::Runtime(e.clone())),
+    }
+    let builder = ort::init_from(&path).map_err(|e| DetectorError::Runtime(e.to_string()))?;
+    let env = builder
+        .with_name("embodied-nav-mcp")
+        .build()
+        .map_err(|e| DetectorError::Runtime(e.to_string()))?;
+    tracing::info!(library = %path.display(), "ONNX Runtime loaded");
+    let stored = RUNTIME.get_or_init(|| (env, path));
+    Ok((stored.0.clone(), stored.1.clone()))
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_missing_file_and_a_non_library_are_runtime_errors() {
+        let missing = check_library_file(Some(Path::new("/nonexistent/libonnxruntime.so")));
+        assert!(matches!(missing, Err(DetectorError::Runtime(ref m)) if m.contains("does not exist")));
+        let not_lib = check_library_file(Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.toml").as_path()));
+        assert!(
+            matches!(not_lib, Err(DetectorError::Runtime(ref m)) if m.contains("not a shared library")),
+            "{not_lib:?}"
+        );
     }
 }
