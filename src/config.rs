@@ -5,13 +5,15 @@
 //! Environment variables are used only for secrets (the VLM API key, named by `vlm.api_key_env`)
 //! and standard ones (`ROS_DOMAIN_ID`), never as hidden configuration.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::camera::CAMERA_OFFSET_Z_M;
 use crate::perception::faces::FaceFormat as ClientFaceFormat;
 use crate::perception::lift::LiftParams;
+use crate::perception::onnx::OnnxDetectorParams;
+use crate::perception::onnx::layout::LayoutKind;
 use crate::perception::vlm_client::{VlmConfig, VlmDialect as ClientDialect};
 use crate::world::graph::FusionParams;
 
@@ -275,6 +277,71 @@ impl Default for OutputSection {
     }
 }
 
+/// Which layout `[detector] model` must have (`auto`: whatever its inputs and outputs show).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectorLayoutChoice {
+    #[default]
+    Auto,
+    Nanodet,
+    YoloBaked,
+    YoloText,
+}
+
+/// `[detector]`: the ONNX open-vocabulary detector (see `perception::onnx`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DetectorSection {
+    /// The ONNX model (a YOLO-World export, or NanoDet-m); unset: no ONNX detector.
+    pub model: Option<PathBuf>,
+    /// The layout the model must have; `auto` recognises it from its inputs and outputs.
+    pub layout: DetectorLayoutChoice,
+    /// Input side (px) for a model whose input size is dynamic (YOLO-World exports: 640).
+    pub input_size_px: u32,
+    /// Admission floor for detections (paper: 0.4); `verify_present` lowers it per class.
+    pub score_floor: f64,
+    /// Per-class NMS IoU (paper: 0.5).
+    pub nms_iou: f64,
+    /// `libonnxruntime.so` (from the PyPI onnxruntime wheel); unset: `$EMBODIED_NAV_ORT_LIB`.
+    pub ort_library: Option<PathBuf>,
+    /// ONNX Runtime intra-op threads: 2, so inference leaves the simulator and the MCP loop cores.
+    pub intra_op_threads: usize,
+}
+
+impl Default for DetectorSection {
+    fn default() -> Self {
+        Self {
+            model: None,
+            layout: DetectorLayoutChoice::Auto,
+            input_size_px: 640,
+            score_floor: 0.4,
+            nms_iou: 0.5,
+            ort_library: None,
+            intra_op_threads: 2,
+        }
+    }
+}
+
+impl DetectorSection {
+    /// The detector's parameters, when a model is configured.
+    pub fn onnx_params(&self) -> Option<OnnxDetectorParams> {
+        let model = self.model.as_ref()?;
+        Some(OnnxDetectorParams {
+            model_path: model.clone(),
+            expect_layout: match self.layout {
+                DetectorLayoutChoice::Auto => None,
+                DetectorLayoutChoice::Nanodet => Some(LayoutKind::NanoDet),
+                DetectorLayoutChoice::YoloBaked => Some(LayoutKind::YoloBaked),
+                DetectorLayoutChoice::YoloText => Some(LayoutKind::YoloText),
+            },
+            input_size_px: self.input_size_px,
+            nms_iou: self.nms_iou,
+            ort_library: self.ort_library.clone(),
+            intra_op_threads: self.intra_op_threads,
+        })
+    }
+}
+
 /// The whole configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -286,6 +353,7 @@ pub struct Config {
     pub drive: DriveSection,
     pub geometry: GeometrySection,
     pub output: OutputSection,
+    pub detector: DetectorSection,
 }
 
 /// Why a configuration file was refused.
@@ -353,5 +421,24 @@ mod tests {
             (p.min_cone_returns, p.size_slack, p.depth_window_m),
             (d.min_cone_returns, d.size_slack, d.depth_window_m)
         );
+    }
+
+    #[test]
+    fn detector_section_defaults_are_the_papers_and_map_to_the_detector_params() {
+        let d = DetectorSection::default();
+        assert_eq!(
+            (d.score_floor, d.nms_iou, d.intra_op_threads),
+            (0.4, 0.5, 2)
+        );
+        assert_eq!(d.onnx_params(), None, "no model, no ONNX detector");
+        let c: Config = toml::from_str(
+            "[detector]\nmodel = \"m.onnx\"\nlayout = \"yolo_text\"\nintra_op_threads = 1\n",
+        )
+        .expect("parse");
+        let p = c.detector.onnx_params().expect("a model is set");
+        assert_eq!(p.model_path, PathBuf::from("m.onnx"));
+        assert_eq!(p.expect_layout, Some(LayoutKind::YoloText));
+        assert_eq!((p.intra_op_threads, p.nms_iou), (1, 0.5));
+        assert!(toml::from_str::<Config>("[detector]\nlayout = \"yolo\"\n").is_err());
     }
 }

@@ -131,7 +131,9 @@ pub fn parse_names(text: &str) -> Result<Vec<String>, String> {
                 }
                 indexed(pairs)
             }
-            other => Err(format!("expected a list or a map of class names, got {other}")),
+            other => Err(format!(
+                "expected a list or a map of class names, got {other}"
+            )),
         };
     }
     parse_python_dict(text).and_then(indexed)
@@ -141,7 +143,9 @@ fn indexed(mut pairs: Vec<(usize, String)>) -> Result<Vec<String>, String> {
     pairs.sort_by_key(|(i, _)| *i);
     for (want, (got, _)) in pairs.iter().enumerate() {
         if *got != want {
-            return Err(format!("class indices must run 0..K; index {want} is missing"));
+            return Err(format!(
+                "class indices must run 0..K; index {want} is missing"
+            ));
         }
     }
     Ok(pairs.into_iter().map(|(_, n)| display_name(&n)).collect())
@@ -176,7 +180,11 @@ fn parse_python_dict(text: &str) -> Result<Vec<(usize, String)>, String> {
         while chars.next_if(|c| c.is_whitespace()).is_some() {}
         let quote = match chars.next() {
             Some(q @ ('\'' | '"')) => q,
-            other => return Err(format!("expected a quoted name for class {index}, got {other:?}")),
+            other => {
+                return Err(format!(
+                    "expected a quoted name for class {index}, got {other:?}"
+                ));
+            }
         };
         let mut name = String::new();
         loop {
@@ -210,7 +218,8 @@ pub fn sidecar_names(model: &Path) -> Result<Option<(PathBuf, Vec<String>)>, Str
         if !path.is_file() {
             continue;
         }
-        let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
         let names = if path.extension().is_some_and(|e| e == "txt") {
             text.lines()
                 .map(str::trim)

@@ -130,7 +130,10 @@ pub fn nanodet(
         let count = level.classes.len() / num_classes;
         let stride = level.stride_px as f64;
         for a in 0..count {
-            let (col, row) = ((a as u32 % level.grid_w) as f64, (a as u32 / level.grid_w) as f64);
+            let (col, row) = (
+                (a as u32 % level.grid_w) as f64,
+                (a as u32 / level.grid_w) as f64,
+            );
             let (cx, cy) = ((col + 0.5) * stride, (row + 0.5) * stride);
             let mut dist = [0f64; 4];
             for (side, d) in dist.iter_mut().enumerate() {

@@ -120,6 +120,9 @@ impl OnnxDetectorParams {
     }
 }
 
+/// One output copied out of the runtime: its shape and values.
+type OutputTensor = (Vec<i64>, Vec<f32>);
+
 /// A detector over an ONNX model.
 pub struct OnnxDetector {
     session: Session,
@@ -189,11 +192,11 @@ impl OnnxDetector {
             .and_then(|m| m.custom("names"))
             .map(|text| parse_names(&text))
             .transpose()
-            .map_err(|e| DetectorError::Model(format!("{}: names metadata: {e}", path.display())))?;
-        let names: Option<Vec<String>> = sidecar
-            .as_ref()
-            .map(|(_, n)| n.clone())
-            .or(metadata_names);
+            .map_err(|e| {
+                DetectorError::Model(format!("{}: names metadata: {e}", path.display()))
+            })?;
+        let names: Option<Vec<String>> =
+            sidecar.as_ref().map(|(_, n)| n.clone()).or(metadata_names);
         let expected_classes = names.as_ref().map_or(COCO_CLASSES.len(), Vec::len);
         let layout = classify(&inputs, &outputs, params.input_size_px, expected_classes)
             .map_err(|e| DetectorError::Layout(format!("{}: {e}", path.display())))?;
@@ -208,8 +211,9 @@ impl OnnxDetector {
             )));
         }
         let model_classes: Vec<String> = match &layout {
-            Layout::NanoDet { .. } => names
-                .unwrap_or_else(|| COCO_CLASSES.iter().map(|s| s.to_string()).collect()),
+            Layout::NanoDet { .. } => {
+                names.unwrap_or_else(|| COCO_CLASSES.iter().map(|s| s.to_string()).collect())
+            }
             Layout::YoloBaked { num_classes, .. } => {
                 let Some(names) = names else {
                     return Err(DetectorError::Layout(format!(
@@ -283,7 +287,7 @@ impl OnnxDetector {
     fn run(
         &mut self,
         feeds: Vec<(String, Vec<usize>, &[f32])>,
-    ) -> Result<Vec<(Vec<i64>, Vec<f32>)>, DetectorError> {
+    ) -> Result<Vec<OutputTensor>, DetectorError> {
         let mut values = Vec::with_capacity(feeds.len());
         for (name, shape, data) in feeds {
             let tensor =
@@ -374,7 +378,7 @@ impl OnnxDetector {
 
     /// Anchors of one ultralytics head: `[1, 4 + K, N]`; `keep` score rows are read.
     fn yolo_anchors(
-        output: &(Vec<i64>, Vec<f32>),
+        output: &OutputTensor,
         keep: usize,
         letterbox: &super::preprocess::Letterbox,
     ) -> Result<(Vec<[f64; 4]>, Vec<f32>), DetectorError> {
@@ -690,7 +694,10 @@ pub fn bench_nanodet(
     }
     times_ms.sort_by(f64::total_cmp);
     Ok(NanodetBench {
-        four_faces_median_ms: times_ms.get(times_ms.len() / 2).copied().unwrap_or(f64::NAN),
+        four_faces_median_ms: times_ms
+            .get(times_ms.len() / 2)
+            .copied()
+            .unwrap_or(f64::NAN),
         four_faces_min_ms: times_ms.first().copied().unwrap_or(f64::NAN),
         repeats,
         intra_op_threads: params.intra_op_threads,

@@ -26,7 +26,13 @@ impl fmt::Display for TensorInfo {
         let dims: Vec<String> = self
             .shape
             .iter()
-            .map(|d| if *d < 0 { "?".to_string() } else { d.to_string() })
+            .map(|d| {
+                if *d < 0 {
+                    "?".to_string()
+                } else {
+                    d.to_string()
+                }
+            })
             .collect();
         write!(
             f,
@@ -165,7 +171,7 @@ pub fn classify(
 
     if inputs.len() == 1 && outputs.len() == 1 && rank3(&outputs[0]) {
         let rows = outputs[0].shape[1];
-        if rows < 0 || rows > 4 {
+        if !(0..=4).contains(&rows) {
             return Ok(Layout::YoloBaked {
                 image_input: image,
                 input_w,
@@ -190,7 +196,9 @@ pub fn classify(
     if inputs.len() == 1
         && outputs.len() >= 2
         && outputs.len() % 2 == 0
-        && outputs.iter().all(|t| rank3(t) && t.shape[1] > 0 && t.shape[2] > 0)
+        && outputs
+            .iter()
+            .all(|t| rank3(t) && t.shape[1] > 0 && t.shape[2] > 0)
     {
         return nanodet_levels(outputs, input_w, input_h, expected_classes)
             .map(|(levels, bins)| Layout::NanoDet {
@@ -227,22 +235,22 @@ fn nanodet_levels(
                 && outputs[bi].shape[2] as usize != classes
         });
         let Some(bi) = partner else {
-            return Err(format!("class tensor {c} has no box tensor of {anchors} anchors"));
+            return Err(format!(
+                "class tensor {c} has no box tensor of {anchors} anchors"
+            ));
         };
         let box_dim = outputs[bi].shape[2] as usize;
         if box_dim % 4 != 0 || box_dim < 8 {
-            return Err(format!(
-                "box tensor {} is not 4 sides x bins",
-                outputs[bi]
-            ));
+            return Err(format!("box tensor {} is not 4 sides x bins", outputs[bi]));
         }
         if bins.is_some_and(|b| b != box_dim / 4) {
             return Err("levels disagree on the number of GFL bins".to_string());
         }
         bins = Some(box_dim / 4);
-        let stride = CANDIDATE_STRIDES_PX.iter().copied().find(|s| {
-            (input_w.div_ceil(*s) as usize) * (input_h.div_ceil(*s) as usize) == anchors
-        });
+        let stride = CANDIDATE_STRIDES_PX
+            .iter()
+            .copied()
+            .find(|s| (input_w.div_ceil(*s) as usize) * (input_h.div_ceil(*s) as usize) == anchors);
         let Some(stride_px) = stride else {
             return Err(format!(
                 "{anchors} anchors match no stride of a {input_w}x{input_h} input"
@@ -304,7 +312,12 @@ mod tests {
     #[test]
     fn yolo_layouts_are_recognised_with_dynamic_dims() {
         let img = t("images", &[1, 3, -1, -1]);
-        let baked = classify(&[img.clone()], &[t("output0", &[1, 84, 8400])], 640, 80);
+        let baked = classify(
+            std::slice::from_ref(&img),
+            &[t("output0", &[1, 84, 8400])],
+            640,
+            80,
+        );
         assert_eq!(
             baked,
             Ok(Layout::YoloBaked {

@@ -4,8 +4,9 @@
 //! Resampling is PIL's bilinear filter (a triangle kernel widened by the scale factor when
 //! shrinking, so a 640 px face shrunk to 416 px is antialiased; plain bilinear when enlarging). It
 //! is the preprocessing that reproduces `../shared/models/README.md`'s NanoDet scores, and the one
-//! `scripts/onnx/detect_ref.py` uses for the reference fixtures. Computed in `f32` without the
-//! rounding to `u8` between passes that PIL does, so the two differ by at most a grey level.
+//! `scripts/onnx/detect_ref.py` uses for the reference fixtures. Computed in `f32` with PIL's
+//! rounding to whole grey levels after each pass (PIL's fixed-point coefficients aside, the same
+//! numbers).
 
 use crate::contract::sensors::Image;
 
@@ -84,7 +85,8 @@ fn taps(in_size: usize, out_size: usize) -> Vec<Taps> {
         .collect()
 }
 
-/// Resample an RGB8 image to `out_w` x `out_h`, interleaved RGB `f32` in [0, 255].
+/// Resample an RGB8 image to `out_w` x `out_h`, interleaved RGB `f32` holding whole grey levels in
+/// [0, 255] (rounded after each pass, as PIL does for 8-bit images).
 pub fn resize_rgb(image: &Image, out_w: u32, out_h: u32) -> Vec<f32> {
     let (w, h) = (image.width as usize, image.height as usize);
     let (ow, oh) = (out_w as usize, out_h as usize);
@@ -106,7 +108,10 @@ pub fn resize_rgb(image: &Image, out_w: u32, out_h: u32) -> Vec<f32> {
                 acc[1] += wt * src[p + 1] as f32;
                 acc[2] += wt * src[p + 2] as f32;
             }
-            dst[x * 3..x * 3 + 3].copy_from_slice(&acc);
+            // PIL keeps 8-bit images 8-bit between passes: round and clip as it does.
+            for (d, a) in dst[x * 3..x * 3 + 3].iter_mut().zip(acc) {
+                *d = a.round().clamp(0.0, 255.0);
+            }
         }
     }
     let mut out = vec![0f32; oh * ow * 3];
@@ -119,6 +124,8 @@ pub fn resize_rgb(image: &Image, out_w: u32, out_h: u32) -> Vec<f32> {
             }
         }
     }
+    out.iter_mut()
+        .for_each(|v| *v = v.round().clamp(0.0, 255.0));
     out
 }
 
@@ -142,7 +149,11 @@ pub fn letterbox_tensor(image: &Image, input_w: u32, input_h: u32) -> (Vec<f32>,
     let rgb = resize_rgb(image, lb.width_px, lb.height_px);
     let plane = (input_w * input_h) as usize;
     let mut out = vec![LETTERBOX_PAD / 255.0; 3 * plane];
-    let (lw, left, top) = (lb.width_px as usize, lb.left_px as usize, lb.top_px as usize);
+    let (lw, left, top) = (
+        lb.width_px as usize,
+        lb.left_px as usize,
+        lb.top_px as usize,
+    );
     for (i, px) in rgb.chunks_exact(3).enumerate() {
         let (x, y) = (left + i % lw, top + i / lw);
         let at = y * input_w as usize + x;
@@ -179,8 +190,8 @@ mod tests {
         let out = resize_rgb(&img, 4, 1);
         let red: Vec<f32> = out.chunks(3).map(|p| p[0]).collect();
         assert!((red[0] - 0.0).abs() < 1e-3, "{red:?}");
-        assert!((red[1] - 255.0 / 8.0).abs() < 1e-3, "{red:?}");
-        assert!((red[2] - 255.0 * 7.0 / 8.0).abs() < 1e-3, "{red:?}");
+        assert_eq!(red[1], (255.0f32 / 8.0).round(), "{red:?}");
+        assert_eq!(red[2], (255.0f32 * 7.0 / 8.0).round(), "{red:?}");
         assert!((red[3] - 255.0).abs() < 1e-3, "{red:?}");
     }
 
@@ -195,7 +206,10 @@ mod tests {
     #[test]
     fn letterbox_geometry_follows_ultralytics() {
         let lb = Letterbox::fit(128, 112, 64, 64);
-        assert_eq!((lb.width_px, lb.height_px, lb.left_px, lb.top_px), (64, 56, 0, 4));
+        assert_eq!(
+            (lb.width_px, lb.height_px, lb.left_px, lb.top_px),
+            (64, 56, 0, 4)
+        );
         assert_eq!(lb.to_image(16.0, 4.0), (32.0, 0.0));
         // 640 x 480 into 640: 80 px bands.
         let lb = Letterbox::fit(640, 480, 640, 640);
@@ -220,7 +234,13 @@ mod tests {
     fn nanodet_tensor_is_bgr_normalised() {
         let img = image(2, 2, |_, _| [10, 20, 30]);
         let t = nanodet_tensor(&img, 2, 2);
-        assert!((t[0] - (30.0 - 103.53) / 57.375).abs() < 1e-5, "B plane first");
-        assert!((t[8] - (10.0 - 123.675) / 58.395).abs() < 1e-5, "R plane last");
+        assert!(
+            (t[0] - (30.0 - 103.53) / 57.375).abs() < 1e-5,
+            "B plane first"
+        );
+        assert!(
+            (t[8] - (10.0 - 123.675) / 58.395).abs() < 1e-5,
+            "R plane last"
+        );
     }
 }

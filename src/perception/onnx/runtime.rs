@@ -111,8 +111,14 @@ mod tests {
     #[test]
     fn a_missing_file_and_a_non_library_are_runtime_errors() {
         let missing = check_library_file(Some(Path::new("/nonexistent/libonnxruntime.so")));
-        assert!(matches!(missing, Err(DetectorError::Runtime(ref m)) if m.contains("does not exist")));
-        let not_lib = check_library_file(Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.toml").as_path()));
+        assert!(
+            matches!(missing, Err(DetectorError::Runtime(ref m)) if m.contains("does not exist"))
+        );
+        let not_lib = check_library_file(Some(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("Cargo.toml")
+                .as_path(),
+        ));
         assert!(
             matches!(not_lib, Err(DetectorError::Runtime(ref m)) if m.contains("not a shared library")),
             "{not_lib:?}"
