@@ -500,10 +500,8 @@ mod tests {
     #[test]
     fn detector_section_defaults_are_the_papers_and_map_to_the_detector_params() {
         let d = DetectorSection::default();
-        assert_eq!(
-            (d.score_floor, d.nms_iou, d.intra_op_threads),
-            (0.4, 0.5, 2)
-        );
+        // The score floor is the loop's `[perception] admission_score` (paper 0.4), passed per call.
+        assert_eq!((d.nms_iou, d.intra_op_threads), (0.5, 2));
         assert_eq!(d.onnx_params(), None, "no model, no ONNX detector");
         let c: Config = toml::from_str(
             "[detector]\nmodel = \"m.onnx\"\nlayout = \"yolo_text\"\nintra_op_threads = 1\n",

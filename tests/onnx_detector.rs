@@ -155,6 +155,33 @@ fn nanodet_on_the_photographs_matches_the_onnxruntime_reference() {
         }
     }
 
+    // A 640x640 face, as the perception loop hands them (the photo stretched): the same objects,
+    // boxes in the face's pixels.
+    let dog = image::open(shared.join("dog.jpg"))
+        .expect("dog.jpg")
+        .resize_exact(640, 640, image::imageops::FilterType::Triangle)
+        .to_rgb8();
+    let face = Image {
+        width: 640,
+        height: 640,
+        rgb: dog.into_raw(),
+    };
+    let got = det.detect(&face, 0, floor).expect("detect");
+    let bicycle = got
+        .iter()
+        .find(|d| d.label == "bicycle")
+        .expect("a bicycle");
+    let want = &reference["images"]["dog.jpg"]["detections"][0]["bbox_px"];
+    let (sx, sy) = (640.0 / 768.0, 640.0 / 576.0);
+    for (i, s) in [sx, sy, sx, sy].into_iter().enumerate() {
+        let r = want[i].as_f64().unwrap_or(f64::NAN) * s;
+        assert!(
+            (bicycle.bbox_px[i] - r).abs() < 6.0,
+            "{bicycle:?} against {want}"
+        );
+    }
+    assert!(got.iter().any(|d| d.label == "dog"), "{got:#?}");
+
     // A closed vocabulary: a subset filters the reports; a class the model lacks is refused and
     // the vocabulary stays as it was.
     det.set_vocabulary(&["Dog".to_string(), "horse".to_string()])
