@@ -179,6 +179,10 @@ impl OnnxDetector {
             .map_err(|e| ort_err(e.into()))?
             .with_inter_threads(1)
             .map_err(|e| ort_err(e.into()))?
+            // Idle pool threads sleep rather than spin: the server shares its cores with the
+            // simulator and the MCP loop, and spinning workers starve them (and each other).
+            .with_intra_op_spinning(false)
+            .map_err(|e| ort_err(e.into()))?
             .commit_from_file(path)
             .map_err(ort_err)?;
         let inputs = tensor_infos(session.inputs());
