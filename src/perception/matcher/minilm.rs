@@ -123,7 +123,7 @@ impl MiniLmMatcher {
         }))
         .map_err(|e| tok_err(e.to_string()))?;
 
-        let env = runtime::environment(ort_library)?;
+        let (env, _) = runtime::environment(ort_library)?;
         let session = Session::builder(&env)
             .and_then(|mut b| b.commit_from_file(model))
             .map_err(|e| model_err(e.to_string()))?;
