@@ -275,6 +275,145 @@ impl Default for OutputSection {
     }
 }
 
+/// `[explore]`: frontier exploration (issue #6 item 4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExploreSection {
+    /// Coverage grid cell edge (m).
+    pub cell_m: f64,
+    /// A cell within this distance of a pose on the path, in line of sight, counts as seen (m):
+    /// issue #6's coverage criterion.
+    pub view_range_m: f64,
+    /// Terrain returns between these heights above ground block the sensor-height (0.75 m) line of
+    /// sight (m).
+    pub occluder_min_m: f64,
+    pub occluder_max_m: f64,
+    /// Frontier clusters of fewer cells are ignored.
+    pub frontier_min_cells: usize,
+    /// Legs of a path to a frontier (m): the converter re-plans within 2.5 m of the robot.
+    pub leg_m: f64,
+    /// Added to each path length when scoring gain over travel (m).
+    pub travel_cost_offset_m: f64,
+    /// A frontier expected to add less seen area is not worth visiting (m^2).
+    pub min_gain_m2: f64,
+    /// Frontier visits per explore call (the step budget).
+    pub max_steps: u32,
+    /// Platform time one explore call may use (s).
+    pub call_budget_s: f64,
+    /// Coverage plateau: the call stops when the last visit added less than this (m^2).
+    pub plateau_gain_m2: f64,
+    /// Refresh the coverage after moving this far (m): the camera and lidar see all round.
+    pub observe_step_m: f64,
+    /// Arrival at an intermediate leg of a path (m): the next leg is sent from this close.
+    pub leg_tolerance_m: f64,
+}
+
+impl Default for ExploreSection {
+    fn default() -> Self {
+        Self {
+            cell_m: 0.25,
+            view_range_m: 5.0,
+            occluder_min_m: 0.5,
+            occluder_max_m: 1.0,
+            frontier_min_cells: 3,
+            leg_m: 2.5,
+            travel_cost_offset_m: 1.0,
+            min_gain_m2: 1.0,
+            max_steps: 3,
+            call_budget_s: 120.0,
+            plateau_gain_m2: 0.5,
+            observe_step_m: 0.25,
+            leg_tolerance_m: 1.0,
+        }
+    }
+}
+
+impl ExploreSection {
+    pub fn params(&self) -> crate::motion::explore::ExploreParams {
+        crate::motion::explore::ExploreParams {
+            cell_m: self.cell_m,
+            view_range_m: self.view_range_m,
+            occluder_min_m: self.occluder_min_m,
+            occluder_max_m: self.occluder_max_m,
+            frontier_min_cells: self.frontier_min_cells,
+            leg_m: self.leg_m,
+            travel_cost_offset_m: self.travel_cost_offset_m,
+            min_gain_m2: self.min_gain_m2,
+            ..Default::default()
+        }
+    }
+}
+
+/// `[orbit]`: the arc of viewpoints round an object (issue #6 item 5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OrbitSection {
+    /// Viewpoints on the full circle, the robot's own included.
+    pub count: usize,
+    /// Distance of the viewpoints from the object's centre (m).
+    pub radius_m: f64,
+    /// At least this far from the footprint (m).
+    pub min_clearance_m: f64,
+    /// A viewpoint is skipped when the controller model predicts a rest farther than this from it
+    /// (m).
+    pub max_predicted_error_m: f64,
+    /// Arrival at a viewpoint (m).
+    pub viewpoint_tolerance_m: f64,
+}
+
+impl Default for OrbitSection {
+    fn default() -> Self {
+        Self {
+            count: 6,
+            radius_m: 2.0,
+            min_clearance_m: 0.8,
+            max_predicted_error_m: 1.0,
+            viewpoint_tolerance_m: 0.6,
+        }
+    }
+}
+
+impl OrbitSection {
+    pub fn params(&self) -> crate::motion::orbit::OrbitParams {
+        crate::motion::orbit::OrbitParams {
+            count: self.count,
+            radius_m: self.radius_m,
+            min_clearance_m: self.min_clearance_m,
+        }
+    }
+}
+
+/// `[budget]`: time, in platform time since the question began (issue #6 item 6; the challenge's
+/// rules: 10 minutes a question, navigation within 540 s).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BudgetSection {
+    /// The whole question (s): after it only `publish` is served.
+    pub question_s: f64,
+    /// After this, motion tools (drive_to, explore, orbit) refuse with `navigation_cutoff` (s).
+    pub navigation_cutoff_s: f64,
+    /// Platform time charged before every tool call, imitating the model's latency (s). Unset: 30 s
+    /// on the simulator (the paper: about half a minute per step), 0 on a live robot.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub think_time_s: Option<f64>,
+    /// Progress notifications: at most one per this much wall time (s).
+    pub progress_interval_s: f64,
+}
+
+/// The simulator's think time when the configuration leaves it unset (the paper: ~30 s a step).
+pub const SIM_THINK_TIME_S: f64 = 30.0;
+
+impl Default for BudgetSection {
+    fn default() -> Self {
+        Self {
+            question_s: 600.0,
+            navigation_cutoff_s: 540.0,
+            think_time_s: None,
+            progress_interval_s: 2.0,
+        }
+    }
+}
+
 /// The whole configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -286,6 +425,9 @@ pub struct Config {
     pub drive: DriveSection,
     pub geometry: GeometrySection,
     pub output: OutputSection,
+    pub explore: ExploreSection,
+    pub orbit: OrbitSection,
+    pub budget: BudgetSection,
 }
 
 /// Why a configuration file was refused.

@@ -73,6 +73,10 @@ struct ServeArgs {
     /// the simulated one, e.g. a real model served by vLLM or Ollama looking at rendered faces.
     #[arg(long, value_name = "URL")]
     vlm_base_url: Option<String>,
+    /// With --sim: let platform time run at most FACTOR times faster than wall time (1: real time)
+    /// instead of in lockstep; the frames are the same, only slower to come.
+    #[arg(long, value_name = "FACTOR")]
+    realtime: Option<f64>,
 }
 
 #[derive(Args)]
@@ -82,10 +86,17 @@ struct SchemasArgs {
 }
 
 fn serve(args: ServeArgs) -> anyhow::Result<()> {
-    let config = match &args.config {
+    let mut config = match &args.config {
         Some(p) => Config::load(p)?,
         None => Config::default(),
     };
+    if args.sim.is_some() {
+        // The model's latency in platform time: the paper's ~30 s a step, unless configured.
+        config
+            .budget
+            .think_time_s
+            .get_or_insert(embodied_nav_mcp::config::SIM_THINK_TIME_S);
+    }
     if args.ros || args.replay.is_some() {
         anyhow::bail!("the ROS 2 and replay backends are not built yet; use --sim SCENE");
     }
@@ -123,6 +134,10 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             scene,
             sim::world::WorldParams {
                 seed: args.seed,
+                pacing: match args.realtime {
+                    Some(factor) => sim::world::Pacing::RealTime { factor },
+                    None => sim::world::Pacing::Lockstep,
+                },
                 ..Default::default()
             },
         );

@@ -19,12 +19,15 @@ pub mod trace;
 pub async fn serve_stdio(server: server::NavServer) -> anyhow::Result<()> {
     use rmcp::ServiceExt;
     let session = server.session();
+    let shutdown = server.shutdown_flag();
     let running = server.serve(rmcp::transport::stdio()).await?;
     let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
     tokio::select! {
         r = running.waiting() => { r?; }
         _ = term.recv() => { tracing::info!("SIGTERM: holding position and exiting"); }
     }
+    // A motion call in flight holds the session: the flag makes it stop the robot and return.
+    shutdown.store(true, std::sync::atomic::Ordering::SeqCst);
     let mut s = session.lock().await;
     tokio::task::block_in_place(|| s.hold_position());
     Ok(())

@@ -174,3 +174,87 @@ pub struct PublishResult {
 pub struct HandlesResult {
     pub handles: Vec<String>,
 }
+
+/// How much of the traversable area the robot has seen (within the view range, in line of sight).
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct CoverageOut {
+    /// Seen traversable area, square metres.
+    pub seen_m2: f64,
+    /// The whole traversable area, square metres.
+    pub traversable_m2: f64,
+    /// seen / traversable.
+    pub fraction: f64,
+    /// Seen area this call added, square metres.
+    pub gained_m2: f64,
+}
+
+/// A record that appeared during a call.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct SeenOut {
+    pub handle: String,
+    pub label: String,
+    pub measured: bool,
+    /// Whether its class matches a phrase asked about in this question.
+    pub matches_question: bool,
+}
+
+/// Why `explore` stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ExploreStop {
+    /// A new record's class matches a phrase passed to ground, expand_vocab or verify_present.
+    Found,
+    /// No frontier is expected to add enough seen area, or the last visit added almost nothing.
+    CoveragePlateau,
+    /// The call's frontier visits or platform time ran out: call explore again to go on.
+    StepBudget,
+    /// The navigation cutoff passed: publish the answer now.
+    NavigationCutoff,
+    /// The client cancelled the call.
+    Cancelled,
+}
+
+/// `explore`.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct ExploreResult {
+    pub stopped: ExploreStop,
+    /// Records minted during the call (handles newly seen).
+    pub new: Vec<SeenOut>,
+    pub coverage: CoverageOut,
+    /// Frontiers visited (or tried) this call.
+    pub steps: u32,
+    /// Frontier goals the robot could not reach this call.
+    pub failed_goals: u32,
+    pub pose: RobotPose,
+    /// Platform time the call took, seconds.
+    pub elapsed_s: f64,
+    /// Platform time left before the navigation cutoff, seconds.
+    pub navigation_left_s: f64,
+    pub note: String,
+}
+
+/// One viewpoint of `orbit`.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct ViewpointOut {
+    /// x, y of the viewpoint.
+    pub at: [f64; 2],
+    /// `viewed`, `skipped_unreachable`, `skipped_prediction`, `stalled`.
+    pub outcome: String,
+}
+
+/// `orbit`.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct OrbitResult {
+    pub handle: String,
+    pub label: String,
+    #[serde(rename = "box_before")]
+    pub before: BoxOut,
+    #[serde(rename = "box_after")]
+    pub after: BoxOut,
+    pub viewpoints: Vec<ViewpointOut>,
+    /// Views folded into the record during the orbit.
+    pub views_added: u32,
+    pub pose: RobotPose,
+    pub elapsed_s: f64,
+    pub note: String,
+}

@@ -3,6 +3,8 @@
 //! mutex serialises everything that touches the robot.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use base64::Engine;
 use rmcp::model::{
@@ -12,13 +14,14 @@ use rmcp::model::{
     ReadResourceRequestParams, ReadResourceResponse, ReadResourceResult, Resource,
     ResourceContents, Role, ServerCapabilities, ServerConfig,
 };
-use rmcp::service::RequestContext;
+use rmcp::model::{ProgressNotificationParam, ProgressToken};
+use rmcp::service::{Peer, RequestContext};
 use rmcp::{ErrorData as McpError, RoleServer, ServerHandler};
 use serde::Serialize;
 use serde_json::json;
 use tokio::sync::Mutex;
 
-use crate::mcp::session::NoControl;
+use crate::mcp::session::DriveControl;
 use crate::perception::faces::thumbnail_jpeg;
 use crate::perception::grounder::Grounder;
 use crate::world::comparative::Extreme;
@@ -45,6 +48,72 @@ pub struct NavServer {
     session: Arc<Mutex<Session>>,
     grounder: Arc<dyn Grounder>,
     question: Option<String>,
+    /// Set when stdin closes or SIGTERM arrives: a running motion call stops the robot and returns.
+    shutdown: Arc<AtomicBool>,
+}
+
+/// The [`DriveControl`] of one MCP request: its cancellation token (and the server's shutdown
+/// flag), and progress notifications when the request carries a `progressToken`: monotone, and at
+/// most one per `interval` of wall time. Notifications go through one forwarding task, in order.
+struct RequestControl {
+    /// The request's cancellation token, asked.
+    ct_cancelled: Box<dyn Fn() -> bool + Send>,
+    shutdown: Arc<AtomicBool>,
+    progress: Option<(ProgressToken, tokio::sync::mpsc::UnboundedSender<ProgressNotificationParam>)>,
+    interval: Duration,
+    last_sent: Option<Instant>,
+    last_done: f64,
+}
+
+impl RequestControl {
+    fn new(context: &RequestContext<RoleServer>, shutdown: Arc<AtomicBool>, interval_s: f64) -> Self {
+        let progress = context.meta.get_progress_token().map(|token| {
+            let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<ProgressNotificationParam>();
+            let peer: Peer<RoleServer> = context.peer.clone();
+            tokio::spawn(async move {
+                while let Some(p) = rx.recv().await {
+                    if let Err(e) = peer.notify_progress(p).await {
+                        tracing::debug!(error = %e, "progress notification not sent");
+                    }
+                }
+            });
+            (token, tx)
+        });
+        let ct = context.ct.clone();
+        Self {
+            ct_cancelled: Box::new(move || ct.is_cancelled()),
+            shutdown,
+            progress,
+            interval: Duration::from_secs_f64(interval_s.max(0.0)),
+            last_sent: None,
+            last_done: f64::NEG_INFINITY,
+        }
+    }
+}
+
+impl DriveControl for RequestControl {
+    fn cancelled(&self) -> bool {
+        (self.ct_cancelled)() || self.shutdown.load(Ordering::SeqCst)
+    }
+    fn progress(&mut self, done: f64, total: Option<f64>, message: &str) {
+        let Some((token, tx)) = &self.progress else {
+            return;
+        };
+        if !done.is_finite() || done <= self.last_done {
+            return;
+        }
+        if self.last_sent.is_some_and(|t| t.elapsed() < self.interval) {
+            return;
+        }
+        self.last_sent = Some(Instant::now());
+        self.last_done = done;
+        let mut p = ProgressNotificationParam::new(token.clone(), done);
+        if let Some(t) = total.filter(|t| t.is_finite()) {
+            p = p.with_total(t.max(done));
+        }
+        p.message = Some(message.to_string());
+        let _ = tx.send(p);
+    }
 }
 
 impl NavServer {
@@ -53,7 +122,13 @@ impl NavServer {
             session: Arc::new(Mutex::new(session)),
             grounder,
             question,
+            shutdown: Arc::new(AtomicBool::new(false)),
         }
+    }
+
+    /// The flag serve_stdio raises at stdin EOF or SIGTERM; motion calls see it and hold position.
+    pub fn shutdown_flag(&self) -> Arc<AtomicBool> {
+        self.shutdown.clone()
     }
 
     /// The session, for shutdown handling (hold position) and tests.
@@ -73,13 +148,28 @@ impl NavServer {
         &self,
         name: &str,
         arguments: Option<&serde_json::Map<String, serde_json::Value>>,
+        context: &RequestContext<RoleServer>,
     ) -> Result<CallToolResult, Refusal> {
         let usage = tools::usage(name);
         let mut session = self.session.lock().await;
+        // The model's latency, in platform time (simulation), then the question's clock.
+        tokio::task::block_in_place(|| session.charge_think_time());
+        if name != "publish" {
+            session.check_question_budget()?;
+        }
+        if matches!(name, "drive_to" | "explore" | "orbit") {
+            session.check_navigation_cutoff()?;
+        }
+        let mut ctl = RequestControl::new(
+            context,
+            self.shutdown.clone(),
+            session.config.budget.progress_interval_s,
+        );
         let (result, body) = match name {
             "ground" => {
                 let a: PhraseArgs = args::parse(name, arguments, usage)?;
                 let phrase = a.phrase.validated()?.to_string();
+                session.note_phrase(&phrase);
                 let out = session.ground(&phrase, self.grounder.as_ref()).await?;
                 let mut r = Self::ok(&out.result);
                 if session.config.output.attach_images {
@@ -115,7 +205,7 @@ impl NavServer {
                 let a: DriveToArgs = args::parse(name, arguments, usage)?;
                 let avoid: Vec<String> = a.avoid.into_iter().map(|h| h.0).collect();
                 let out = tokio::task::block_in_place(|| {
-                    session.drive_to(&a.handle.0, &avoid, &mut NoControl)
+                    session.drive_to(&a.handle.0, &avoid, &mut ctl)
                 })?;
                 let mut r = Self::ok(&out);
                 if session.config.output.attach_images {
@@ -151,25 +241,35 @@ impl NavServer {
             }
             "expand_vocab" | "verify_present" => {
                 let a: PhraseArgs = args::parse(name, arguments, usage)?;
-                a.phrase.validated()?;
+                let phrase = a.phrase.validated()?.to_string();
+                session.note_phrase(&phrase);
                 return Err(Refusal::not_built(
                     name,
                     "Use ground with the phrase instead: it asks the vision model directly.",
                 ));
             }
             "explore" => {
-                let _: ExploreArgs = args::parse(name, arguments, usage)?;
-                return Err(Refusal::not_built(
-                    name,
-                    "Use ground, then drive_to an object or passage you found, and ground again from there.",
-                ));
+                let a: ExploreArgs = args::parse(name, arguments, usage)?;
+                let avoid: Vec<String> = a.avoid.into_iter().map(|h| h.0).collect();
+                let out = tokio::task::block_in_place(|| session.explore(&avoid, &mut ctl))?;
+                let mut r = Self::ok(&out);
+                if session.config.output.attach_images {
+                    let face = session.forward_face();
+                    attach_face(&mut r, face.as_ref(), &session.config);
+                }
+                (r, serde_json::to_value(&out).unwrap_or_default())
             }
             "orbit" => {
-                let _: OrbitArgs = args::parse(name, arguments, usage)?;
-                return Err(Refusal::not_built(
-                    name,
-                    "Use drive_to on the object, then ground it again from the new side.",
-                ));
+                let a: OrbitArgs = args::parse(name, arguments, usage)?;
+                let out = session
+                    .orbit(&a.handle.0, Some(self.grounder.as_ref()), &mut ctl)
+                    .await?;
+                let mut r = Self::ok(&out);
+                if session.config.output.attach_images {
+                    let face = session.forward_face();
+                    attach_face(&mut r, face.as_ref(), &session.config);
+                }
+                (r, serde_json::to_value(&out).unwrap_or_default())
             }
             _ => unreachable!("dispatch is only called with a listed tool name"),
         };
@@ -222,7 +322,7 @@ impl ServerHandler for NavServer {
     async fn call_tool(
         &self,
         request: CallToolRequestParams,
-        _context: RequestContext<RoleServer>,
+        context: RequestContext<RoleServer>,
     ) -> Result<CallToolResponse, McpError> {
         let name = request.name.to_string();
         if !tools::TOOL_NAMES.contains(&name.as_str()) {
@@ -238,7 +338,7 @@ impl ServerHandler for NavServer {
                 json!({ "tool": name, "arguments": request.arguments }),
             );
         }
-        let result = match self.dispatch(&name, request.arguments.as_ref()).await {
+        let result = match self.dispatch(&name, request.arguments.as_ref(), &context).await {
             Ok(r) => r,
             Err(refusal) => {
                 let mut s = self.session.lock().await;

@@ -86,14 +86,14 @@ pub fn all() -> Vec<Tool> {
             "Drive the robot to an object (until within 1.25 m of its footprint) or through a passage. The server chooses the waypoint; you only name the target. Returns arrived, moved (the step budget ran out: call again) or stalled (no free path), with the pose reached. On an unmeasured object it steps a short way along its bearing: then ground again.",
             motion("Drive to a handle"),
         ),
-        tool::<ExploreArgs, HandlesResult>(
+        tool::<ExploreArgs, ExploreResult>(
             "explore",
-            "Drive to unseen parts of the scene, choosing where by what the object graph lacks, and return the handles of objects newly seen. Use it when ground finds nothing.",
+            "Drive to unseen parts of the scene (frontiers of the area seen so far, chosen by expected new coverage over travel, keeping out of avoid), and return the handles of objects newly seen. Stops when a new object matches a phrase you asked about, when coverage stops growing, or at its step budget (call again to go on). Use it when ground finds nothing.",
             motion("Explore"),
         ),
-        tool::<OrbitArgs, HandlesResult>(
+        tool::<OrbitArgs, OrbitResult>(
             "orbit",
-            "Circle a reached object to see it from several sides, refining its box. Returns the same handle with its extent before and after.",
+            "Circle a measured object to see it from several sides, refining its box (unreachable viewpoints are skipped). Returns the same handle with its box before and after.",
             motion("Orbit an object"),
         ),
         tool::<PublishArgs, PublishResult>(

@@ -120,6 +120,11 @@ impl ScanMap {
         )
     }
 
+    /// Every point held (in no particular order).
+    pub fn points(&self) -> impl Iterator<Item = &[f32; 3]> {
+        self.cells.values().flatten()
+    }
+
     /// Add one map-frame point; a point in an occupied voxel is dropped. Returns whether it was new.
     pub fn insert(&mut self, p: [f32; 3]) -> bool {
         if !p.iter().all(|v| v.is_finite()) {

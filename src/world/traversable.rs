@@ -84,6 +84,11 @@ impl TraversableMap {
         best.map(|(_, q)| q)
     }
 
+    /// Every indexed point (in no particular order).
+    pub fn points(&self) -> impl Iterator<Item = &Vec2> {
+        self.cells.values().flatten()
+    }
+
     /// Every point within `radius_m` of `p`.
     pub fn within(&self, p: Vec2, radius_m: f64) -> Vec<Vec2> {
         let (lo, hi) = (

@@ -8,8 +8,10 @@
 
 mod drive;
 mod ground;
+mod motion_tools;
 
 pub use drive::{DriveControl, NoControl};
+pub use motion_tools::MotionState;
 
 use std::collections::BTreeMap;
 
@@ -68,6 +70,8 @@ pub struct Session {
     pub priors: SizePriors,
     pub model: Box<dyn ControllerModel>,
     pub trace: Option<Trace>,
+    /// The question's clock, the phrases asked about, and the seen area (motion_tools.rs).
+    pub motion: MotionState,
 }
 
 fn round(v: f64, k: f64) -> f64 {
@@ -111,7 +115,9 @@ impl Session {
             priors: SizePriors::builtin(),
             model,
             trace,
+            motion: MotionState::default(),
         };
+        s.motion.question_start_ns = s.platform.now_ns();
         s.sync();
         s
     }

@@ -1,0 +1,598 @@
+//! Frontier exploration over what the server has seen (pure: values in, values out).
+//!
+//! A [`CoverageMap`] is a grid over the platform's traversable area (the whole-scene area arrives
+//! from the start, cmu-platform.md section 1: `/traversable_area`). A traversable cell is *seen* once
+//! some pose on the robot's path had it within [`ExploreParams::view_range_m`] and in line of sight
+//! at sensor height; line of sight is blocked by *occluder* cells, marked from terrain-map returns
+//! whose height above ground lies in the sensor-height band. Only what the server receives is used
+//! (odometry poses, the terrain map, the traversable area): never the scene (invariant 6).
+//!
+//! A *frontier* is a cluster of unseen traversable cells next to seen ones. [`CoverageMap::choose`]
+//! picks the frontier with the most expected new coverage (unseen traversable cells in view from it,
+//! through the occluders known so far) over travel cost (a shortest path through traversable cells
+//! that stays out of every keep-out), and returns the path as legs the waypoint converter accepts.
+//!
+//! ```
+//! use embodied_nav_mcp::geometry::Vec2;
+//! use embodied_nav_mcp::motion::explore::{CoverageMap, ExploreParams};
+//! // A 10 m x 2 m corridor, seen from its west end only.
+//! let pts = (0..200).flat_map(|i| (0..40).map(move |j| Vec2::new(i as f64 * 0.05, j as f64 * 0.05)));
+//! let mut map = CoverageMap::new(pts, ExploreParams::default());
+//! map.observe(Vec2::new(0.5, 1.0));
+//! let c = map.choose(Vec2::new(0.5, 1.0), &[], &[]).expect("a frontier to the east");
+//! assert!(c.goal.x > 4.0 && c.goal.x < 6.5);
+//! ```
+
+use std::cmp::Ordering;
+use std::collections::{BinaryHeap, VecDeque};
+
+use crate::geometry::{KeepOut, Vec2};
+
+/// Thresholds of exploration. Defaults: the coverage criterion of issue #6 (5 m, line of sight at
+/// sensor height) and the converter's leg length (cmu-platform.md: waypoints within ~2-3 m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExploreParams {
+    /// Edge of a coverage cell (m).
+    pub cell_m: f64,
+    /// A cell within this horizontal distance of a pose, in line of sight, is seen (m).
+    pub view_range_m: f64,
+    /// Terrain returns this high above ground or higher occlude the sensor-height line of sight (m):
+    /// a little under the 0.75 m sensor height.
+    pub occluder_min_m: f64,
+    /// ... and at most this high (m): above it, a return (a wall-mounted TV) leaves the ray free.
+    pub occluder_max_m: f64,
+    /// Frontier clusters smaller than this many cells are noise, not frontiers.
+    pub frontier_min_cells: usize,
+    /// Legs of a path are at most this long (m): the converter re-plans within 2.5 m of the robot.
+    pub leg_m: f64,
+    /// Added to every path length in the score, so a frontier under the robot's feet does not win
+    /// by division by almost nothing (m).
+    pub travel_cost_offset_m: f64,
+    /// A frontier expected to add less than this much seen area is not worth the drive (m^2).
+    pub min_gain_m2: f64,
+    /// A goal that failed (stalled, unreachable) excludes frontier goals within this radius (m).
+    pub failed_goal_radius_m: f64,
+}
+
+impl Default for ExploreParams {
+    fn default() -> Self {
+        Self {
+            cell_m: 0.25,
+            view_range_m: 5.0,
+            occluder_min_m: 0.5,
+            occluder_max_m: 1.0,
+            frontier_min_cells: 3,
+            leg_m: 2.5,
+            travel_cost_offset_m: 1.0,
+            min_gain_m2: 1.0,
+            failed_goal_radius_m: 1.0,
+        }
+    }
+}
+
+/// A frontier chosen to visit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrontierChoice {
+    /// The traversable point to drive to (a cell centre of the frontier).
+    pub goal: Vec2,
+    /// Waypoints along the shortest traversable path, each at most `leg_m` after the previous; the
+    /// last is `goal`.
+    pub legs: Vec<Vec2>,
+    /// Expected new seen area from the goal (m^2).
+    pub gain_m2: f64,
+    /// Path length (m).
+    pub cost_m: f64,
+    /// Frontiers that were candidates (for diagnostics).
+    pub frontiers: usize,
+}
+
+/// Seen area figures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coverage {
+    pub seen_m2: f64,
+    pub traversable_m2: f64,
+}
+
+impl Coverage {
+    pub fn fraction(&self) -> f64 {
+        if self.traversable_m2 > 0.0 {
+            self.seen_m2 / self.traversable_m2
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The coverage grid.
+#[derive(Debug, Clone)]
+pub struct CoverageMap {
+    params: ExploreParams,
+    x0: f64,
+    y0: f64,
+    nx: usize,
+    ny: usize,
+    traversable: Vec<bool>,
+    seen: Vec<bool>,
+    occluder: Vec<bool>,
+    traversable_cells: usize,
+    seen_cells: usize,
+}
+
+/// Dijkstra's queue entry (min-heap on cost).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Entry {
+    cost: f64,
+    cell: usize,
+}
+impl Eq for Entry {}
+impl Ord for Entry {
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.cost.total_cmp(&self.cost).then(o.cell.cmp(&self.cell))
+    }
+}
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+impl CoverageMap {
+    /// A grid over `traversable` points (the platform's area), nothing seen yet.
+    pub fn new(traversable: impl IntoIterator<Item = Vec2>, params: ExploreParams) -> Self {
+        let pts: Vec<Vec2> = traversable
+            .into_iter()
+            .filter(|p| p.x.is_finite() && p.y.is_finite())
+            .collect();
+        let cell = params.cell_m;
+        let (mut lo, mut hi) = (Vec2::new(f64::MAX, f64::MAX), Vec2::new(f64::MIN, f64::MIN));
+        for p in &pts {
+            lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
+            hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
+        }
+        if pts.is_empty() {
+            lo = Vec2::new(0.0, 0.0);
+            hi = lo;
+        }
+        // One cell of margin round the area, so every traversable cell has all eight neighbours.
+        let x0 = ((lo.x / cell).floor() - 1.0) * cell;
+        let y0 = ((lo.y / cell).floor() - 1.0) * cell;
+        let nx = (((hi.x - x0) / cell).floor() as usize + 2).max(1);
+        let ny = (((hi.y - y0) / cell).floor() as usize + 2).max(1);
+        let mut m = CoverageMap {
+            params,
+            x0,
+            y0,
+            nx,
+            ny,
+            traversable: vec![false; nx * ny],
+            seen: vec![false; nx * ny],
+            occluder: vec![false; nx * ny],
+            traversable_cells: 0,
+            seen_cells: 0,
+        };
+        for p in &pts {
+            if let Some(i) = m.index(*p)
+                && !m.traversable[i]
+            {
+                m.traversable[i] = true;
+                m.traversable_cells += 1;
+            }
+        }
+        m
+    }
+
+    pub fn params(&self) -> &ExploreParams {
+        &self.params
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.traversable_cells == 0
+    }
+
+    fn index(&self, p: Vec2) -> Option<usize> {
+        let i = ((p.x - self.x0) / self.params.cell_m).floor();
+        let j = ((p.y - self.y0) / self.params.cell_m).floor();
+        if i < 0.0 || j < 0.0 || i >= self.nx as f64 || j >= self.ny as f64 {
+            return None;
+        }
+        Some(j as usize * self.nx + i as usize)
+    }
+
+    fn centre(&self, k: usize) -> Vec2 {
+        let (i, j) = (k % self.nx, k / self.nx);
+        Vec2::new(
+            self.x0 + (i as f64 + 0.5) * self.params.cell_m,
+            self.y0 + (j as f64 + 0.5) * self.params.cell_m,
+        )
+    }
+
+    fn cell_area_m2(&self) -> f64 {
+        self.params.cell_m * self.params.cell_m
+    }
+
+    /// Whether `p` lies in a seen traversable cell.
+    pub fn is_seen(&self, p: Vec2) -> bool {
+        self.index(p).is_some_and(|k| self.seen[k])
+    }
+
+    /// Mark occluders from terrain returns: (x, y) and height above ground (m).
+    pub fn mark_occluders(&mut self, returns: impl IntoIterator<Item = (Vec2, f64)>) {
+        for (p, h) in returns {
+            if h >= self.params.occluder_min_m
+                && h <= self.params.occluder_max_m
+                && let Some(k) = self.index(p)
+            {
+                self.occluder[k] = true;
+            }
+        }
+    }
+
+    /// Whether the segment from cell `a` to cell `b` crosses an occluder cell other than its ends.
+    fn blocked(&self, from: Vec2, a: usize, b: usize) -> bool {
+        let to = self.centre(b);
+        let d = to - from;
+        let len = d.norm();
+        // Half-cell steps: no occluder cell is jumped over diagonally by more than a corner.
+        let steps = (len / (self.params.cell_m * 0.5)).ceil() as usize;
+        for s in 1..steps {
+            let p = from + d * (s as f64 / steps as f64);
+            if let Some(k) = self.index(p)
+                && k != a
+                && k != b
+                && self.occluder[k]
+            {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Traversable cells within view of `from` through the known occluders, as indices.
+    fn visible_cells(&self, from: Vec2, unseen_only: bool) -> Vec<usize> {
+        let Some(a) = self.index(from) else {
+            return Vec::new();
+        };
+        let r = self.params.view_range_m;
+        let c = self.params.cell_m;
+        let (ilo, jlo) = (
+            (((from.x - r - self.x0) / c).floor().max(0.0)) as usize,
+            (((from.y - r - self.y0) / c).floor().max(0.0)) as usize,
+        );
+        let (ihi, jhi) = (
+            (((from.x + r - self.x0) / c).ceil() as usize).min(self.nx - 1),
+            (((from.y + r - self.y0) / c).ceil() as usize).min(self.ny - 1),
+        );
+        let mut out = Vec::new();
+        for j in jlo..=jhi {
+            for i in ilo..=ihi {
+                let k = j * self.nx + i;
+                if !self.traversable[k] || (unseen_only && self.seen[k]) {
+                    continue;
+                }
+                if self.centre(k).distance(from) > r {
+                    continue;
+                }
+                if !self.blocked(from, a, k) {
+                    out.push(k);
+                }
+            }
+        }
+        out
+    }
+
+    /// Mark what is in view from `from`; returns the number of newly seen cells.
+    pub fn observe(&mut self, from: Vec2) -> usize {
+        let cells = self.visible_cells(from, true);
+        for &k in &cells {
+            self.seen[k] = true;
+        }
+        self.seen_cells += cells.len();
+        cells.len()
+    }
+
+    pub fn coverage(&self) -> Coverage {
+        Coverage {
+            seen_m2: self.seen_cells as f64 * self.cell_area_m2(),
+            traversable_m2: self.traversable_cells as f64 * self.cell_area_m2(),
+        }
+    }
+
+    fn neighbours(&self, k: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let (i, j) = ((k % self.nx) as i64, (k / self.nx) as i64);
+        let c = self.params.cell_m;
+        [
+            (-1, 0),
+            (1, 0),
+            (0, -1),
+            (0, 1),
+            (-1, -1),
+            (-1, 1),
+            (1, -1),
+            (1, 1),
+        ]
+        .into_iter()
+        .filter_map(move |(di, dj): (i64, i64)| {
+            let (a, b) = (i + di, j + dj);
+            if a < 0 || b < 0 || a >= self.nx as i64 || b >= self.ny as i64 {
+                return None;
+            }
+            let step = if di != 0 && dj != 0 {
+                c * std::f64::consts::SQRT_2
+            } else {
+                c
+            };
+            Some((b as usize * self.nx + a as usize, step))
+        })
+    }
+
+    /// Frontier clusters: unseen traversable cells with a seen traversable 4-neighbour, grouped by
+    /// 8-connectivity; small clusters dropped.
+    fn frontiers(&self) -> Vec<Vec<usize>> {
+        let is_frontier = |k: usize| {
+            self.traversable[k]
+                && !self.seen[k]
+                && self
+                    .neighbours(k)
+                    .take(4)
+                    .any(|(n, _)| self.traversable[n] && self.seen[n])
+        };
+        let mut visited = vec![false; self.traversable.len()];
+        let mut out = Vec::new();
+        for k in 0..self.traversable.len() {
+            if visited[k] || !is_frontier(k) {
+                continue;
+            }
+            let mut cluster = Vec::new();
+            let mut queue = VecDeque::from([k]);
+            visited[k] = true;
+            while let Some(c) = queue.pop_front() {
+                cluster.push(c);
+                for (n, _) in self.neighbours(c) {
+                    if !visited[n] && is_frontier(n) {
+                        visited[n] = true;
+                        queue.push_back(n);
+                    }
+                }
+            }
+            if cluster.len() >= self.params.frontier_min_cells {
+                out.push(cluster);
+            }
+        }
+        out
+    }
+
+    /// The traversable cell nearest `p` (the robot may stand just off the indexed area).
+    fn nearest_traversable(&self, p: Vec2) -> Option<usize> {
+        if let Some(k) = self.index(p)
+            && self.traversable[k]
+        {
+            return Some(k);
+        }
+        (0..self.traversable.len())
+            .filter(|&k| self.traversable[k])
+            .min_by(|&a, &b| {
+                self.centre(a)
+                    .distance(p)
+                    .total_cmp(&self.centre(b).distance(p))
+            })
+    }
+
+    /// Shortest paths through traversable cells outside every keep-out (the start cell excepted:
+    /// a robot inside a zone may leave it). Returns (cost, parent) per cell.
+    fn shortest_paths(&self, start: usize, keep_outs: &[KeepOut]) -> (Vec<f64>, Vec<usize>) {
+        let n = self.traversable.len();
+        let passable: Vec<bool> = (0..n)
+            .map(|k| {
+                self.traversable[k]
+                    && (k == start || !keep_outs.iter().any(|z| z.contains(self.centre(k))))
+            })
+            .collect();
+        let mut cost = vec![f64::INFINITY; n];
+        let mut parent = vec![usize::MAX; n];
+        let mut heap = BinaryHeap::new();
+        cost[start] = 0.0;
+        heap.push(Entry {
+            cost: 0.0,
+            cell: start,
+        });
+        while let Some(Entry { cost: c, cell }) = heap.pop() {
+            if c > cost[cell] {
+                continue;
+            }
+            for (nb, step) in self.neighbours(cell) {
+                if !passable[nb] {
+                    continue;
+                }
+                let nc = c + step;
+                if nc < cost[nb] {
+                    cost[nb] = nc;
+                    parent[nb] = cell;
+                    heap.push(Entry {
+                        cost: nc,
+                        cell: nb,
+                    });
+                }
+            }
+        }
+        (cost, parent)
+    }
+
+    /// Cut a cell path into legs of at most `leg_m`, ending at the goal.
+    fn legs(&self, path: &[usize]) -> Vec<Vec2> {
+        let mut out = Vec::new();
+        let mut since = 0.0;
+        for w in path.windows(2) {
+            since += self.centre(w[0]).distance(self.centre(w[1]));
+            if since >= self.params.leg_m {
+                out.push(self.centre(w[1]));
+                since = 0.0;
+            }
+        }
+        if let Some(&g) = path.last() {
+            let g = self.centre(g);
+            if out.last() != Some(&g) {
+                out.push(g);
+            }
+        }
+        out
+    }
+
+    /// A traversable path from `from` to `to` (outside the keep-outs), as legs; `None` when `to` is
+    /// not reachable.
+    pub fn path(&self, from: Vec2, to: Vec2, keep_outs: &[KeepOut]) -> Option<(Vec<Vec2>, f64)> {
+        let start = self.nearest_traversable(from)?;
+        let goal = self.nearest_traversable(to)?;
+        let (cost, parent) = self.shortest_paths(start, keep_outs);
+        if !cost[goal].is_finite() {
+            return None;
+        }
+        let mut path = vec![goal];
+        while let Some(&k) = path.last()
+            && k != start
+        {
+            path.push(parent[k]);
+        }
+        path.reverse();
+        Some((self.legs(&path), cost[goal]))
+    }
+
+    /// The best frontier to visit from `from`: most expected new coverage per metre of travel,
+    /// reachable outside the keep-outs, not near a goal that failed before. `None` when no frontier
+    /// is expected to add at least `min_gain_m2`.
+    pub fn choose(
+        &self,
+        from: Vec2,
+        keep_outs: &[KeepOut],
+        failed_goals: &[Vec2],
+    ) -> Option<FrontierChoice> {
+        let start = self.nearest_traversable(from)?;
+        let (cost, parent) = self.shortest_paths(start, keep_outs);
+        let frontiers = self.frontiers();
+        let count = frontiers.len();
+        let mut best: Option<(f64, usize, f64)> = None;
+        for cluster in &frontiers {
+            // The goal: the reachable cluster cell nearest the cluster's centroid.
+            let centroid = cluster
+                .iter()
+                .fold(Vec2::new(0.0, 0.0), |s, &k| s + self.centre(k))
+                * (1.0 / cluster.len() as f64);
+            let Some(&goal) = cluster
+                .iter()
+                .filter(|&&k| cost[k].is_finite())
+                .min_by(|&&a, &&b| {
+                    self.centre(a)
+                        .distance(centroid)
+                        .total_cmp(&self.centre(b).distance(centroid))
+                        .then(a.cmp(&b))
+                })
+            else {
+                continue;
+            };
+            let at = self.centre(goal);
+            if failed_goals
+                .iter()
+                .any(|f| f.distance(at) <= self.params.failed_goal_radius_m)
+            {
+                continue;
+            }
+            let gain_m2 = self.visible_cells(at, true).len() as f64 * self.cell_area_m2();
+            if gain_m2 < self.params.min_gain_m2 {
+                continue;
+            }
+            let score = gain_m2 / (cost[goal] + self.params.travel_cost_offset_m);
+            if best.is_none_or(|(s, g, _)| score > s || (score == s && goal < g)) {
+                best = Some((score, goal, gain_m2));
+            }
+        }
+        let (_, goal, gain_m2) = best?;
+        let mut path = vec![goal];
+        while let Some(&k) = path.last()
+            && k != start
+        {
+            path.push(parent[k]);
+        }
+        path.reverse();
+        Some(FrontierChoice {
+            goal: self.centre(goal),
+            legs: self.legs(&path),
+            gain_m2,
+            cost_m: cost[goal],
+            frontiers: count,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{OrientedBox, Vec3};
+
+    /// Two 4 m x 4 m rooms joined by a 1 m door in a wall at x = 4.
+    fn two_rooms() -> (Vec<Vec2>, Vec<(Vec2, f64)>) {
+        let mut pts = Vec::new();
+        for i in 0..160 {
+            for j in 0..80 {
+                let p = Vec2::new(i as f64 * 0.05 + 0.025, j as f64 * 0.05 + 0.025);
+                let in_wall = (3.9..4.1).contains(&p.x);
+                let in_door = (1.5..2.5).contains(&p.y);
+                if !in_wall || in_door {
+                    pts.push(p);
+                }
+            }
+        }
+        let wall: Vec<(Vec2, f64)> = (0..80)
+            .map(|j| Vec2::new(4.0, j as f64 * 0.05))
+            .filter(|p| !(1.5..2.5).contains(&p.y))
+            .map(|p| (p, 0.75))
+            .collect();
+        (pts, wall)
+    }
+
+    #[test]
+    fn walls_occlude_and_the_door_is_the_frontier() {
+        let (pts, wall) = two_rooms();
+        let mut m = CoverageMap::new(pts, ExploreParams::default());
+        m.mark_occluders(wall);
+        m.observe(Vec2::new(1.0, 0.5));
+        // Behind the wall, out of the door's line, nothing is seen.
+        assert!(!m.is_seen(Vec2::new(5.0, 3.5)));
+        assert!(m.is_seen(Vec2::new(3.0, 3.5)));
+        let c = m.choose(Vec2::new(1.0, 0.5), &[], &[]).expect("frontier");
+        assert!(c.goal.x > 3.5 && (1.2..2.8).contains(&c.goal.y), "{c:?}");
+        // Legs are short enough for the converter and end at the goal.
+        assert_eq!(c.legs.last(), Some(&c.goal));
+        let mut prev = Vec2::new(1.0, 0.5);
+        for l in &c.legs {
+            assert!(l.distance(prev) <= 2.5 + 0.6, "{l:?} after {prev:?}");
+            prev = *l;
+        }
+        // Once the second room is seen from the door, nothing is left worth the drive.
+        m.observe(Vec2::new(4.5, 2.0));
+        m.observe(Vec2::new(6.5, 2.0));
+        assert!(m.coverage().fraction() > 0.95, "{:?}", m.coverage());
+        assert_eq!(m.choose(Vec2::new(6.5, 2.0), &[], &[]), None);
+    }
+
+    #[test]
+    fn keep_outs_close_the_way_and_failed_goals_are_skipped() {
+        let (pts, wall) = two_rooms();
+        let mut m = CoverageMap::new(pts, ExploreParams::default());
+        m.mark_occluders(wall);
+        m.observe(Vec2::new(1.0, 0.5));
+        let door = KeepOut::near(
+            &OrientedBox::new(Vec3::new(4.0, 2.0, 0.5), Vec3::new(0.2, 1.0, 1.0), 0.0),
+            0.3,
+        );
+        let c = m.choose(Vec2::new(1.0, 0.5), &[door], &[]);
+        // The only frontier left of the wall is closed off; anything chosen stays out of the zone.
+        if let Some(c) = &c {
+            assert!(c.legs.iter().all(|l| !door.contains(*l)), "{c:?}");
+            assert!(c.goal.x < 3.6, "{c:?}");
+        }
+        let open = m.choose(Vec2::new(1.0, 0.5), &[], &[]).expect("frontier");
+        let again = m.choose(Vec2::new(1.0, 0.5), &[], &[open.goal]);
+        assert!(again.is_none_or(|a| a.goal.distance(open.goal) > 1.0));
+        assert!(m.path(Vec2::new(1.0, 0.5), Vec2::new(6.0, 2.0), &[door]).is_none());
+        assert!(m.path(Vec2::new(1.0, 0.5), Vec2::new(6.0, 2.0), &[]).is_some());
+    }
+}

@@ -1,0 +1,198 @@
+//! Issue #6 motion tools on the simulator, in process: `explore` covers the apartment from a spawn
+//! that sees little within the navigation cutoff (judged against the scene's ground truth: a scene
+//! ray cast at sensor height), and the question's clock refuses motion after the cutoff.
+
+use std::sync::{Arc, Mutex};
+
+use embodied_nav_mcp::config::{Config, SIM_THINK_TIME_S};
+use embodied_nav_mcp::contract::{Marker, Platform, PlatformError, Pose2D, SensorFrame};
+use embodied_nav_mcp::geometry::{Vec2, Vec3};
+use embodied_nav_mcp::mcp::results::ExploreStop;
+use embodied_nav_mcp::mcp::session::{NoControl, Session};
+use embodied_nav_mcp::motion::model::NullModel;
+use embodied_nav_mcp::sim::platform::SimPlatform;
+use embodied_nav_mcp::sim::raycast::{AngularRaster, RayOrigin, cast};
+use embodied_nav_mcp::sim::scene::Scene;
+use embodied_nav_mcp::sim::scene_io::load_scene;
+use embodied_nav_mcp::sim::traversable::points_xy;
+use embodied_nav_mcp::sim::world::{SimWorld, TrajectorySample, WorldParams};
+
+/// The simulator behind a shared handle, so the test can read the ground truth after the session
+/// has driven it.
+struct Shared(Arc<Mutex<SimPlatform>>);
+
+impl Platform for Shared {
+    fn now_ns(&self) -> u64 {
+        self.0.lock().map(|p| p.now_ns()).unwrap_or(0)
+    }
+    fn drain_frames(&mut self) -> Vec<SensorFrame> {
+        self.0
+            .lock()
+            .map(|mut p| p.drain_frames())
+            .unwrap_or_default()
+    }
+    fn capture_image(&mut self) -> Option<SensorFrame> {
+        self.0.lock().ok()?.capture_image()
+    }
+    fn advance(&mut self, duration_ns: u64) {
+        if let Ok(mut p) = self.0.lock() {
+            p.advance(duration_ns);
+        }
+    }
+    fn send_waypoint(&mut self, w: Pose2D) -> Result<(), PlatformError> {
+        self.0.lock().expect("sim").send_waypoint(w)
+    }
+    fn send_marker(&mut self, m: Marker) -> Result<(), PlatformError> {
+        self.0.lock().expect("sim").send_marker(m)
+    }
+    fn send_count(&mut self, c: i32) -> Result<(), PlatformError> {
+        self.0.lock().expect("sim").send_count(c)
+    }
+}
+
+fn scene(name: &str) -> Scene {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures/scenes")
+        .join(name);
+    load_scene(&p).expect("fixture scene")
+}
+
+fn session(scene: Scene, config: Config) -> (Session, Arc<Mutex<SimPlatform>>) {
+    let world = SimWorld::new(scene, WorldParams::default());
+    let sim = Arc::new(Mutex::new(SimPlatform::new(world)));
+    let s = Session::new(
+        config,
+        Box::new(Shared(sim.clone())),
+        Box::new(NullModel),
+        None,
+    );
+    (s, sim)
+}
+
+/// Ground-truth coverage: the fraction of `area` within `range_m` of, and in unoccluded line of
+/// sight at sensor height from, some pose of `path` (a horizontal ring of scene rays per pose).
+fn true_coverage(scene: &Scene, area: &[Vec2], path: &[Vec2], range_m: f64) -> f64 {
+    let columns = 1440;
+    let raster = AngularRaster::new(
+        0.0,
+        std::f64::consts::TAU / columns as f64,
+        columns,
+        vec![0.0],
+    )
+    .expect("ring raster");
+    let mut seen = vec![false; area.len()];
+    for p in path {
+        let hits = cast(
+            scene,
+            &raster,
+            &RayOrigin {
+                position: Vec3::new(p.x, p.y, 0.75),
+                yaw_rad: 0.0,
+            },
+        );
+        for (i, q) in area.iter().enumerate() {
+            if seen[i] {
+                continue;
+            }
+            let d = q.distance(*p);
+            if d > range_m {
+                continue;
+            }
+            let az = (*q - *p).angle().rem_euclid(std::f64::consts::TAU);
+            let col = ((az / std::f64::consts::TAU * columns as f64).round() as usize) % columns;
+            if d <= hits[col].range_m + 0.05 {
+                seen[i] = true;
+            }
+        }
+    }
+    seen.iter().filter(|s| **s).count() as f64 / area.len().max(1) as f64
+}
+
+/// Poses of the path at least `step_m` apart, up to `until_ns`.
+fn path_of(traj: &[TrajectorySample], until_ns: u64, step_m: f64) -> Vec<Vec2> {
+    let mut out: Vec<Vec2> = Vec::new();
+    for s in traj.iter().filter(|s| s.stamp_ns <= until_ns) {
+        let p = s.pose.xy();
+        if out.last().is_none_or(|l| l.distance(p) >= step_m) {
+            out.push(p);
+        }
+    }
+    out
+}
+
+#[test]
+fn explore_covers_the_apartment_within_the_navigation_cutoff() {
+    let scene = scene("apartment.json");
+    let mut config = Config::default();
+    config.budget.think_time_s = Some(SIM_THINK_TIME_S);
+    let cutoff_ns = (config.budget.navigation_cutoff_s * 1e9) as u64;
+    let (mut s, sim) = session(scene.clone(), config);
+    let area: Vec<Vec2> = {
+        let p = sim.lock().expect("sim");
+        points_xy(p.world().traversable())
+            .into_iter()
+            .step_by(4)
+            .collect()
+    };
+    let spawn = Vec2::new(scene.spawn.x, scene.spawn.y);
+    let at_spawn = true_coverage(&scene, &area, &[spawn], 5.0);
+    let mut calls = 0;
+    let mut stops = Vec::new();
+    loop {
+        s.charge_think_time();
+        if s.check_navigation_cutoff().is_err() {
+            break;
+        }
+        let r = s.explore(&[], &mut NoControl).expect("explore");
+        calls += 1;
+        stops.push(r.stopped);
+        eprintln!(
+            "explore {calls}: {:?}, {} steps, seen {:.1} of {:.1} m2 ({:.3}), at ({:.1}, {:.1}), {:.0} s left",
+            r.stopped,
+            r.steps,
+            r.coverage.seen_m2,
+            r.coverage.traversable_m2,
+            r.coverage.fraction,
+            r.pose.x,
+            r.pose.y,
+            r.navigation_left_s
+        );
+        if r.stopped == ExploreStop::NavigationCutoff || calls > 30 {
+            break;
+        }
+    }
+    let p = sim.lock().expect("sim");
+    let path = path_of(p.world().trajectory(), cutoff_ns, 0.25);
+    let covered = true_coverage(&scene, &area, &path, 5.0);
+    eprintln!(
+        "apartment: ground-truth coverage {at_spawn:.3} from the spawn, {covered:.3} over the path \
+         ({} poses, {calls} explore calls, server's own estimate {:.3})",
+        path.len(),
+        s.coverage_fraction()
+    );
+    assert!(at_spawn < 0.5, "the spawn already sees {at_spawn}");
+    assert!(covered >= 0.8, "covered {covered}: stops {stops:?}");
+}
+
+#[test]
+fn motion_refuses_after_the_navigation_cutoff_and_think_time_is_charged() {
+    let mut config = Config::default();
+    config.budget.think_time_s = Some(4.0);
+    config.budget.navigation_cutoff_s = 6.0;
+    config.budget.question_s = 10.0;
+    let (mut s, _sim) = session(scene("flat.json"), config);
+    let t0 = s.now_ns();
+    s.charge_think_time();
+    assert!(s.now_ns() - t0 >= 4_000_000_000);
+    assert!(s.check_navigation_cutoff().is_ok());
+    s.charge_think_time();
+    let e = s.explore(&[], &mut NoControl).expect_err("past the cutoff");
+    assert_eq!(e.code, "navigation_cutoff");
+    assert!(e.hint.contains("publish"), "{}", e.hint);
+    assert!(s.check_question_budget().is_ok());
+    s.charge_think_time();
+    assert_eq!(
+        s.check_question_budget().map_err(|r| r.code),
+        Err("question_budget_spent")
+    );
+}
