@@ -157,7 +157,8 @@ fn explore_covers_the_apartment_within_the_navigation_cutoff() {
             r.pose.y,
             r.navigation_left_s
         );
-        if r.stopped == ExploreStop::NavigationCutoff || calls > 30 {
+        // A plateau is where a client stops exploring and answers.
+        if matches!(r.stopped, ExploreStop::NavigationCutoff | ExploreStop::CoveragePlateau) || calls > 30 {
             break;
         }
     }

@@ -1,0 +1,168 @@
+//! Issue #6 item 7 over real MCP stdio with the binary (`serve --sim --realtime 1`, so a drive takes
+//! wall time): a cancelled `drive_to` stops the robot (a waypoint at its pose) and the server keeps
+//! serving; closing stdin mid-drive leaves, as the last Pose2D of the `--trace` file, a waypoint at
+//! the robot's current pose.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+use embodied_nav_mcp::eval::client::SpawnedServer;
+use rmcp::model::{CallToolRequest, CallToolRequestParams, ClientRequest};
+use rmcp::service::PeerRequestOptions;
+use serde_json::{Value, json};
+
+/// A served apartment in real time with no think time, tracing to a fresh file.
+async fn serve(tag: &str) -> (SpawnedServer, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("mcp_cancel_{tag}_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let cfg = dir.join("config.toml");
+    std::fs::write(&cfg, "[budget]\nthink_time_s = 0.0\n[output]\nattach_images = false\n")
+        .expect("config");
+    let trace = dir.join("trace.jsonl");
+    let s = serve_sim(
+        "flat.json",
+        &[
+            "--realtime",
+            "1",
+            "--config",
+            cfg.to_str().expect("utf-8 path"),
+            "--trace",
+            trace.to_str().expect("utf-8 path"),
+        ],
+    )
+    .await;
+    (s, trace)
+}
+
+/// The farthest measured chair the camera sees.
+async fn far_target(s: &SpawnedServer) -> String {
+    let r = s
+        .call("ground", json!({"phrase": "chair"}))
+        .await
+        .expect("ground");
+    assert!(!is_error(&r), "{r:?}");
+    let v = structured(&r);
+    v["candidates"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter(|c| c["measured"] == true)
+        .max_by(|a, b| {
+            a["range_m"]
+                .as_f64()
+                .unwrap_or(0.0)
+                .total_cmp(&b["range_m"].as_f64().unwrap_or(0.0))
+        })
+        .and_then(|c| c["handle"].as_str())
+        .expect("a measured chair")
+        .to_string()
+}
+
+fn drive_request(handle: &str) -> ClientRequest {
+    let mut p = CallToolRequestParams::new("drive_to");
+    if let Value::Object(m) = json!({ "handle": handle }) {
+        p = p.with_arguments(m);
+    }
+    ClientRequest::CallToolRequest(CallToolRequest::new(p))
+}
+
+/// The trace's events of one kind, in order.
+fn events(trace: &std::path::Path, kind: &str) -> Vec<Value> {
+    std::fs::read_to_string(trace)
+        .expect("trace file")
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .filter(|e| e["kind"] == kind)
+        .collect()
+}
+
+/// The last odometry pose the trace recorded (x, y).
+fn last_odometry(trace: &std::path::Path) -> (f64, f64) {
+    let e = events(trace, "frame")
+        .into_iter()
+        .rev()
+        .find(|e| e["body"]["type"] == "odometry")
+        .expect("odometry in the trace");
+    let p = &e["body"]["pose"];
+    (
+        p[0].as_f64().expect("x"),
+        p[1].as_f64().expect("y"),
+    )
+}
+
+fn last_pose2d(trace: &std::path::Path) -> (f64, f64) {
+    let e = events(trace, "pose2d").pop().expect("a pose2d");
+    (
+        e["body"]["x"].as_f64().expect("x"),
+        e["body"]["y"].as_f64().expect("y"),
+    )
+}
+
+#[test]
+fn a_cancelled_drive_stops_the_robot_and_the_server_keeps_serving() {
+    runtime().block_on(async {
+        let (s, trace) = serve("cancel").await;
+        let target = far_target(&s).await;
+        let handle = s
+            .client
+            .send_cancellable_request(drive_request(&target), PeerRequestOptions::no_options())
+            .await
+            .expect("drive_to sent");
+        tokio::time::sleep(Duration::from_millis(1500)).await;
+        handle
+            .cancel(Some("test".into()))
+            .await
+            .expect("cancel sent");
+        // The drive notices within a poll; then the server serves the next call.
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        let sent = events(&trace, "pose2d");
+        assert!(sent.len() >= 2, "a drive waypoint and a hold: {sent:?}");
+        let hold = last_pose2d(&trace);
+        let again = s
+            .call("ground", json!({"phrase": "table"}))
+            .await
+            .expect("ground after the cancel");
+        assert!(!is_error(&again), "{again:?}");
+        tokio::time::sleep(Duration::from_millis(1000)).await;
+        let _ = s.call("ground", json!({"phrase": "sofa"})).await;
+        s.shutdown().await.ok();
+        // The hold was a waypoint where the robot was; it stayed there afterwards.
+        let (x, y) = last_odometry(&trace);
+        let d = (x - hold.0).hypot(y - hold.1);
+        assert!(d < 0.5, "robot at ({x}, {y}) vs hold {hold:?}: {d} m");
+        let first = &sent[0]["body"];
+        let to_target =
+            (first["x"].as_f64().unwrap_or(0.0) - x).hypot(first["y"].as_f64().unwrap_or(0.0) - y);
+        assert!(to_target > 0.5, "the robot did not simply arrive ({to_target} m)");
+    });
+}
+
+#[test]
+fn closing_stdin_mid_drive_leaves_the_robot_holding_position() {
+    runtime().block_on(async {
+        let (s, trace) = serve("eof").await;
+        let target = far_target(&s).await;
+        let _pending = s
+            .client
+            .send_cancellable_request(drive_request(&target), PeerRequestOptions::no_options())
+            .await
+            .expect("drive_to sent");
+        tokio::time::sleep(Duration::from_millis(1500)).await;
+        let status = s.shutdown().await.expect("server exits");
+        assert!(status.success(), "{status:?}");
+        let sent = events(&trace, "pose2d");
+        assert!(sent.len() >= 2, "{sent:?}");
+        let (hx, hy) = last_pose2d(&trace);
+        let (x, y) = last_odometry(&trace);
+        assert!(
+            (x - hx).hypot(y - hy) < 0.05,
+            "last pose2d ({hx}, {hy}) vs robot ({x}, {y})"
+        );
+        let first = &sent[0]["body"];
+        let moved_to =
+            (first["x"].as_f64().unwrap_or(0.0) - hx).hypot(first["y"].as_f64().unwrap_or(0.0) - hy);
+        assert!(moved_to > 0.5, "the last waypoint is the hold, not the target");
+    });
+}
