@@ -18,8 +18,11 @@ async fn serve(tag: &str) -> (SpawnedServer, std::path::PathBuf) {
     let dir = std::env::temp_dir().join(format!("mcp_cancel_{tag}_{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let cfg = dir.join("config.toml");
-    std::fs::write(&cfg, "[budget]\nthink_time_s = 0.0\n[output]\nattach_images = false\n")
-        .expect("config");
+    std::fs::write(
+        &cfg,
+        "[budget]\nthink_time_s = 0.0\n[output]\nattach_images = false\n",
+    )
+    .expect("config");
     let trace = dir.join("trace.jsonl");
     let s = serve_sim(
         "flat.json",
@@ -86,10 +89,7 @@ fn last_odometry(trace: &std::path::Path) -> (f64, f64) {
         .find(|e| e["body"]["type"] == "odometry")
         .expect("odometry in the trace");
     let p = &e["body"]["pose"];
-    (
-        p[0].as_f64().expect("x"),
-        p[1].as_f64().expect("y"),
-    )
+    (p[0].as_f64().expect("x"), p[1].as_f64().expect("y"))
 }
 
 fn last_pose2d(trace: &std::path::Path) -> (f64, f64) {
@@ -135,7 +135,10 @@ fn a_cancelled_drive_stops_the_robot_and_the_server_keeps_serving() {
         let first = &sent[0]["body"];
         let to_target =
             (first["x"].as_f64().unwrap_or(0.0) - x).hypot(first["y"].as_f64().unwrap_or(0.0) - y);
-        assert!(to_target > 0.5, "the robot did not simply arrive ({to_target} m)");
+        assert!(
+            to_target > 0.5,
+            "the robot did not simply arrive ({to_target} m)"
+        );
     });
 }
 
@@ -161,8 +164,11 @@ fn closing_stdin_mid_drive_leaves_the_robot_holding_position() {
             "last pose2d ({hx}, {hy}) vs robot ({x}, {y})"
         );
         let first = &sent[0]["body"];
-        let moved_to =
-            (first["x"].as_f64().unwrap_or(0.0) - hx).hypot(first["y"].as_f64().unwrap_or(0.0) - hy);
-        assert!(moved_to > 0.5, "the last waypoint is the hold, not the target");
+        let moved_to = (first["x"].as_f64().unwrap_or(0.0) - hx)
+            .hypot(first["y"].as_f64().unwrap_or(0.0) - hy);
+        assert!(
+            moved_to > 0.5,
+            "the last waypoint is the hold, not the target"
+        );
     });
 }

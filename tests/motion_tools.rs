@@ -158,7 +158,11 @@ fn explore_covers_the_apartment_within_the_navigation_cutoff() {
             r.navigation_left_s
         );
         // A plateau is where a client stops exploring and answers.
-        if matches!(r.stopped, ExploreStop::NavigationCutoff | ExploreStop::CoveragePlateau) || calls > 30 {
+        if matches!(
+            r.stopped,
+            ExploreStop::NavigationCutoff | ExploreStop::CoveragePlateau
+        ) || calls > 30
+        {
             break;
         }
     }

@@ -59,14 +59,21 @@ struct RequestControl {
     /// The request's cancellation token, asked.
     ct_cancelled: Box<dyn Fn() -> bool + Send>,
     shutdown: Arc<AtomicBool>,
-    progress: Option<(ProgressToken, tokio::sync::mpsc::UnboundedSender<ProgressNotificationParam>)>,
+    progress: Option<(
+        ProgressToken,
+        tokio::sync::mpsc::UnboundedSender<ProgressNotificationParam>,
+    )>,
     interval: Duration,
     last_sent: Option<Instant>,
     last_done: f64,
 }
 
 impl RequestControl {
-    fn new(context: &RequestContext<RoleServer>, shutdown: Arc<AtomicBool>, interval_s: f64) -> Self {
+    fn new(
+        context: &RequestContext<RoleServer>,
+        shutdown: Arc<AtomicBool>,
+        interval_s: f64,
+    ) -> Self {
         let progress = context.meta.get_progress_token().map(|token| {
             let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<ProgressNotificationParam>();
             let peer: Peer<RoleServer> = context.peer.clone();
@@ -338,7 +345,10 @@ impl ServerHandler for NavServer {
                 json!({ "tool": name, "arguments": request.arguments }),
             );
         }
-        let result = match self.dispatch(&name, request.arguments.as_ref(), &context).await {
+        let result = match self
+            .dispatch(&name, request.arguments.as_ref(), &context)
+            .await
+        {
             Ok(r) => r,
             Err(refusal) => {
                 let mut s = self.session.lock().await;

@@ -407,10 +407,7 @@ impl CoverageMap {
                 if nc < cost[nb] {
                     cost[nb] = nc;
                     parent[nb] = cell;
-                    heap.push(Entry {
-                        cost: nc,
-                        cell: nb,
-                    });
+                    heap.push(Entry { cost: nc, cell: nb });
                 }
             }
         }
@@ -476,15 +473,16 @@ impl CoverageMap {
                 .iter()
                 .fold(Vec2::new(0.0, 0.0), |s, &k| s + self.centre(k))
                 * (1.0 / cluster.len() as f64);
-            let Some(&goal) = cluster
-                .iter()
-                .filter(|&&k| cost[k].is_finite())
-                .min_by(|&&a, &&b| {
-                    self.centre(a)
-                        .distance(centroid)
-                        .total_cmp(&self.centre(b).distance(centroid))
-                        .then(a.cmp(&b))
-                })
+            let Some(&goal) =
+                cluster
+                    .iter()
+                    .filter(|&&k| cost[k].is_finite())
+                    .min_by(|&&a, &&b| {
+                        self.centre(a)
+                            .distance(centroid)
+                            .total_cmp(&self.centre(b).distance(centroid))
+                            .then(a.cmp(&b))
+                    })
             else {
                 continue;
             };
@@ -592,7 +590,13 @@ mod tests {
         let open = m.choose(Vec2::new(1.0, 0.5), &[], &[]).expect("frontier");
         let again = m.choose(Vec2::new(1.0, 0.5), &[], &[open.goal]);
         assert!(again.is_none_or(|a| a.goal.distance(open.goal) > 1.0));
-        assert!(m.path(Vec2::new(1.0, 0.5), Vec2::new(6.0, 2.0), &[door]).is_none());
-        assert!(m.path(Vec2::new(1.0, 0.5), Vec2::new(6.0, 2.0), &[]).is_some());
+        assert!(
+            m.path(Vec2::new(1.0, 0.5), Vec2::new(6.0, 2.0), &[door])
+                .is_none()
+        );
+        assert!(
+            m.path(Vec2::new(1.0, 0.5), Vec2::new(6.0, 2.0), &[])
+                .is_some()
+        );
     }
 }

@@ -44,8 +44,7 @@ enum LegsOutcome {
 
 impl Session {
     fn elapsed_question_ns(&self) -> u64 {
-        self.now_ns()
-            .saturating_sub(self.motion.question_start_ns)
+        self.now_ns().saturating_sub(self.motion.question_start_ns)
     }
 
     fn navigation_cutoff_ns(&self) -> u64 {
