@@ -359,6 +359,8 @@ pub struct OrbitSection {
     pub max_predicted_error_m: f64,
     /// Arrival at a viewpoint (m).
     pub viewpoint_tolerance_m: f64,
+    /// A viewpoint off the traversable area moves to the nearest traversable point within this (m).
+    pub viewpoint_search_m: f64,
 }
 
 impl Default for OrbitSection {
@@ -369,6 +371,7 @@ impl Default for OrbitSection {
             min_clearance_m: 0.8,
             max_predicted_error_m: 1.0,
             viewpoint_tolerance_m: 0.6,
+            viewpoint_search_m: 1.2,
         }
     }
 }

@@ -51,7 +51,7 @@ fn bad_handles_phrases_and_arguments_are_refusals_and_the_server_keeps_serving()
                 json!({"handles": kept.clone(), "mode": "sum"}),
                 "invalid_arguments",
             ),
-            ("explore", json!({}), "not_built"),
+            ("explore", json!({"avoid": ["obj_999"]}), "unknown_handle"),
         ];
         for (tool, args, want) in cases {
             let r = s

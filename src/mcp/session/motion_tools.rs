@@ -493,7 +493,7 @@ impl Session {
             let Some(target) = self
                 .world
                 .traversable
-                .nearest(v.at, self.config.orbit.viewpoint_tolerance_m)
+                .nearest(v.at, self.config.orbit.viewpoint_search_m)
             else {
                 out.push(ViewpointOut {
                     at,
