@@ -525,13 +525,14 @@ mod tests {
     use super::*;
     use crate::geometry::{OrientedBox, Vec3};
 
-    /// Two 4 m x 4 m rooms joined by a 1 m door in a wall at x = 4.
+    /// Two 4 m x 4 m rooms joined by a 1 m door in a wall at x = 4; like the platform's area, the
+    /// traversable points keep a clearance from the wall (0.4 m here).
     fn two_rooms() -> (Vec<Vec2>, Vec<(Vec2, f64)>) {
         let mut pts = Vec::new();
         for i in 0..160 {
             for j in 0..80 {
                 let p = Vec2::new(i as f64 * 0.05 + 0.025, j as f64 * 0.05 + 0.025);
-                let in_wall = (3.9..4.1).contains(&p.x);
+                let in_wall = (3.6..4.4).contains(&p.x);
                 let in_door = (1.5..2.5).contains(&p.y);
                 if !in_wall || in_door {
                     pts.push(p);
