@@ -68,6 +68,10 @@ struct ServeArgs {
     /// Turn the simulated VLM's imperfections off (exact boxes, no misses).
     #[arg(long)]
     exact_vlm: bool,
+    /// Platform time charged before every tool call, seconds (overrides `[budget] think_time_s`;
+    /// on the simulator the default is the paper's ~30 s a step).
+    #[arg(long, value_name = "SECONDS")]
+    think_time: Option<f64>,
     /// Turn the simulated detector's imperfections off (scores 1, no misses or confusions).
     #[arg(long)]
     exact_detector: bool,
@@ -75,6 +79,10 @@ struct ServeArgs {
     /// the simulated one, e.g. a real model served by vLLM or Ollama looking at rendered faces.
     #[arg(long, value_name = "URL")]
     vlm_base_url: Option<String>,
+    /// With --sim: let platform time run at most FACTOR times faster than wall time (1: real time)
+    /// instead of in lockstep; the frames are the same, only slower to come.
+    #[arg(long, value_name = "FACTOR")]
+    realtime: Option<f64>,
 }
 
 #[derive(Args)]
@@ -84,10 +92,21 @@ struct SchemasArgs {
 }
 
 fn serve(args: ServeArgs) -> anyhow::Result<()> {
-    let config = match &args.config {
+    let mut config = match &args.config {
         Some(p) => Config::load(p)?,
         None => Config::default(),
     };
+    if let Some(t) = args.think_time {
+        anyhow::ensure!(t.is_finite() && t >= 0.0, "--think-time must be a non-negative number of seconds");
+        config.budget.think_time_s = Some(t);
+    }
+    if args.sim.is_some() {
+        // The model's latency in platform time: the paper's ~30 s a step, unless configured.
+        config
+            .budget
+            .think_time_s
+            .get_or_insert(embodied_nav_mcp::config::SIM_THINK_TIME_S);
+    }
     if args.ros || args.replay.is_some() {
         anyhow::bail!("the ROS 2 and replay backends are not built yet; use --sim SCENE");
     }
@@ -128,6 +147,10 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             None => None,
         };
         let mut wiring = eval::wiring::SimSession::new(args.seed);
+        wiring.world.pacing = match args.realtime {
+            Some(factor) => sim::world::Pacing::RealTime { factor },
+            None => sim::world::Pacing::Lockstep,
+        };
         wiring.trace = trace;
         if args.exact_detector {
             wiring.detector = sim::detector::PaletteDetectorParams::exact();

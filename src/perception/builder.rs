@@ -350,6 +350,12 @@ impl Perception {
         true
     }
 
+    /// Whether `here` is within the novel-viewpoint gate of the last processed pose.
+    pub fn too_close(&self, here: Vec2) -> bool {
+        self.last_viewpoint
+            .is_some_and(|p| p.distance(here) < self.params.novel_viewpoint_m)
+    }
+
     /// Run one tick on the newest image: the novel-viewpoint gate, then [`Perception::process`].
     pub fn tick(
         &mut self,
@@ -367,10 +373,7 @@ impl Perception {
             return FrameReport::default();
         }
         let here = img.pose.xy();
-        if self
-            .last_viewpoint
-            .is_some_and(|p| p.distance(here) < self.params.novel_viewpoint_m)
-        {
+        if self.too_close(here) {
             self.stats.skipped_viewpoint += 1;
             return FrameReport::default();
         }

@@ -23,10 +23,14 @@ pub fn runtime() -> tokio::runtime::Runtime {
         .expect("tokio runtime")
 }
 
-/// `serve --sim SCENE` plus extra arguments.
+/// `serve --sim SCENE` plus extra arguments. Protocol tests charge no think time (`--think-time 0`)
+/// unless they pass their own; `tests/motion_tools.rs` tests the think time itself.
 pub async fn serve_sim(scene: &str, extra: &[&str]) -> SpawnedServer {
     let mut args: Vec<String> = vec!["serve".into(), "--sim".into(), fixture(scene)];
     args.extend(extra.iter().map(|s| s.to_string()));
+    if !extra.contains(&"--think-time") {
+        args.extend(["--think-time".to_string(), "0".to_string()]);
+    }
     SpawnedServer::launch(&binary(), &args)
         .await
         .expect("server launches")

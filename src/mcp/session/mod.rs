@@ -9,8 +9,10 @@
 mod drive;
 mod ground;
 mod perceive;
+mod motion_tools;
 
 pub use drive::{DriveControl, NoControl};
+pub use motion_tools::MotionState;
 
 use std::collections::BTreeMap;
 
@@ -73,8 +75,8 @@ pub struct Session {
     pub perception: Option<crate::perception::builder::Perception>,
     /// Phrase-to-class similarity (vocabulary, fusion's label agreement, earlier-seen records).
     pub matcher: SharedMatcher,
-    /// Class phrases the model named this question (ground, expand_vocab, verify_present).
-    pub question_phrases: Vec<String>,
+    /// The question's clock, the phrases asked about, and the seen area (motion_tools.rs).
+    pub motion: MotionState,
 }
 
 fn round(v: f64, k: f64) -> f64 {
@@ -120,8 +122,9 @@ impl Session {
             trace,
             perception: None,
             matcher: std::sync::Arc::new(crate::perception::vocab::NormalisedMatcher),
-            question_phrases: Vec::new(),
+            motion: MotionState::default(),
         };
+        s.motion.question_start_ns = s.platform.now_ns();
         s.sync();
         s
     }
@@ -338,7 +341,6 @@ impl Session {
         }
     }
 
-    /// The forward camera face now (for attaching to motion results): the view after the move.
     // ---- publish -----------------------------------------------------------------------------
 
     /// `publish`: one object as the Marker answer, or the count of distinct records.

@@ -4,7 +4,7 @@
 use super::*;
 
 use crate::perception::builder::Perception;
-use crate::perception::vocab::{Placement, class_phrases};
+use crate::perception::vocab::Placement;
 
 impl Session {
     /// Run the perception process's tick if one is due at the platform's time: capture the newest
@@ -16,6 +16,12 @@ impl Session {
             return;
         };
         if !p.take_tick(now) {
+            return;
+        }
+        // The novel-viewpoint gate first, on odometry, so a robot standing still costs no render.
+        let here = self.world.pose().map(|(_, q)| q.xy());
+        if here.is_some_and(|h| p.too_close(h)) {
+            p.stats.skipped_viewpoint += 1;
             return;
         }
         if let Some(frame) = self.platform.capture_image() {
@@ -53,15 +59,6 @@ impl Session {
             "this server runs without a background detector",
             "Use ground with the phrase: it asks the vision model directly.",
         )
-    }
-
-    /// Remember a phrase the model named this question (explore stops on a new record of its class).
-    pub(crate) fn note_phrase(&mut self, phrase: &str) {
-        for part in class_phrases(phrase) {
-            if !self.question_phrases.contains(&part) {
-                self.question_phrases.push(part);
-            }
-        }
     }
 
     /// `expand_vocab(phrase)`.
