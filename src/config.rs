@@ -576,6 +576,10 @@ pub struct PerceptionSection {
     pub box_erode_fraction: f64,
     /// A range gap splitting a mask's points into surfaces, metres.
     pub surface_gap_m: f64,
+    /// Camera visibility filter: pixel cell size, and the depth kept behind a cell's nearest return
+    /// (m); the lidar, below the camera, sees past edges what the camera sees as the object.
+    pub visible_cell_px: u32,
+    pub visible_depth_m: f64,
     /// Sweeps stamped within this window before the image lift its detections, seconds.
     pub sweep_window_s: f64,
     /// Farthest lifted point from the camera, metres.
@@ -601,6 +605,8 @@ impl Default for PerceptionSection {
             novel_viewpoint_m: p.novel_viewpoint_m,
             box_erode_fraction: p.box_erode_fraction,
             surface_gap_m: p.surface_gap_m,
+            visible_cell_px: p.visible_cell_px,
+            visible_depth_m: p.visible_depth_m,
             sweep_window_s: p.sweep_window_s,
             max_range_m: p.max_range_m,
             size_slack: p.size_slack,
@@ -621,6 +627,8 @@ impl PerceptionSection {
             novel_viewpoint_m: self.novel_viewpoint_m,
             box_erode_fraction: self.box_erode_fraction,
             surface_gap_m: self.surface_gap_m,
+            visible_cell_px: self.visible_cell_px,
+            visible_depth_m: self.visible_depth_m,
             sweep_window_s: self.sweep_window_s,
             max_range_m: self.max_range_m,
             floor_clearance_m: lift.params().floor_clearance_m,

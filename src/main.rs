@@ -97,7 +97,10 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         None => Config::default(),
     };
     if let Some(t) = args.think_time {
-        anyhow::ensure!(t.is_finite() && t >= 0.0, "--think-time must be a non-negative number of seconds");
+        anyhow::ensure!(
+            t.is_finite() && t >= 0.0,
+            "--think-time must be a non-negative number of seconds"
+        );
         config.budget.think_time_s = Some(t);
     }
     if args.sim.is_some() {

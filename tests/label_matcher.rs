@@ -71,7 +71,7 @@ fn minilm_reproduces_the_measured_cosines() {
 fn minilm_best_match_picks_the_class_and_is_cached() {
     let Some(m) = load() else { return };
     let prior: Vec<String> = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/vocab/prior100.txt"),
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/vocab_prior100.txt"),
     )
     .expect("prior vocabulary")
     .lines()
@@ -123,7 +123,7 @@ fn matcher_from_env_picks_minilm_with_files_and_lexical_without() {
 
 fn prior() -> Vec<String> {
     std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/vocab/prior100.txt"),
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/vocab_prior100.txt"),
     )
     .expect("prior vocabulary")
     .lines()

@@ -143,9 +143,9 @@ fn vlm_failures_are_refusals_and_the_server_keeps_serving() {
                 .expect("a result, not a JSON-RPC error");
             assert!(is_error(&r), "{want}: {r:?}");
             assert_eq!(code(&r), want, "{r:?}");
-            // Still serving.
+            // Still serving (obj_999: the background detector may have minted obj_1 by now).
             let r = s
-                .call("drive_to", json!({"handle": "obj_1"}))
+                .call("drive_to", json!({"handle": "obj_999"}))
                 .await
                 .expect("still serving");
             assert_eq!(code(&r), "unknown_handle");

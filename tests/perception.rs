@@ -414,3 +414,274 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
     );
     assert!(iou > 0.5, "median IoU {iou:.3} (target > 0.5)");
 }
+
+/// The out-of-prior classes of a scene: labels no prior class matches.
+fn outside_prior(scene: &Scene, m: &SharedMatcher) -> Vec<String> {
+    let prior = embodied_nav_mcp::perception::vocab::prior_classes();
+    let mut out: Vec<String> = scene
+        .objects
+        .iter()
+        .map(|o| o.label.clone())
+        .filter(|l| m.best_match(l, &prior).is_none())
+        .collect();
+    out.sort();
+    out.dedup();
+    out
+}
+
+/// Objects of `label` the tour passed (>= 200 px in >= 3 processed frames) and that are not in view
+/// in the last processed frame.
+fn passed_out_of_view(scene: &Scene, seen: &Seen, label: &str) -> Vec<u32> {
+    let last = seen.frames.values().last().cloned().unwrap_or_default();
+    scene
+        .objects
+        .iter()
+        .filter(|o| o.label == label)
+        .filter(|o| {
+            let frames = seen
+                .frames
+                .values()
+                .filter(|f| f.get(&o.id).is_some_and(|(a, _)| *a >= 200))
+                .count();
+            frames >= 3 && !last.contains_key(&o.id)
+        })
+        .map(|o| o.id)
+        .collect()
+}
+
+#[test]
+fn expand_vocab_before_a_drive_records_a_class_outside_the_prior() {
+    use embodied_nav_mcp::perception::vlm_client::VlmClient;
+    use embodied_nav_mcp::sim::vlm::{SimVlm, VlmParams};
+    let scene = fixture("office");
+    let config = Config::default();
+    let m = matcher(&config);
+    let outside = outside_prior(&scene, &m);
+    assert!(
+        !outside.is_empty(),
+        "the office has classes outside the prior"
+    );
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("runtime");
+    let vlm = SimVlm::start(
+        scene.clone(),
+        VlmParams {
+            face_fov_rad: config.faces.fov_deg.to_radians(),
+            ..VlmParams::default()
+        },
+    )
+    .expect("sim VLM");
+    let client = VlmClient::new(config.vlm.client_config(&vlm.base_url())).expect("client");
+    let world = SimWorld::new(scene.clone(), WorldParams::default());
+    let stops = tour(&world, &scene, 6.0, 6);
+    let mut found_any = 0;
+    for expand in [false, true] {
+        let (mut s, seen) = session(&scene, config.clone(), PaletteDetectorParams::default(), 11);
+        if expand {
+            for x in &outside {
+                let r = s.expand_vocab(x).expect("expand_vocab");
+                assert!(
+                    r.added.contains(x) || !r.already_present.is_empty(),
+                    "{x}: {r:?}"
+                );
+            }
+        }
+        drive(&mut s, &stops);
+        let seen = seen
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .frames
+            .clone();
+        let seen = Seen { frames: seen };
+        for x in &outside {
+            let passed = passed_out_of_view(&scene, &seen, x);
+            if passed.is_empty() {
+                continue;
+            }
+            let earlier: Vec<OrientedBox> = match runtime.block_on(s.ground(x, &client)) {
+                Ok(out) => out
+                    .result
+                    .earlier_seen
+                    .iter()
+                    .filter_map(|e| e.bbox.as_ref())
+                    .map(|b| {
+                        OrientedBox::new(
+                            Vec3::new(b.centre[0], b.centre[1], b.centre[2]),
+                            Vec3::new(b.size[0], b.size[1], b.size[2]),
+                            b.yaw_deg.to_radians(),
+                        )
+                    })
+                    .collect(),
+                Err(_) => Vec::new(),
+            };
+            let held = passed
+                .iter()
+                .filter(|id| {
+                    let gt = scene
+                        .objects
+                        .iter()
+                        .find(|o| o.id == **id)
+                        .map(|o| o.bbox());
+                    gt.is_some_and(|gt| {
+                        earlier.iter().any(|b| {
+                            iou_3d(b, &gt) > 0.0
+                                || gt.grown_xy(0.3).contains(Vec3::new(
+                                    b.centre.x,
+                                    b.centre.y,
+                                    gt.centre.z,
+                                ))
+                        })
+                    })
+                })
+                .count();
+            eprintln!(
+                "expand_vocab {expand}: {x}: passed out of view {}, in earlier_seen {held} (of {} earlier-seen records)",
+                passed.len(),
+                earlier.len()
+            );
+            if expand {
+                assert_eq!(held, passed.len(), "{x}: every passed {x} is held");
+                found_any += held;
+            } else {
+                assert!(
+                    earlier.is_empty(),
+                    "{x}: without expand_vocab nothing of it is recorded"
+                );
+            }
+        }
+    }
+    assert!(
+        found_any > 0,
+        "the tour passed some out-of-prior object out of view at the end"
+    );
+}
+
+#[test]
+fn verify_present_recovers_a_small_object_under_the_default_floor() {
+    let scene = fixture("living_room");
+    let config = Config::default();
+    let (mut s, seen) = session(&scene, config, PaletteDetectorParams::default(), 5);
+    // Let a few ticks pass where the robot stands: the spawn's frames are the recent ones.
+    let world = SimWorld::new(scene.clone(), WorldParams::default());
+    let stops = tour(&world, &scene, 2.0, 1);
+    drive(&mut s, &stops);
+    // A small object (class in the vocabulary) seen only under the admission floor: visible in the
+    // recent frames at 30..110 px, never admitted, so the graph holds no record of it.
+    let frames = seen
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .frames
+        .clone();
+    let recent: Vec<&BTreeMap<u32, (usize, Option<String>)>> =
+        frames.values().rev().take(6).collect();
+    let records: Vec<(String, OrientedBox)> = s
+        .world
+        .graph
+        .records()
+        .filter_map(|r| r.bbox.map(|b| (r.label.clone(), b)))
+        .collect();
+    let here = s.world.pose().map(|(_, p)| p.xy()).unwrap_or_default();
+    let mut candidates: Vec<(f64, u32, String, OrientedBox)> = Vec::new();
+    for o in &scene.objects {
+        let Some((area, Some(class))) = recent.iter().find_map(|f| f.get(&o.id).cloned()) else {
+            continue;
+        };
+        let gt = o.bbox();
+        let held = records.iter().any(|(l, b)| {
+            l == &class
+                && gt
+                    .grown_xy(0.3)
+                    .contains(Vec3::new(b.centre.x, b.centre.y, gt.centre.z))
+        });
+        if (40..110).contains(&area) && !held {
+            candidates.push((gt.distance_xy(here), o.id, class, gt));
+        }
+    }
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert!(
+        !candidates.is_empty(),
+        "no small unrecorded object in the recent frames to verify"
+    );
+    let mut tried = Vec::new();
+    let mut recovered = Vec::new();
+    for (_, id, class, gt) in &candidates {
+        if tried.contains(class) {
+            continue;
+        }
+        tried.push(class.clone());
+        let r = s.verify_present(class).expect("verify_present");
+        assert!(r.threshold < 0.4, "the class's floor is lowered: {r:?}");
+        let got = r.observed.iter().any(|h| {
+            s.world
+                .graph
+                .resolve(h)
+                .ok()
+                .and_then(|rec| rec.bbox)
+                .is_some_and(|b| {
+                    gt.grown_xy(0.3)
+                        .contains(Vec3::new(b.centre.x, b.centre.y, gt.centre.z))
+                })
+        });
+        eprintln!(
+            "verify_present({class}) for object {id}: found {} observed {:?}, recovered {got}",
+            r.found, r.observed
+        );
+        if got {
+            recovered.push(*id);
+        }
+    }
+    assert!(
+        !recovered.is_empty(),
+        "verify_present recovered none of the small objects under the floor: {:?}",
+        candidates
+            .iter()
+            .map(|c| (c.1, c.2.clone()))
+            .collect::<Vec<_>>()
+    );
+}
+
+/// Diagnostic: the records after the first frames from the spawn, against ground truth.
+#[test]
+#[ignore]
+fn diagnose_single_view_boxes() {
+    let scene = fixture(&std::env::var("PERCEPTION_SCENES").unwrap_or("office".into()));
+    let (mut s, _seen) = session(&scene, Config::default(), PaletteDetectorParams::exact(), 7);
+    for _ in 0..10 {
+        s.platform.advance(100_000_000);
+        s.sync();
+    }
+    for r in s.world.graph.records() {
+        let Some(b) = r.bbox else { continue };
+        let best = scene
+            .objects
+            .iter()
+            .map(|o| (o, iou_3d(&b, &o.bbox())))
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((o, iou)) = best {
+            let g = o.bbox();
+            eprintln!(
+                "{} {}: rec c=({:.2},{:.2}) s=({:.2},{:.2},{:.2}) yaw {:.0} n={} | gt {} c=({:.2},{:.2}) s=({:.2},{:.2},{:.2}) yaw {:.0} iou {:.2}",
+                r.handle,
+                r.label,
+                b.centre.x,
+                b.centre.y,
+                b.size.x,
+                b.size.y,
+                b.size.z,
+                b.yaw_rad.to_degrees(),
+                r.support.len(),
+                o.label,
+                g.centre.x,
+                g.centre.y,
+                g.size.x,
+                g.size.y,
+                g.size.z,
+                g.yaw_rad.to_degrees(),
+                iou
+            );
+        }
+    }
+}

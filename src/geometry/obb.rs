@@ -185,20 +185,23 @@ pub fn complete_box(
         out.centre.z = (z0 + z1) / 2.0;
         out.size.z = z1 - z0;
     }
+    // Thin in one horizontal axis: a face seen from one side (the lidar returns lie on it, and a
+    // slightly oblique view adds only the little depth the face's width projects). Extend that axis
+    // away from the viewer.
     let d = (b.centre.xy() - view.viewer).normalized();
     let (ax, ay) = (b.axis_x(), b.axis_x().perp());
     let (cx, cy) = (d.dot(ax), d.dot(ay));
-    let depth = cx.abs() * b.size.x + cy.abs() * b.size.y;
-    if depth < min_depth_m {
-        // Extend along the box axis closer to the line of sight, away from the viewer.
-        if cx.abs() >= cy.abs() {
+    if b.size.x.min(b.size.y) < min_depth_m {
+        if b.size.x < b.size.y {
             let target = b.size.y.min(max_depth_m).max(b.size.x);
-            let shift = ax * ((target - b.size.x) / 2.0 * cx.signum());
+            let sign = if cx == 0.0 { 1.0 } else { cx.signum() };
+            let shift = ax * ((target - b.size.x) / 2.0 * sign);
             out.size.x = target;
             out.centre = Vec3::new(out.centre.x + shift.x, out.centre.y + shift.y, out.centre.z);
         } else {
             let target = b.size.x.min(max_depth_m).max(b.size.y);
-            let shift = ay * ((target - b.size.y) / 2.0 * cy.signum());
+            let sign = if cy == 0.0 { 1.0 } else { cy.signum() };
+            let shift = ay * ((target - b.size.y) / 2.0 * sign);
             out.size.y = target;
             out.centre = Vec3::new(out.centre.x + shift.x, out.centre.y + shift.y, out.centre.z);
         }

@@ -47,6 +47,13 @@ pub struct PerceptionParams {
     /// A gap along the range larger than this splits a mask's points into surfaces; the nearest
     /// surface with enough returns is the object, the rest is what lies behind it (m).
     pub surface_gap_m: f64,
+    /// Visibility from the camera: the mask's points are bucketed in cells of this many pixels, and
+    /// only those within `visible_depth_m` of their cell's nearest return are kept. The lidar sits
+    /// below the camera, so it sees past an object's edge what the camera sees as the object: without
+    /// this, the desk behind a chair joins the chair.
+    pub visible_cell_px: u32,
+    /// See `visible_cell_px` (m).
+    pub visible_depth_m: f64,
     /// A detection is lifted with the sweeps stamped within this window before the image (s): the
     /// returns seen from about where the image was taken, so what the object hides (the wall behind,
     /// seen from elsewhere) cannot join it. Fusion across frames gathers the other sides.
@@ -78,6 +85,8 @@ impl Default for PerceptionParams {
             novel_viewpoint_m: 0.3,
             box_erode_fraction: 0.15,
             surface_gap_m: 0.3,
+            visible_cell_px: 16,
+            visible_depth_m: 0.15,
             sweep_window_s: 0.5,
             max_range_m: 10.0,
             floor_clearance_m: 0.05,

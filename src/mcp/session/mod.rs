@@ -8,8 +8,8 @@
 
 mod drive;
 mod ground;
-mod perceive;
 mod motion_tools;
+mod perceive;
 
 pub use drive::{DriveControl, NoControl};
 pub use motion_tools::MotionState;

@@ -521,13 +521,7 @@ mod tests {
     #[test]
     fn every_fixture_label_matches_itself_and_most_find_a_prior_class() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        let prior: Vec<String> = std::fs::read_to_string(dir.join("fixtures/vocab/prior100.txt"))
-            .expect("prior vocabulary")
-            .lines()
-            .map(str::trim)
-            .filter(|l| !l.is_empty())
-            .map(str::to_string)
-            .collect();
+        let prior: Vec<String> = crate::perception::vocab::prior_classes();
         let m = m();
         let mut labels = std::collections::BTreeSet::new();
         for entry in std::fs::read_dir(dir.join("fixtures/scenes")).expect("scenes") {

@@ -1,0 +1,267 @@
+//! Object reference end to end, driven through the session's tools by the test as an agent would
+//! (issue #5, "Done when"): for each hand-written "find the X closest to the Y" question in
+//! `fixtures/questions/closest.json`, expand_vocab X and Y, tour the scene's main room while the
+//! perception process builds the graph, ground X and Y, `nearest`, and publish. The published box
+//! must clear 3D IoU 0.1 with the ground-truth answer in at least 60% of the questions (the paper's
+//! full loop: 22%).
+
+use std::collections::BTreeMap;
+
+use embodied_nav_mcp::config::Config;
+use embodied_nav_mcp::contract::{Platform, Pose2D};
+use embodied_nav_mcp::eval::wiring::SimSession;
+use embodied_nav_mcp::geometry::{OrientedBox, Vec2, Vec3, iou_3d};
+use embodied_nav_mcp::mcp::session::Session;
+use embodied_nav_mcp::motion::model::NullModel;
+use embodied_nav_mcp::perception::vlm_client::VlmClient;
+use embodied_nav_mcp::sim::scene::Scene;
+use embodied_nav_mcp::sim::scene_io::load_scene;
+use embodied_nav_mcp::sim::traversable::points_xy;
+use embodied_nav_mcp::sim::vlm::{SimVlm, VlmParams};
+use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
+use embodied_nav_mcp::world::comparative::Extreme;
+use serde::Deserialize;
+
+#[derive(Debug, Deserialize)]
+struct Question {
+    scene: String,
+    question: String,
+    target: String,
+    anchor: String,
+}
+
+#[derive(Debug, Deserialize)]
+struct Questions {
+    questions: Vec<Question>,
+}
+
+fn fixture(name: &str) -> Scene {
+    let path = format!("{}/fixtures/scenes/{name}.json", env!("CARGO_MANIFEST_DIR"));
+    load_scene(std::path::Path::new(&path)).expect("fixture loads")
+}
+
+fn line_of_sight(scene: &Scene, a: Vec2, b: Vec2) -> bool {
+    let o = Vec3::new(a.x, a.y, 0.75);
+    let d = Vec3::new(b.x - a.x, b.y - a.y, 0.0);
+    let len = d.norm();
+    if len < 1e-6 {
+        return true;
+    }
+    let dir = d * (1.0 / len);
+    scene
+        .structures
+        .iter()
+        .filter(|s| s.is_obstacle())
+        .all(|s| s.bbox().ray_hit(o, dir).is_none_or(|t| t > len))
+}
+
+/// Tour stops: traversable points in line of sight of the spawn within `radius_m`, by farthest-point
+/// sampling, visited nearest-next.
+fn tour(scene: &Scene, radius_m: f64, stops: usize) -> Vec<Vec2> {
+    let world = SimWorld::new(scene.clone(), WorldParams::default());
+    let spawn = Vec2::new(scene.spawn.x, scene.spawn.y);
+    let pool: Vec<Vec2> = points_xy(world.traversable())
+        .into_iter()
+        .filter(|p| p.distance(spawn) <= radius_m && line_of_sight(scene, spawn, *p))
+        .collect();
+    let mut chosen = vec![spawn];
+    while chosen.len() <= stops && !pool.is_empty() {
+        let d = |p: &Vec2, c: &[Vec2]| {
+            c.iter()
+                .map(|q| q.distance(*p))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let next = *pool
+            .iter()
+            .max_by(|a, b| d(a, &chosen).total_cmp(&d(b, &chosen)))
+            .expect("non-empty");
+        chosen.push(next);
+    }
+    let mut order = vec![chosen.remove(0)];
+    while !chosen.is_empty() {
+        let last = *order.last().expect("non-empty");
+        let i = (0..chosen.len())
+            .min_by(|&a, &b| {
+                chosen[a]
+                    .distance(last)
+                    .total_cmp(&chosen[b].distance(last))
+            })
+            .expect("non-empty");
+        order.push(chosen.remove(i));
+    }
+    order.remove(0);
+    order
+}
+
+fn drive(s: &mut Session, stops: &[Vec2]) {
+    for p in stops {
+        let from = s.world.pose().map(|(_, q)| q.xy()).unwrap_or(*p);
+        let theta = (*p - from).angle();
+        s.platform
+            .send_waypoint(Pose2D {
+                x: p.x,
+                y: p.y,
+                theta,
+            })
+            .expect("waypoint");
+        let start = s.now_ns();
+        let (mut still_since, mut last) = (start, from);
+        while s.now_ns() - start < 25_000_000_000 {
+            s.platform.advance(100_000_000);
+            s.sync();
+            let Some((_, q)) = s.world.pose() else {
+                continue;
+            };
+            if q.xy().distance(last) > 0.02 {
+                still_since = s.now_ns();
+                last = q.xy();
+            }
+            if q.xy().distance(*p) < 0.3 || s.now_ns() - still_since > 2_000_000_000 {
+                break;
+            }
+        }
+    }
+}
+
+fn box_of(b: &embodied_nav_mcp::mcp::results::BoxOut) -> OrientedBox {
+    OrientedBox::new(
+        Vec3::new(b.centre[0], b.centre[1], b.centre[2]),
+        Vec3::new(b.size[0], b.size[1], b.size[2]),
+        b.yaw_deg.to_radians(),
+    )
+}
+
+/// The ground-truth answer: the target-labelled object nearest the (unique) anchor, centre to centre.
+fn answer(scene: &Scene, q: &Question) -> OrientedBox {
+    let anchor = scene
+        .objects
+        .iter()
+        .find(|o| o.label == q.anchor)
+        .map(|o| o.bbox())
+        .expect("the anchor is in the scene");
+    scene
+        .objects
+        .iter()
+        .filter(|o| o.label == q.target)
+        .map(|o| o.bbox())
+        .min_by(|a, b| {
+            (a.centre - anchor.centre)
+                .norm()
+                .total_cmp(&(b.centre - anchor.centre).norm())
+        })
+        .expect("the target is in the scene")
+}
+
+/// One question through the tools: ground X, ground Y, nearest, publish. Returns the IoU.
+fn ask(
+    s: &mut Session,
+    rt: &tokio::runtime::Runtime,
+    client: &VlmClient,
+    scene: &Scene,
+    q: &Question,
+) -> Result<f64, String> {
+    let x = rt
+        .block_on(s.ground(&q.target, client))
+        .map_err(|e| format!("ground {}: {}", q.target, e.code))?;
+    let candidates: Vec<String> = x
+        .result
+        .candidates
+        .iter()
+        .filter(|c| c.measured)
+        .map(|c| c.handle.clone())
+        .chain(
+            x.result
+                .earlier_seen
+                .iter()
+                .filter(|e| e.measured)
+                .map(|e| e.handle.clone()),
+        )
+        .collect();
+    let y = rt
+        .block_on(s.ground(&q.anchor, client))
+        .map_err(|e| format!("ground {}: {}", q.anchor, e.code))?;
+    let anchor = y
+        .result
+        .candidates
+        .iter()
+        .filter(|c| c.measured)
+        .map(|c| c.handle.clone())
+        .chain(
+            y.result
+                .earlier_seen
+                .iter()
+                .filter(|e| e.measured)
+                .map(|e| e.handle.clone()),
+        )
+        .find(|h| !candidates.contains(h))
+        .ok_or("no measured anchor")?;
+    let n = s
+        .comparative(&candidates, &anchor, Extreme::Nearest)
+        .map_err(|e| format!("nearest: {}", e.code))?;
+    let p = s
+        .publish_object(&n.handle)
+        .map_err(|e| format!("publish: {}", e.code))?;
+    let b = p.bbox.as_ref().ok_or("no box published")?;
+    Ok(iou_3d(&box_of(b), &answer(scene, q)))
+}
+
+#[test]
+fn find_the_x_closest_to_the_y_clears_iou_point_one_in_most_questions() {
+    let text = std::fs::read_to_string(format!(
+        "{}/fixtures/questions/closest.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("questions file");
+    let qs: Questions = serde_json::from_str(&text).expect("questions parse");
+    assert!(qs.questions.len() >= 20);
+    let mut by_scene: BTreeMap<String, Vec<&Question>> = BTreeMap::new();
+    for q in &qs.questions {
+        by_scene.entry(q.scene.clone()).or_default().push(q);
+    }
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("runtime");
+    let (mut hits, mut asked) = (0, 0);
+    for (name, questions) in by_scene {
+        let scene = fixture(&name);
+        let config = Config::default();
+        let vlm = SimVlm::start(
+            scene.clone(),
+            VlmParams {
+                face_fov_rad: config.faces.fov_deg.to_radians(),
+                seed: 3,
+                ..VlmParams::default()
+            },
+        )
+        .expect("sim VLM");
+        let client = VlmClient::new(config.vlm.client_config(&vlm.base_url())).expect("client");
+        let mut s = SimSession::new(3)
+            .build(scene.clone(), config, Box::new(NullModel))
+            .expect("session");
+        for q in &questions {
+            s.expand_vocab(&q.target).expect("expand target");
+            s.expand_vocab(&q.anchor).expect("expand anchor");
+        }
+        drive(&mut s, &tour(&scene, 6.0, 8));
+        for q in questions {
+            asked += 1;
+            match ask(&mut s, &rt, &client, &scene, q) {
+                Ok(iou) => {
+                    eprintln!("{name}: {}: IoU {iou:.3}", q.question);
+                    if iou >= 0.1 {
+                        hits += 1;
+                    }
+                }
+                Err(e) => eprintln!("{name}: {}: no answer ({e})", q.question),
+            }
+        }
+    }
+    let rate = hits as f64 / asked as f64;
+    eprintln!(
+        "closest-to questions: {hits}/{asked} clear IoU 0.1 ({:.0}%; the paper's full loop: 22%)",
+        100.0 * rate
+    );
+    assert!(rate >= 0.6, "{hits}/{asked} clear IoU 0.1 (target 60%)");
+}
