@@ -569,6 +569,8 @@ pub struct PerceptionSection {
     pub mask_iou: f64,
     /// Fewest on-surface lidar returns for an observation (paper: 10).
     pub min_surface_returns: usize,
+    /// The same for verify_present's re-check (with the accumulated scan).
+    pub verify_min_returns: usize,
     /// Novel-viewpoint gate: frames from within this distance of the last processed pose are
     /// skipped, metres (paper: 0.3).
     pub novel_viewpoint_m: f64,
@@ -602,6 +604,7 @@ impl Default for PerceptionSection {
             verify_score: p.verify_score,
             mask_iou: p.mask_iou,
             min_surface_returns: p.min_surface_returns,
+            verify_min_returns: p.verify_min_returns,
             novel_viewpoint_m: p.novel_viewpoint_m,
             box_erode_fraction: p.box_erode_fraction,
             surface_gap_m: p.surface_gap_m,
@@ -624,6 +627,7 @@ impl PerceptionSection {
             verify_score: self.verify_score,
             mask_iou: self.mask_iou,
             min_surface_returns: self.min_surface_returns,
+            verify_min_returns: self.verify_min_returns,
             novel_viewpoint_m: self.novel_viewpoint_m,
             box_erode_fraction: self.box_erode_fraction,
             surface_gap_m: self.surface_gap_m,

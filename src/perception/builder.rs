@@ -39,6 +39,8 @@ pub struct PerceptionParams {
     pub mask_iou: f64,
     /// Fewest returns on the object's surface for an observation (paper: 10).
     pub min_surface_returns: usize,
+    /// The same for `verify_present`'s re-check, which also lifts with the accumulated scan.
+    pub verify_min_returns: usize,
     /// A frame from within this distance of the last processed pose adds nothing new (paper: 0.3 m).
     pub novel_viewpoint_m: f64,
     /// Without a segmentation mask the box is eroded by this fraction of its width and height on
@@ -82,6 +84,7 @@ impl Default for PerceptionParams {
             verify_score: 0.15,
             mask_iou: 0.8,
             min_surface_returns: 10,
+            verify_min_returns: 4,
             novel_viewpoint_m: 0.3,
             box_erode_fraction: 0.15,
             surface_gap_m: 0.3,
@@ -286,6 +289,14 @@ pub struct Only<'a> {
     pub class: &'a str,
 }
 
+impl Only<'_> {
+    /// A re-check looks harder: the accumulated scan (every return, not only the recent sweeps)
+    /// and `verify_min_returns`, since a small object far away has few returns on it.
+    fn relaxed(&self) -> bool {
+        true
+    }
+}
+
 /// The perception process's state.
 pub struct Perception {
     pub params: PerceptionParams,
@@ -419,10 +430,17 @@ impl Perception {
         self.stats.processed += 1;
         let floor = self.vocab.lowest_admission(self.params.admission_score);
         let window_ns = (self.params.sweep_window_s * 1e9) as u64;
-        let visible = world.sweeps_map(
-            img.stamp_ns.saturating_sub(window_ns),
-            img.stamp_ns + 100_000_000,
-        );
+        let relaxed = only.is_some_and(|o| o.relaxed());
+        let visible = (!relaxed).then(|| {
+            world.sweeps_map(
+                img.stamp_ns.saturating_sub(window_ns),
+                img.stamp_ns + 100_000_000,
+            )
+        });
+        let mut lift_params = self.params;
+        if relaxed {
+            lift_params.min_surface_returns = self.params.verify_min_returns;
+        }
         for face in &cut {
             let image = Image {
                 width: face.width(),
@@ -451,13 +469,13 @@ impl Perception {
             self.stats.admitted += admitted.len() as u64;
             for d in admitted {
                 match mask_lift(
-                    &visible,
+                    visible.as_ref().unwrap_or(&world.scan_map),
                     &face.model,
                     &img.pose,
                     camera_offset_z_m,
                     &d,
                     priors,
-                    &self.params,
+                    &lift_params,
                 ) {
                     Ok(l) => {
                         self.stats.lifted += 1;
