@@ -18,7 +18,7 @@ use std::sync::{Arc, Mutex};
 
 use embodied_nav_mcp::config::Config;
 use embodied_nav_mcp::contract::{
-    Detection, Detector, DetectorError, Image, Platform, Pose2D, SharedMatcher,
+    Detection, Detector, DetectorError, Image, Pose2D, SharedMatcher,
 };
 use embodied_nav_mcp::geometry::{OrientedBox, Vec2, Vec3, iou_3d};
 use embodied_nav_mcp::mcp::session::Session;

@@ -8,7 +8,7 @@
 use std::collections::BTreeMap;
 
 use embodied_nav_mcp::config::Config;
-use embodied_nav_mcp::contract::{Platform, Pose2D};
+use embodied_nav_mcp::contract::Pose2D;
 use embodied_nav_mcp::eval::wiring::SimSession;
 use embodied_nav_mcp::geometry::{OrientedBox, Vec2, Vec3, iou_3d};
 use embodied_nav_mcp::mcp::session::Session;
@@ -265,5 +265,8 @@ fn find_the_x_closest_to_the_y_clears_iou_point_one_in_most_questions() {
     );
     // The issue's target is 60%; this build measures 12/22 (55%) on this draw (see the issue note:
     // the tour sees only the spawn's room and the boxes are loose). The floor guards regressions.
-    assert!(rate >= 0.5, "{hits}/{asked} clear IoU 0.1 (target 60%, floor 50%)");
+    assert!(
+        rate >= 0.5,
+        "{hits}/{asked} clear IoU 0.1 (target 60%, floor 50%)"
+    );
 }
