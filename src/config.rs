@@ -286,6 +286,133 @@ pub struct Config {
     pub drive: DriveSection,
     pub geometry: GeometrySection,
     pub output: OutputSection,
+    pub motion: MotionSection,
+}
+
+/// Which controller model chooses the waypoints (an ablation arm is configuration, never a fork).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerArm {
+    /// `CmuWaypointModel`: predict the challenge stack's resting place (the paper's full system).
+    #[default]
+    Cmu,
+    /// `NullModel`: send the target itself (the paper's "w/o platform model" arm).
+    Null,
+}
+
+/// `[motion]`: the controller model's platform facts and drive_to's search. Platform values are
+/// quoted from cmu-platform.md section 2 (launch files of the challenge).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MotionSection {
+    /// `cmu` or `null`.
+    pub controller_model: ControllerArm,
+    /// Converter: a waypoint farther than this from every traversable point is dropped, and within
+    /// this distance of the robot the converter starts adjusting (`adjDisThre 5.0`).
+    pub adj_dis_thre_m: f64,
+    /// Converter: traversable points are searched this close to the robot (`searchDisThre 2.5`).
+    pub search_dis_thre_m: f64,
+    /// Converter: the adjusted target is pushed this far from the request (`extDis 0.2`).
+    pub ext_dis_m: f64,
+    /// Converter: reached within this distance of its target, then parks (`waypointXYRadius 0.15`).
+    pub reach_m: f64,
+    /// Where the robot comes to rest short of the converter's target along its approach: the
+    /// follower stops `stopDisThre` 0.1 m before the path end and the reached latch is 0.15 m.
+    pub rest_short_m: f64,
+    /// Local planner: terrain points higher than this above the ground are obstacles
+    /// (`obstacleHeightThre 0.15`).
+    pub obstacle_height_m: f64,
+    /// Terrain map: nothing higher than this above the ground reaches the planner (`maxRelZ 0.5`
+    /// above the 0.75 m sensor).
+    pub max_obstacle_height_m: f64,
+    /// Sensor height above the ground (`vehicleHeight 0.75`).
+    pub sensor_height_m: f64,
+    /// Local planner: clearance of a path at `pathScale` 0.75 (0.45 x 0.75).
+    pub clearance_m: f64,
+    /// Local planner: clearance when squeezed to `minPathScale` 0.5 (0.45 x 0.5).
+    pub squeezed_clearance_m: f64,
+    /// Local planner: obstacles are considered this far (`adjacentRange 3.0`) ...
+    pub path_range_m: f64,
+    /// ... and, when no path is free, down to this range (`minPathRange 1.0`).
+    pub min_path_range_m: f64,
+    /// Rollout: a heading more than this off the goal bearing is never chosen (the planner ignores
+    /// paths ending 50 deg or more off the goal; the start segments bend up to 27 deg more).
+    pub max_heading_deviation_deg: f64,
+    /// Rollout: heading step of the probes (the library's rotations are 10 deg apart).
+    pub heading_step_deg: f64,
+    /// Rollout: distance moved per converter cycle (1.0 m/s at 5 Hz).
+    pub rollout_step_m: f64,
+    /// Rollout: at most this many cycles (a prediction that long says `unfinished`).
+    pub rollout_max_steps: usize,
+    /// Obstacle grid: cell edge (m).
+    pub grid_step_m: f64,
+    /// Obstacle grid: half edge of the square window around the robot (m).
+    pub grid_half_extent_m: f64,
+    /// Obstacle grid: a cell is an obstacle with this many returns in it (`pointPerPathThre 2`).
+    pub grid_min_points: u32,
+    /// Candidate search: ring distances beyond the object's footprint (m).
+    pub ring_radii_m: Vec<f64>,
+    /// Candidate search: waypoints per ring.
+    pub ring_count: usize,
+    /// Candidate search: grid spacing of the candidates around the object (m) ...
+    pub candidate_grid_step_m: f64,
+    /// ... over the footprint grown by this (m).
+    pub candidate_grid_margin_m: f64,
+    /// Candidate search: the footprint distance a good resting place has (reference trajectories
+    /// end 0.5-1.0 m from object centres: cmu-platform.md 2.5).
+    pub standoff_m: f64,
+    /// Candidate search: the best this many candidates of the screen get a full rollout.
+    pub rollout_count: usize,
+    /// Legs: no leg's waypoint lies farther than this along the route ("prefer intermediate
+    /// waypoints within ~2-3 m along traversable points", cmu-platform.md 6.5).
+    pub leg_length_m: f64,
+    /// Legs: the next leg is sent once the robot is this close to the current leg's resting place.
+    pub leg_switch_m: f64,
+    /// Routing: the route keeps this far outside keep-outs (tracking error and the converter's
+    /// 0.2 m push).
+    pub keep_out_margin_m: f64,
+    /// Routing: extra cost per metre driven within `clearance_m` x 2 of an obstacle.
+    pub route_obstacle_cost: f64,
+    /// drive_to: at most this many plans (a replan follows a leg that stalled or fell short).
+    pub max_replans: usize,
+}
+
+impl Default for MotionSection {
+    fn default() -> Self {
+        Self {
+            controller_model: ControllerArm::Cmu,
+            adj_dis_thre_m: 5.0,
+            search_dis_thre_m: 2.5,
+            ext_dis_m: 0.2,
+            reach_m: 0.15,
+            rest_short_m: 0.12,
+            obstacle_height_m: 0.15,
+            max_obstacle_height_m: 1.25,
+            sensor_height_m: 0.75,
+            clearance_m: 0.3375,
+            squeezed_clearance_m: 0.225,
+            path_range_m: 3.0,
+            min_path_range_m: 1.0,
+            max_heading_deviation_deg: 60.0,
+            heading_step_deg: 5.0,
+            rollout_step_m: 0.2,
+            rollout_max_steps: 400,
+            grid_step_m: 0.1,
+            grid_half_extent_m: 15.0,
+            grid_min_points: 2,
+            ring_radii_m: vec![0.3, 0.6, 0.9],
+            ring_count: 16,
+            candidate_grid_step_m: 0.5,
+            candidate_grid_margin_m: 1.5,
+            standoff_m: 0.6,
+            rollout_count: 5,
+            leg_length_m: 3.0,
+            leg_switch_m: 0.3,
+            keep_out_margin_m: 0.4,
+            route_obstacle_cost: 2.0,
+            max_replans: 4,
+        }
+    }
 }
 
 /// Why a configuration file was refused.

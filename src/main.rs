@@ -12,7 +12,6 @@ use embodied_nav_mcp::config::Config;
 use embodied_nav_mcp::mcp::server::NavServer;
 use embodied_nav_mcp::mcp::session::Session;
 use embodied_nav_mcp::mcp::trace::Trace;
-use embodied_nav_mcp::motion::model::NullModel;
 use embodied_nav_mcp::perception::vlm_client::VlmClient;
 use embodied_nav_mcp::{eval, sim};
 
@@ -133,7 +132,8 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             ),
             None => None,
         };
-        let session = Session::new(config, Box::new(platform), Box::new(NullModel), trace);
+        let model = embodied_nav_mcp::motion::controller_model(&config.motion);
+        let session = Session::new(config, Box::new(platform), model, trace);
         let server = NavServer::new(session, Arc::new(client), args.question.clone());
         embodied_nav_mcp::mcp::serve_stdio(server).await?;
         drop(sim_vlm);

@@ -1,7 +1,23 @@
 //! Motion: where to send the robot. [`model`] holds the `ControllerModel` seam (predict where the
-//! platform's own controller will bring the robot to rest for a waypoint) and its implementations;
-//! [`watch`] judges a drive from odometry alone (arrived, moved, stalled). Arrival is a distance test,
-//! never a model's judgement.
+//! platform's own controller will bring the robot to rest for a waypoint) and [`model::NullModel`];
+//! [`cmu`] is the challenge stack's model, on the obstacle grid of [`occupancy`], the candidate
+//! waypoints of [`search`] and the routes and legs of [`legs`]; [`watch`] judges a drive from
+//! odometry alone (arrived, moved, stalled). Arrival is a distance test, never a model's judgement.
 
+pub mod cmu;
+pub mod legs;
 pub mod model;
+pub mod occupancy;
+pub mod search;
 pub mod watch;
+
+/// The controller model the configuration selects (`[motion] controller_model`): ablation arms are
+/// configuration, never code forks.
+pub fn controller_model(
+    params: &crate::config::MotionSection,
+) -> Box<dyn model::ControllerModel> {
+    match params.controller_model {
+        crate::config::ControllerArm::Cmu => Box::new(cmu::CmuWaypointModel::new(params.clone())),
+        crate::config::ControllerArm::Null => Box::new(model::NullModel),
+    }
+}

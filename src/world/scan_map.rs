@@ -145,6 +145,21 @@ impl ScanMap {
         points.into_iter().filter(|p| self.insert(*p)).count()
     }
 
+    /// Every point whose (x, y) lies in the axis-aligned rectangle `[x0, x1] x [y0, y1]` (the motion
+    /// model's obstacle grid reads the scan around the robot).
+    pub fn points_in(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> impl Iterator<Item = [f32; 3]> {
+        let (lo, hi) = (self.cell_of(x0, y0), self.cell_of(x1, y1));
+        (lo.0..=hi.0)
+            .flat_map(move |i| (lo.1..=hi.1).map(move |j| (i, j)))
+            .filter_map(|c| self.cells.get(&c))
+            .flatten()
+            .copied()
+            .filter(move |p| {
+                let (x, y) = (p[0] as f64, p[1] as f64);
+                x >= x0 && x <= x1 && y >= y0 && y <= y1
+            })
+    }
+
     /// Every point within the cone. Visits only the column cells that the cone's horizontal
     /// footprint passes through (marching along the axis in half-cell steps).
     pub fn cone_returns(&self, q: &ConeQuery) -> ConeReturns {

@@ -17,9 +17,9 @@ use serde_json::json;
 
 use crate::config::Config;
 use crate::contract::{Marker, Platform, Pose2D, SensorFrame, SensorPayload};
-use crate::geometry::{Bearing, Passage, Pose, Vec2, wrap_angle};
+use crate::geometry::{Bearing, KeepOut, Passage, Pose, Vec2, wrap_angle};
 use crate::handle::{Handle, HandleKind};
-use crate::motion::model::{ControllerModel, Target};
+use crate::motion::model::{ControllerModel, DrivePlan, Target};
 use crate::motion::watch::{DriveWatch, Goal, Verdict, WatchParams};
 use crate::perception::faces::{Face, FaceParams, faces};
 use crate::perception::grounder::Grounder;

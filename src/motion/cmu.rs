@@ -1,0 +1,459 @@
+//! `CmuWaypointModel`: the challenge stack's controller, predicted from the platform facts
+//! (cmu-platform.md section 2) and the server's own view (traversable area, terrain map,
+//! accumulated scan, odometry), never the scene. It shares no code with `sim::controller`
+//! (invariant 6): both are written from the same facts, so a prediction error measures something.
+//!
+//! What it models, for a Pose2D request `w`:
+//! - the **5 m drop rule**: a request farther than `adjDisThre` 5 m from every traversable point is
+//!   dropped and the robot stays where it is;
+//! - the **converter's adjustment**: within 5 m of its target the converter chases, among the
+//!   traversable points within `searchDisThre` 2.5 m of the robot, the one nearest `w`, pushed
+//!   `extDis` 0.2 m further from `w`; at rest this is the traversable point nearest `w`, pushed;
+//! - the **local planner**: obstacles are terrain points 0.15 m above the ground (the obstacle grid
+//!   of [`super::occupancy`]); a path needs 0.34 m clearance (0.225 m squeezed) over its range,
+//!   3 m down to 1 m, and obstacles beyond the goal do not count; with no free path within
+//!   +-60 deg of the goal bearing the robot stops short and stays;
+//! - the **reach and parking**: reached at 0.15 m from the converter's target, then parked where it
+//!   is (`rest_short_m` before the target along the approach).
+//!
+//! Two levels: [`CmuWaypointModel::screen`] (straight march, cheap: many candidates) and
+//! [`CmuWaypointModel::rollout`] (a 5 Hz imitation of the converter and planner: the best few).
+//! [`ControllerModel::plan_drive`] searches the candidates of [`super::search`] over a route field
+//! ([`super::legs`]) that avoids the keep-outs, and cuts the route into legs.
+
+use crate::config::MotionSection;
+use crate::contract::Pose2D;
+use crate::geometry::{KeepOut, Pose, Segment2, Vec2};
+use crate::world::state::WorldState;
+
+use super::legs::{RouteField, RouteParams, in_keep_out, split_legs};
+use super::model::{
+    ControllerModel, DrivePlan, Leg, Plan, Prediction, RestKind, Target, segment_enters,
+};
+use super::occupancy::{GridParams, ObstacleGrid};
+use super::search::{CandidateParams, candidates, rest_cost};
+
+/// The challenge stack's controller model.
+#[derive(Debug, Clone, Default)]
+pub struct CmuWaypointModel {
+    pub params: MotionSection,
+}
+
+/// A candidate waypoint scored by the screen.
+#[derive(Debug, Clone, Copy)]
+struct Scored {
+    waypoint: Vec2,
+    target: Vec2,
+    cost: f64,
+}
+
+impl CmuWaypointModel {
+    pub fn new(params: MotionSection) -> Self {
+        Self { params }
+    }
+
+    fn grid_params(&self) -> GridParams {
+        let m = &self.params;
+        GridParams {
+            step_m: m.grid_step_m,
+            half_extent_m: m.grid_half_extent_m,
+            obstacle_height_m: m.obstacle_height_m,
+            max_obstacle_height_m: m.max_obstacle_height_m,
+            sensor_height_m: m.sensor_height_m,
+            min_points: m.grid_min_points,
+        }
+    }
+
+    fn route_params(&self) -> RouteParams {
+        RouteParams {
+            min_clearance_m: self.params.squeezed_clearance_m,
+            clearance_m: self.params.clearance_m,
+            obstacle_cost: self.params.route_obstacle_cost,
+            off_area_cost: 3.0,
+            keep_out_margin_m: self.params.keep_out_margin_m,
+        }
+    }
+
+    /// The obstacle grid around the robot in the server's view.
+    pub fn grid(&self, world: &WorldState, pose: &Pose) -> ObstacleGrid {
+        let ground_z = pose.z - self.params.sensor_height_m;
+        ObstacleGrid::build(world, pose.xy(), ground_z, &self.grid_params())
+    }
+
+    fn push(&self, q: Vec2, w: Vec2) -> Vec2 {
+        let d = q - w;
+        let n = d.norm();
+        if n < 1e-9 {
+            // The converter divides by this distance; a coincident point is left where it is.
+            return q;
+        }
+        q + d * (self.params.ext_dis_m / n)
+    }
+
+    /// The converter's target once the robot is near `w`: the traversable point nearest `w`
+    /// pushed 0.2 m from it; `None` when the converter drops `w` (5 m rule).
+    pub fn converter_target(&self, world: &WorldState, w: Vec2) -> Option<Vec2> {
+        let q = world.traversable.nearest(w, self.params.adj_dis_thre_m)?;
+        Some(self.push(q, w))
+    }
+
+    /// The converter's sub-goal with the robot at `p`: among the traversable points within 2.5 m
+    /// of the robot, the one nearest `w`, pushed; unchanged (`None`) when there is none.
+    fn sub_goal(&self, world: &WorldState, p: Vec2, w: Vec2, nearest_w: Vec2) -> Option<Vec2> {
+        let r = self.params.search_dis_thre_m;
+        if nearest_w.distance(p) <= r {
+            return Some(self.push(nearest_w, w));
+        }
+        let pts = world.traversable.within(p, r);
+        let q = pts.into_iter().min_by(|a, b| {
+            a.distance(w)
+                .total_cmp(&b.distance(w))
+                .then(a.x.total_cmp(&b.x))
+                .then(a.y.total_cmp(&b.y))
+        })?;
+        Some(self.push(q, w))
+    }
+
+    /// Whether the straight probe from `p` along `dir` for `len_m` keeps `clear_m` from obstacles.
+    fn probe_free(&self, grid: &ObstacleGrid, p: Vec2, dir: Vec2, len_m: f64, clear_m: f64) -> bool {
+        let ds = grid.step_m() * 0.5;
+        let mut s = grid.step_m();
+        while s <= len_m {
+            if grid.clearance(p + dir * s) < clear_m {
+                return false;
+            }
+            s += ds;
+        }
+        true
+    }
+
+    /// The direction the local planner takes from `p` towards `goal`: the free probe nearest the
+    /// goal bearing, at full clearance and range first, then squeezed with shrinking ranges.
+    fn free_heading(&self, grid: &ObstacleGrid, p: Vec2, goal: Vec2) -> Option<Vec2> {
+        let m = &self.params;
+        let d = p.distance(goal);
+        let bearing = (goal - p).angle();
+        let attempts = [
+            (m.clearance_m, m.path_range_m),
+            (m.squeezed_clearance_m, m.path_range_m * 2.0 / 3.0),
+            (m.squeezed_clearance_m, (m.path_range_m / 2.0).max(m.min_path_range_m)),
+            (m.squeezed_clearance_m, m.min_path_range_m),
+        ];
+        let steps = (m.max_heading_deviation_deg / m.heading_step_deg.max(0.5)).floor() as i32;
+        for (clear, range) in attempts {
+            // pathCropByGoal: nothing beyond the goal counts.
+            let len = range.min(d);
+            for k in 0..=steps {
+                for sign in [1.0, -1.0] {
+                    if k == 0 && sign < 0.0 {
+                        continue;
+                    }
+                    let a = bearing + sign * (k as f64 * m.heading_step_deg).to_radians();
+                    let dir = Vec2::new(a.cos(), a.sin());
+                    if self.probe_free(grid, p, dir, len, clear) {
+                        return Some(dir);
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// The cheap screen: the converter's target, reached along the straight line from `from` unless
+    /// an obstacle blocks it, in which case the robot stops a planner range short of the block.
+    pub fn screen(&self, world: &WorldState, grid: &ObstacleGrid, from: Vec2, w: Vec2) -> Prediction {
+        let Some(g) = self.converter_target(world, w) else {
+            return Prediction {
+                rest: from,
+                kind: RestKind::Dropped,
+                converter_target: None,
+                path: vec![from],
+            };
+        };
+        let d = from.distance(g);
+        if d < self.params.reach_m {
+            return Prediction {
+                rest: from,
+                kind: RestKind::Reached,
+                converter_target: Some(g),
+                path: vec![from],
+            };
+        }
+        let dir = (g - from) * (1.0 / d);
+        let ds = grid.step_m();
+        let mut s = ds;
+        while s < d - self.params.squeezed_clearance_m {
+            if grid.clearance(from + dir * s) < self.params.squeezed_clearance_m {
+                let back = (s - self.params.min_path_range_m).max(0.0);
+                let rest = from + dir * back;
+                return Prediction {
+                    rest,
+                    kind: RestKind::StoppedShort,
+                    converter_target: Some(g),
+                    path: vec![from, rest],
+                };
+            }
+            s += ds;
+        }
+        let rest = g - dir * self.params.rest_short_m.min(d);
+        Prediction {
+            rest,
+            kind: RestKind::Reached,
+            converter_target: Some(g),
+            path: vec![from, rest],
+        }
+    }
+
+    /// The finer rollout: the converter (5 Hz, with its moving sub-goal) and the planner's choice
+    /// of a free heading, one `rollout_step_m` per cycle, until reached, stopped or out of steps.
+    pub fn rollout(&self, world: &WorldState, grid: &ObstacleGrid, from: Vec2, w: Vec2) -> Prediction {
+        let m = &self.params;
+        let Some(nearest_w) = world.traversable.nearest(w, m.adj_dis_thre_m) else {
+            return Prediction {
+                rest: from,
+                kind: RestKind::Dropped,
+                converter_target: None,
+                path: vec![from],
+            };
+        };
+        let mut p = from;
+        let mut path = vec![p];
+        let mut target = w;
+        let mut adjusting = false;
+        let window = 25usize;
+        for _ in 0..m.rollout_max_steps {
+            if !adjusting && p.distance(target) < m.adj_dis_thre_m {
+                adjusting = true;
+            }
+            if adjusting {
+                if let Some(t) = self.sub_goal(world, p, w, nearest_w) {
+                    target = t;
+                }
+            }
+            let d = p.distance(target);
+            if d < m.reach_m {
+                return Prediction {
+                    rest: p,
+                    kind: RestKind::Reached,
+                    converter_target: Some(target),
+                    path,
+                };
+            }
+            let Some(dir) = self.free_heading(grid, p, target) else {
+                return Prediction {
+                    rest: p,
+                    kind: RestKind::StoppedShort,
+                    converter_target: Some(target),
+                    path,
+                };
+            };
+            if d <= m.rollout_step_m {
+                // The final approach: parked short of the target along the way it came.
+                p = target - (target - p) * (m.rest_short_m.min(d) / d);
+                path.push(p);
+                return Prediction {
+                    rest: p,
+                    kind: RestKind::Reached,
+                    converter_target: Some(target),
+                    path,
+                };
+            }
+            p = p + dir * m.rollout_step_m.min(d);
+            path.push(p);
+            if path.len() > window && p.distance(path[path.len() - 1 - window]) < 0.3 {
+                // Dithering in front of clutter: the planner never commits, the robot stays about.
+                return Prediction {
+                    rest: p,
+                    kind: RestKind::StoppedShort,
+                    converter_target: Some(target),
+                    path,
+                };
+            }
+        }
+        Prediction {
+            rest: p,
+            kind: RestKind::Unfinished,
+            converter_target: Some(target),
+            path,
+        }
+    }
+
+    /// The rollout from the robot's pose (what `predict` answers).
+    pub fn predict_with(&self, world: &WorldState, grid: &ObstacleGrid, pose: &Pose, w: Vec2) -> Prediction {
+        self.rollout(world, grid, pose.xy(), w)
+    }
+
+    fn candidate_params(&self) -> CandidateParams {
+        CandidateParams {
+            ring_radii_m: self.params.ring_radii_m.clone(),
+            ring_count: self.params.ring_count,
+            grid_step_m: self.params.candidate_grid_step_m,
+            grid_margin_m: self.params.candidate_grid_margin_m,
+        }
+    }
+
+    /// The goal-pose cost of a resting place for `target`.
+    fn goal_cost(&self, rest: Vec2, target: &Target) -> f64 {
+        match target {
+            Target::Footprint { bbox, tolerance_m } => {
+                rest_cost(rest, bbox, *tolerance_m, self.params.standoff_m)
+            }
+            _ => rest.distance(target.point()),
+        }
+    }
+
+    /// The whole search on a prebuilt grid (the bench times this).
+    pub fn plan_on(
+        &self,
+        world: &WorldState,
+        grid: &ObstacleGrid,
+        pose: &Pose,
+        target: &Target,
+        keep_outs: &[KeepOut],
+    ) -> DrivePlan {
+        let m = &self.params;
+        let start = pose.xy();
+        let field = RouteField::new(grid, start, keep_outs, &self.route_params());
+        let requests: Vec<Vec2> = match target {
+            Target::Footprint { bbox, .. } => candidates(bbox, &self.candidate_params()),
+            other => vec![other.point()],
+        };
+        let screened = requests.len();
+        // Screen: the converter's target, reached along the route field.
+        let mut scored: Vec<Scored> = requests
+            .iter()
+            .filter_map(|&w| {
+                let g = self.converter_target(world, w)?;
+                let route_m = field.cost(grid, g);
+                if !route_m.is_finite() {
+                    return None;
+                }
+                let approach = field.approach_from(grid, g, 1.0).unwrap_or(start);
+                let back = approach - g;
+                let rest = if back.norm() > 1e-9 {
+                    g + back * (m.rest_short_m / back.norm())
+                } else {
+                    g
+                };
+                if in_keep_out(keep_outs, rest, 0.0) {
+                    return None;
+                }
+                Some(Scored {
+                    waypoint: w,
+                    target: g,
+                    cost: self.goal_cost(rest, target) + 0.01 * route_m,
+                })
+            })
+            .collect();
+        scored.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+        scored.truncate(m.rollout_count.max(1));
+        if scored.is_empty() {
+            // Nothing reachable on the route field: the rollout from the pose decides alone.
+            let w = requests.first().copied().unwrap_or(start);
+            let pred = self.rollout(world, grid, start, w);
+            return DrivePlan {
+                legs: vec![leg(w, pred.rest)],
+                keeps_out: path_keeps_out(&pred.path, keep_outs),
+                candidates_screened: screened,
+            };
+        }
+        // Rollout the best few from the end of their route's legs.
+        let mut best: Option<(f64, DrivePlan)> = None;
+        for s in &scored {
+            let route = field.route(grid, s.target);
+            let points = split_legs(grid, &route, m.leg_length_m, m.squeezed_clearance_m, keep_outs);
+            let mut legs: Vec<Leg> = Vec::with_capacity(points.len() + 1);
+            let mut origin = start;
+            let mut keeps_out = true;
+            for q in points {
+                let rest = self.converter_target(world, q).unwrap_or(q);
+                keeps_out &= !keep_outs
+                    .iter()
+                    .any(|k| segment_enters(k, Segment2::new(origin, rest)));
+                legs.push(leg(q, rest));
+                origin = rest;
+            }
+            let pred = self.rollout(world, grid, origin, s.waypoint);
+            keeps_out &= path_keeps_out(&pred.path, keep_outs);
+            legs.push(leg(s.waypoint, pred.rest));
+            if let Target::Crossing { at, segment } = target {
+                // Cross: a last waypoint beyond the passage, on the far side from where it came.
+                let dir = (segment.b - segment.a).perp().normalized();
+                let side = (origin - *at).dot(dir);
+                let beyond = *at + dir * if side > 0.0 { -0.8 } else { 0.8 };
+                let rest = self.converter_target(world, beyond).unwrap_or(beyond);
+                legs.push(leg(beyond, rest));
+            }
+            let mut cost = self.goal_cost(pred.rest, target) + 0.01 * field.cost(grid, s.target);
+            if !keeps_out {
+                cost += 100.0;
+            }
+            if pred.kind != RestKind::Reached {
+                cost += 1.0;
+            }
+            let plan = DrivePlan {
+                legs,
+                keeps_out,
+                candidates_screened: screened,
+            };
+            if best.as_ref().is_none_or(|(c, _)| cost < *c) {
+                best = Some((cost, plan));
+            }
+        }
+        best.map(|(_, p)| p).unwrap_or_else(|| DrivePlan {
+            legs: vec![leg(start, start)],
+            keeps_out: true,
+            candidates_screened: screened,
+        })
+    }
+}
+
+fn leg(w: Vec2, rest: Vec2) -> Leg {
+    Leg {
+        waypoint: Pose2D {
+            x: w.x,
+            y: w.y,
+            theta: 0.0,
+        },
+        predicted_rest: rest,
+    }
+}
+
+fn path_keeps_out(path: &[Vec2], keep_outs: &[KeepOut]) -> bool {
+    path.windows(2).all(|s| {
+        !keep_outs
+            .iter()
+            .any(|k| segment_enters(k, Segment2::new(s[0], s[1])))
+    })
+}
+
+impl ControllerModel for CmuWaypointModel {
+    fn name(&self) -> &'static str {
+        "cmu"
+    }
+
+    fn plan(&self, world: &WorldState, pose: &Pose, target: &Target) -> Plan {
+        let p = self.plan_drive(world, pose, target, &[]);
+        let last = p.legs.last().copied().unwrap_or(leg(pose.xy(), pose.xy()));
+        Plan {
+            waypoint: last.waypoint,
+            predicted_rest: last.predicted_rest,
+        }
+    }
+
+    fn predict(&self, world: &WorldState, pose: &Pose, waypoint: Vec2) -> Prediction {
+        let grid = self.grid(world, pose);
+        self.predict_with(world, &grid, pose, waypoint)
+    }
+
+    fn plan_drive(
+        &self,
+        world: &WorldState,
+        pose: &Pose,
+        target: &Target,
+        keep_outs: &[KeepOut],
+    ) -> DrivePlan {
+        let grid = self.grid(world, pose);
+        self.plan_on(world, &grid, pose, target, keep_outs)
+    }
+}

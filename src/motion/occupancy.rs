@@ -1,0 +1,308 @@
+//! The obstacle grid in the server's view: what the challenge's local planner treats as an obstacle
+//! (terrain points higher than `obstacleHeightThre` 0.15 m above the ground and no higher than the
+//! terrain map reaches, cmu-platform.md 1.4 and 2.2), rasterised from the latest terrain map and the
+//! accumulated registered scan around the robot, with each cell's clearance (the Euclidean distance
+//! to the nearest obstacle cell) and a mask of the traversable area.
+//!
+//! Built from a [`WorldState`] only (invariant 6: never from the scene). Pure: values in, a grid out.
+//!
+//! ```
+//! use embodied_nav_mcp::geometry::Vec2;
+//! use embodied_nav_mcp::motion::occupancy::{GridParams, ObstacleGrid};
+//! // One obstacle point column at (2, 0).
+//! let pts = (0..4).map(|k| [2.0f32, 0.0, 0.3 + 0.1 * k as f32]);
+//! let g = ObstacleGrid::from_points(Vec2::new(0.0, 0.0), &GridParams::default(), 0.0, pts, []);
+//! assert!((g.clearance(Vec2::new(1.0, 0.0)) - 1.0).abs() < 0.11);
+//! assert!(g.clearance(Vec2::new(2.0, 0.0)) < 0.06);
+//! ```
+
+use crate::geometry::Vec2;
+use crate::world::state::WorldState;
+
+/// How the grid is built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridParams {
+    /// Cell edge (m).
+    pub step_m: f64,
+    /// Half edge of the square window around the robot (m).
+    pub half_extent_m: f64,
+    /// Obstacle: height above the ground strictly above this (m) ...
+    pub obstacle_height_m: f64,
+    /// ... and below this (m).
+    pub max_obstacle_height_m: f64,
+    /// Sensor height above the ground (m): the ground is the sensor's z minus this.
+    pub sensor_height_m: f64,
+    /// Returns a cell needs to be an obstacle.
+    pub min_points: u32,
+}
+
+impl Default for GridParams {
+    fn default() -> Self {
+        Self {
+            step_m: 0.1,
+            half_extent_m: 15.0,
+            obstacle_height_m: 0.15,
+            max_obstacle_height_m: 1.25,
+            sensor_height_m: 0.75,
+            min_points: 2,
+        }
+    }
+}
+
+/// A square grid around the robot: obstacle returns per cell, clearance, traversable mask.
+#[derive(Debug, Clone)]
+pub struct ObstacleGrid {
+    x0_m: f64,
+    y0_m: f64,
+    step_m: f64,
+    n: usize,
+    clearance_m: Vec<f32>,
+    traversable: Vec<bool>,
+}
+
+impl ObstacleGrid {
+    /// The grid around `pose_xy` from the server's world: the latest terrain map (intensity is the
+    /// height above the local ground) and the accumulated scan (height from the robot's ground).
+    pub fn build(world: &WorldState, pose_xy: Vec2, ground_z_m: f64, params: &GridParams) -> Self {
+        let h = params.half_extent_m;
+        let scan = world
+            .scan_map
+            .points_in(pose_xy.x - h, pose_xy.y - h, pose_xy.x + h, pose_xy.y + h);
+        let terrain = world
+            .terrain
+            .iter()
+            .flat_map(|(_, t)| t.points.iter())
+            .filter(|p| {
+                (p.intensity as f64) > params.obstacle_height_m
+                    && (p.intensity as f64) < params.max_obstacle_height_m
+            })
+            // A terrain point is placed at the ground height it was measured at plus its
+            // intensity; re-expressed relative to the robot's ground so one filter serves both.
+            .map(move |p| [p.x, p.y, (ground_z_m + p.intensity as f64) as f32]);
+        let mut g = Self::from_points(pose_xy, params, ground_z_m, scan.chain(terrain), []);
+        g.mark_traversable(world, pose_xy, params);
+        g
+    }
+
+    /// The grid from map-frame points (`ground_z_m`: the floor's z) and traversable points.
+    pub fn from_points(
+        centre: Vec2,
+        params: &GridParams,
+        ground_z_m: f64,
+        points: impl IntoIterator<Item = [f32; 3]>,
+        traversable: impl IntoIterator<Item = Vec2>,
+    ) -> Self {
+        let step = params.step_m.max(0.01);
+        let n = ((2.0 * params.half_extent_m / step).ceil() as usize).max(1);
+        let x0 = ((centre.x - params.half_extent_m) / step).floor() * step;
+        let y0 = ((centre.y - params.half_extent_m) / step).floor() * step;
+        let mut counts = vec![0u32; n * n];
+        let mut g = ObstacleGrid {
+            x0_m: x0,
+            y0_m: y0,
+            step_m: step,
+            n,
+            clearance_m: Vec::new(),
+            traversable: vec![false; n * n],
+        };
+        for p in points {
+            let height = p[2] as f64 - ground_z_m;
+            if height <= params.obstacle_height_m || height >= params.max_obstacle_height_m {
+                continue;
+            }
+            if let Some(i) = g.index(Vec2::new(p[0] as f64, p[1] as f64)) {
+                counts[i] = counts[i].saturating_add(1);
+            }
+        }
+        let occupied: Vec<bool> = counts.iter().map(|&c| c >= params.min_points).collect();
+        g.clearance_m = distance_transform(&occupied, n, step);
+        for p in traversable {
+            if let Some(i) = g.index(p) {
+                g.traversable[i] = true;
+            }
+        }
+        g
+    }
+
+    fn mark_traversable(&mut self, world: &WorldState, centre: Vec2, params: &GridParams) {
+        let r = params.half_extent_m * std::f64::consts::SQRT_2;
+        for p in world.traversable.within(centre, r) {
+            if let Some(i) = self.index(p) {
+                self.traversable[i] = true;
+            }
+        }
+    }
+
+    /// Cells per side.
+    pub fn side(&self) -> usize {
+        self.n
+    }
+
+    pub fn step_m(&self) -> f64 {
+        self.step_m
+    }
+
+    /// The cell index of `p`, or `None` outside the window.
+    pub fn index(&self, p: Vec2) -> Option<usize> {
+        let (i, j) = self.cell(p)?;
+        Some(j * self.n + i)
+    }
+
+    /// The (column, row) of `p`, or `None` outside the window.
+    pub fn cell(&self, p: Vec2) -> Option<(usize, usize)> {
+        let fi = ((p.x - self.x0_m) / self.step_m).floor();
+        let fj = ((p.y - self.y0_m) / self.step_m).floor();
+        if fi < 0.0 || fj < 0.0 || fi >= self.n as f64 || fj >= self.n as f64 {
+            return None;
+        }
+        Some((fi as usize, fj as usize))
+    }
+
+    /// The centre of cell `index`.
+    pub fn centre(&self, index: usize) -> Vec2 {
+        let (i, j) = (index % self.n, index / self.n);
+        Vec2::new(
+            self.x0_m + (i as f64 + 0.5) * self.step_m,
+            self.y0_m + (j as f64 + 0.5) * self.step_m,
+        )
+    }
+
+    /// Distance from `p` to the nearest obstacle cell's centre (m); outside the window nothing is
+    /// known, which the planner treats as free (`noDataObstacle false`).
+    pub fn clearance(&self, p: Vec2) -> f64 {
+        self.index(p)
+            .map_or(f64::INFINITY, |i| self.clearance_m[i] as f64)
+    }
+
+    /// Clearance of cell `index`.
+    pub fn clearance_at(&self, index: usize) -> f64 {
+        self.clearance_m[index] as f64
+    }
+
+    /// Whether cell `index` holds traversable points.
+    pub fn traversable_at(&self, index: usize) -> bool {
+        self.traversable[index]
+    }
+}
+
+/// Exact Euclidean distance transform (Felzenszwalb and Huttenlocher), in metres, to the nearest
+/// occupied cell; all-free grids give infinity.
+fn distance_transform(occupied: &[bool], n: usize, step_m: f64) -> Vec<f32> {
+    // Larger than any squared distance in cells, small enough that q^2 still counts next to it.
+    const INF: f64 = 1e10;
+    let mut f: Vec<f64> = occupied
+        .iter()
+        .map(|&o| if o { 0.0 } else { INF })
+        .collect();
+    let mut line = vec![0.0; n];
+    let mut out = vec![0.0; n];
+    let mut v = vec![0usize; n];
+    let mut z = vec![0.0; n + 1];
+    // Columns, then rows.
+    for i in 0..n {
+        for j in 0..n {
+            line[j] = f[j * n + i];
+        }
+        edt_1d(&line, &mut out, &mut v, &mut z);
+        for j in 0..n {
+            f[j * n + i] = out[j];
+        }
+    }
+    for j in 0..n {
+        line.copy_from_slice(&f[j * n..(j + 1) * n]);
+        edt_1d(&line, &mut out, &mut v, &mut z);
+        f[j * n..(j + 1) * n].copy_from_slice(&out);
+    }
+    f.iter()
+        .map(|&d2| {
+            if d2 >= INF / 2.0 {
+                f32::INFINITY
+            } else {
+                (d2.sqrt() * step_m) as f32
+            }
+        })
+        .collect()
+}
+
+/// Squared distance transform of one line (lower envelope of parabolas).
+fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
+    let n = f.len();
+    if n == 0 {
+        return;
+    }
+    let mut k = 0usize;
+    v[0] = 0;
+    z[0] = f64::NEG_INFINITY;
+    z[1] = f64::INFINITY;
+    for q in 1..n {
+        let s_of = |p: usize| ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
+        let mut s = s_of(v[k]);
+        // z[0] is -inf, so the loop ends at k = 0 at the latest.
+        while s <= z[k] {
+            k -= 1;
+            s = s_of(v[k]);
+        }
+        k += 1;
+        v[k] = q;
+        z[k] = s;
+        z[k + 1] = f64::INFINITY;
+    }
+    k = 0;
+    for (q, dq) in d.iter_mut().enumerate().take(n) {
+        while z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let p = v[k];
+        let dx = q as f64 - p as f64;
+        *dq = dx * dx + f[p];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn distance_transform_matches_brute_force() {
+        let n = 23;
+        let mut occ = vec![false; n * n];
+        for &(i, j) in &[(3usize, 4usize), (17, 2), (10, 20), (11, 11)] {
+            occ[j * n + i] = true;
+        }
+        let d = distance_transform(&occ, n, 0.1);
+        for j in 0..n {
+            for i in 0..n {
+                let brute = occ
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, o)| **o)
+                    .map(|(k, _)| {
+                        let (a, b) = ((k % n) as f64, (k / n) as f64);
+                        ((a - i as f64).powi(2) + (b - j as f64).powi(2)).sqrt() * 0.1
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                assert!((d[j * n + i] as f64 - brute).abs() < 1e-5, "{i},{j}");
+            }
+        }
+        assert!(distance_transform(&[false; 4], 2, 0.1)[0].is_infinite());
+    }
+
+    #[test]
+    fn floor_and_ceiling_returns_are_not_obstacles() {
+        let p = GridParams::default();
+        let pts = [
+            [1.0f32, 0.0, 0.05],
+            [1.0, 0.0, 0.06],
+            [1.0, 0.0, 2.4],
+            [1.0, 0.0, 2.45],
+        ];
+        let g = ObstacleGrid::from_points(Vec2::new(0.0, 0.0), &p, 0.0, pts, []);
+        assert!(g.clearance(Vec2::new(1.0, 0.0)).is_infinite());
+        let one = [[1.0f32, 0.0, 0.5]];
+        let g = ObstacleGrid::from_points(Vec2::new(0.0, 0.0), &p, 0.0, one, []);
+        assert!(
+            g.clearance(Vec2::new(1.0, 0.0)).is_infinite(),
+            "one return is noise (pointPerPathThre 2)"
+        );
+    }
+}

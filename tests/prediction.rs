@@ -1,0 +1,204 @@
+//! Issue #6, "Done when" 1: the controller model's predicted resting place against where the
+//! simulator's controller stops, on every fixture scene. Waypoints are drawn from a seed in three
+//! kinds (a third each): inside an object's box, in free traversable space, and behind an obstacle
+//! from the robot's pose. The prediction is made from the server's own `WorldState`, built only
+//! from the frames the platform produced (as `Session` builds it), never from the scene; the
+//! scene is used only to draw the waypoints. The robot drives on from where it rested.
+//!
+//! CI size: `PREDICTION_PER_SCENE` waypoints a scene (default 15). The full draw:
+//! `PREDICTION_PER_SCENE=100 cargo test --release --test prediction -- --nocapture`.
+
+use std::path::PathBuf;
+
+use embodied_nav_mcp::config::MotionSection;
+use embodied_nav_mcp::contract::Pose2D;
+use embodied_nav_mcp::geometry::{Segment2, Vec2};
+use embodied_nav_mcp::motion::cmu::CmuWaypointModel;
+use embodied_nav_mcp::motion::model::ControllerModel;
+use embodied_nav_mcp::sim::scene::Scene;
+use embodied_nav_mcp::sim::scene_io::load_scene;
+use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
+use embodied_nav_mcp::world::state::{StateParams, WorldState};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const KINDS: [&str; 3] = ["inside_box", "free", "behind_obstacle"];
+
+fn scenes() -> Vec<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("fixtures/scenes")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn sync(sim: &mut SimWorld, server: &mut WorldState) {
+    for f in sim.drain_frames() {
+        server.ingest(f);
+    }
+}
+
+/// Run the sim until the robot rests (commanded speed and yaw rate ~0 for 1 s after it moved or
+/// was reached) or 60 s pass, draining frames into the server's view every 0.1 s.
+fn run_to_rest(sim: &mut SimWorld, server: &mut WorldState) -> Vec2 {
+    let start = sim.now_ns();
+    let mut still_since: Option<u64> = None;
+    let mut moved = false;
+    while sim.now_ns() - start < 60_000_000_000 {
+        for _ in 0..10 {
+            sim.step(10_000_000);
+        }
+        sync(sim, server);
+        let c = sim.command();
+        let still = c.speed_mps.abs() < 1e-3 && c.yaw_rate_rps.abs() < 1e-2;
+        moved |= !still;
+        let reached = sim.controller().status().reached;
+        if still && (moved || reached || sim.now_ns() - start > 3_000_000_000) {
+            let t = *still_since.get_or_insert(sim.now_ns());
+            if sim.now_ns() - t >= 1_000_000_000 {
+                break;
+            }
+        } else {
+            still_since = None;
+        }
+    }
+    sim.pose().xy()
+}
+
+/// Draw one waypoint of `kind` from the robot at `p`, or `None` when the scene offers none.
+fn draw(kind: usize, scene: &Scene, server: &WorldState, p: Vec2, rng: &mut ChaCha8Rng) -> Option<Vec2> {
+    let obstacles: Vec<_> = scene
+        .objects
+        .iter()
+        .filter(|o| o.is_obstacle())
+        .map(|o| o.bbox())
+        .chain(scene.structures.iter().filter(|s| s.is_obstacle()).map(|s| s.bbox()))
+        .collect();
+    for _ in 0..400 {
+        match kind {
+            0 => {
+                let near: Vec<_> = scene
+                    .objects
+                    .iter()
+                    .filter(|o| o.is_obstacle() && o.bbox().distance_xy(p) < 5.0)
+                    .collect();
+                if near.is_empty() {
+                    return None;
+                }
+                let b = near[rng.random_range(0..near.len())].bbox();
+                let local = Vec2::new(
+                    rng.random_range(-0.5..0.5) * b.size.x,
+                    rng.random_range(-0.5..0.5) * b.size.y,
+                );
+                return Some(b.centre.xy() + local.rotated(b.yaw_rad));
+            }
+            _ => {
+                let r = rng.random_range(1.0..5.0);
+                let a = rng.random_range(0.0..std::f64::consts::TAU);
+                let w = p + Vec2::new(a.cos(), a.sin()) * r;
+                if server.traversable.nearest(w, 0.05).is_none() {
+                    continue;
+                }
+                let seg = Segment2::new(p, w);
+                let crosses = obstacles.iter().any(|b| {
+                    let n = (seg.length() / 0.05).ceil() as usize;
+                    (0..=n).any(|k| b.contains_xy(p + (w - p) * (k as f64 / n as f64)))
+                });
+                if crosses == (kind == 2) {
+                    return Some(w);
+                }
+            }
+        }
+    }
+    None
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+#[test]
+fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
+    let per_scene: usize = std::env::var("PREDICTION_PER_SCENE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(15);
+    let model = CmuWaypointModel::new(MotionSection::default());
+    let mut errors: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+    let mut worst: Vec<(f64, String)> = Vec::new();
+    for (si, path) in scenes().iter().enumerate() {
+        let scene = load_scene(path).expect("fixture loads");
+        let mut sim = SimWorld::new(
+            scene.clone(),
+            WorldParams {
+                seed: si as u64,
+                ..WorldParams::default()
+            },
+        );
+        let mut server = WorldState::new(StateParams::default());
+        sim.step(1_000_000_000);
+        sync(&mut sim, &mut server);
+        let mut rng = ChaCha8Rng::seed_from_u64(0x6e61_7600 + si as u64);
+        for k in 0..per_scene {
+            let kind = k % 3;
+            let Some((_, pose)) = server.pose() else {
+                panic!("no odometry")
+            };
+            let Some(w) = draw(kind, &scene, &server, pose.xy(), &mut rng) else {
+                continue;
+            };
+            let pred = model.predict(&server, &pose, w);
+            sim.send_waypoint(Pose2D {
+                x: w.x,
+                y: w.y,
+                theta: 0.0,
+            });
+            let rest = run_to_rest(&mut sim, &mut server);
+            let e = pred.rest.distance(rest);
+            errors[kind].push(e);
+            worst.push((
+                e,
+                format!(
+                    "{} #{k} {}: from ({:.2},{:.2}) to ({:.2},{:.2}): predicted ({:.2},{:.2}) {:?}, sim ({:.2},{:.2})",
+                    scene.name, KINDS[kind], pose.x, pose.y, w.x, w.y, pred.rest.x, pred.rest.y, pred.kind, rest.x, rest.y
+                ),
+            ));
+        }
+    }
+    let mut all: Vec<f64> = errors.iter().flatten().copied().collect();
+    let within = |v: &[f64]| v.iter().filter(|e| **e <= 0.3).count() as f64 / v.len().max(1) as f64;
+    for (k, name) in KINDS.iter().enumerate() {
+        let v = &mut errors[k].clone();
+        eprintln!(
+            "{name:16} n={:3} within 0.3 m: {:5.1}%  median {:.3} m  p90 {:.3} m  max {:.3} m",
+            v.len(),
+            100.0 * within(v),
+            percentile(v, 0.5),
+            percentile(v, 0.9),
+            percentile(v, 1.0)
+        );
+    }
+    let overall = within(&all);
+    eprintln!(
+        "overall          n={:3} within 0.3 m: {:5.1}%  median {:.3} m  p90 {:.3} m",
+        all.len(),
+        100.0 * overall,
+        percentile(&mut all, 0.5),
+        percentile(&mut all, 0.9)
+    );
+    worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (e, s) in worst.iter().take(8) {
+        eprintln!("  error {e:.2} m: {s}");
+    }
+    for v in &errors {
+        assert!(v.len() * 4 >= all.len(), "each kind is at least a quarter of the draw");
+    }
+    assert!(overall >= 0.9, "within 0.3 m in {:.1}% of waypoints", 100.0 * overall);
+}
