@@ -150,7 +150,8 @@ fn bench(args: sim::cli::BenchArgs) -> anyhow::Result<()> {
     let flat = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes/flat.json");
     let scene = sim::scene_io::load_scene(&flat)?;
     let v = eval::bench::run(&scene, &flat, 20)?;
-    println!("{}", serde_json::json!({ "server": v }));
+    let motion = eval::motion_bench::bench_motion(&scene, 20);
+    println!("{}", serde_json::json!({ "server": v, "motion": motion }));
     Ok(())
 }
 

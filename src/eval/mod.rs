@@ -6,3 +6,4 @@
 pub mod bench;
 pub mod client;
 pub mod demo;
+pub mod motion_bench;
