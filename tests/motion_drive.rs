@@ -56,15 +56,20 @@ fn measure(s: &mut Session, label: &str, b: &OrientedBox) -> Option<String> {
         return None;
     }
     let now = s.now_ns();
-    let h = s
-        .world
-        .graph
-        .observe(Observation::measured(label, 0.9, support, now, Provenance::Ground));
+    let h = s.world.graph.observe(Observation::measured(
+        label,
+        0.9,
+        support,
+        now,
+        Provenance::Ground,
+    ));
     Some(h.to_string())
 }
 
 fn fixture(name: &str) -> Scene {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes").join(name);
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures/scenes")
+        .join(name);
     load_scene(&p).expect("fixture loads")
 }
 
@@ -83,7 +88,13 @@ fn obstacle_boxes_except(scene: &Scene, skip: usize) -> Vec<OrientedBox> {
         .enumerate()
         .filter(|(i, o)| *i != skip && o.is_obstacle())
         .map(|(_, o)| o.bbox())
-        .chain(scene.structures.iter().filter(|s| s.is_obstacle()).map(|s| s.bbox()))
+        .chain(
+            scene
+                .structures
+                .iter()
+                .filter(|s| s.is_obstacle())
+                .map(|s| s.bbox()),
+        )
         .collect()
 }
 
@@ -115,9 +126,12 @@ fn draw() -> Vec<Drive> {
             let spawn = near[rng.random_range(0..near.len())];
             let seg = Segment2::new(spawn, b.centre.xy());
             let n = (seg.length() / 0.05).ceil() as usize;
-            let crosses = obstacle_boxes_except(&scene, i)
-                .iter()
-                .any(|ob| (0..=n).any(|k| ob.contains_xy(spawn + (seg.b - spawn) * (k as f64 / n as f64)) && !b.contains_xy(spawn + (seg.b - spawn) * (k as f64 / n as f64))));
+            let crosses = obstacle_boxes_except(&scene, i).iter().any(|ob| {
+                (0..=n).any(|k| {
+                    ob.contains_xy(spawn + (seg.b - spawn) * (k as f64 / n as f64))
+                        && !b.contains_xy(spawn + (seg.b - spawn) * (k as f64 / n as f64))
+                })
+            });
             out.push(Drive {
                 scene: scene.clone(),
                 object: i,
@@ -174,7 +188,9 @@ fn ablation(stride: usize) {
     let (mut nx, mut cmux, mut nullx) = (0, 0, 0);
     let mut pred_err = Vec::new();
     for d in drives.iter().step_by(stride.max(1)) {
-        let (Some((c, e)), Some((z, _))) = (run(d, ControllerArm::Cmu), run(d, ControllerArm::Null)) else {
+        let (Some((c, e)), Some((z, _))) =
+            (run(d, ControllerArm::Cmu), run(d, ControllerArm::Null))
+        else {
             continue;
         };
         pred_err.push(e);
@@ -201,7 +217,10 @@ fn ablation(stride: usize) {
         "  crossing an obstacle: {nx} drives; cmu {:.1}%, null {:.1}%; median prediction error (cmu) {:.2} m",
         pct(cmux, nx),
         pct(nullx, nx),
-        pred_err.get(pred_err.len() / 2).copied().unwrap_or(f64::NAN)
+        pred_err
+            .get(pred_err.len() / 2)
+            .copied()
+            .unwrap_or(f64::NAN)
     );
     assert!(n >= 5, "too few measured drives: {n}");
     assert!(cmu >= null, "cmu {cmu} < null {null} of {n}");
@@ -292,11 +311,10 @@ fn keep_out_drive(avoid: bool) -> (bool, bool) {
         KeepOut::corridor(&p, s.config.geometry.corridor_half_width_m)
     };
     let avoid_list = if avoid { vec![psg] } else { Vec::new() };
-    let r = s.drive_to(&t, &avoid_list, &mut NoControl).expect("drive_to runs");
-    let entered = s
-        .platform_sim()
-        .iter()
-        .any(|p| corridor.contains(*p));
+    let r = s
+        .drive_to(&t, &avoid_list, &mut NoControl)
+        .expect("drive_to runs");
+    let entered = s.platform_sim().iter().any(|p| corridor.contains(*p));
     let end = s.world.pose().expect("pose").1.xy();
     eprintln!(
         "keep-out (avoid = {avoid}): {:?}, {} waypoints, end ({:.2}, {:.2}), entered corridor: {entered}",
@@ -323,10 +341,16 @@ impl SimTrajectory for Session {
 fn with_avoid_the_robot_reaches_the_goal_outside_the_corridor_and_without_it_goes_through() {
     let (arrived, entered) = keep_out_drive(true);
     assert!(arrived, "with avoid the robot reaches the table");
-    assert!(!entered, "with avoid the trajectory stays out of the corridor");
+    assert!(
+        !entered,
+        "with avoid the trajectory stays out of the corridor"
+    );
     let (arrived, entered) = keep_out_drive(false);
     assert!(arrived, "without avoid the robot reaches the table");
-    assert!(entered, "without avoid the direct route goes through the corridor");
+    assert!(
+        entered,
+        "without avoid the direct route goes through the corridor"
+    );
 }
 
 #[test]
@@ -342,13 +366,22 @@ fn an_unmeasured_handle_is_a_bounded_step_along_its_bearing_through_the_model() 
     let h = s
         .world
         .graph
-        .observe(Observation::unmeasured("lamp", 0.8, bearing, now, Provenance::Ground))
+        .observe(Observation::unmeasured(
+            "lamp",
+            0.8,
+            bearing,
+            now,
+            Provenance::Ground,
+        ))
         .to_string();
     let r = s.drive_to(&h, &[], &mut NoControl).expect("drive_to runs");
     assert!(r.note.contains("unmeasured"), "{}", r.note);
     let end = s.world.pose().expect("pose").1.xy();
     let step = end.distance(pose.xy());
     assert!((1.0..=1.8).contains(&step), "stepped {step:.2} m");
-    assert!(end.x > 1.0 && end.y.abs() < 0.4, "along the bearing: {end:?}");
+    assert!(
+        end.x > 1.0 && end.y.abs() < 0.4,
+        "along the bearing: {end:?}"
+    );
     assert!(r.prediction_error_m < 0.5, "{r:?}");
 }

@@ -115,7 +115,14 @@ impl CmuWaypointModel {
     }
 
     /// Whether the straight probe from `p` along `dir` for `len_m` keeps `clear_m` from obstacles.
-    fn probe_free(&self, grid: &ObstacleGrid, p: Vec2, dir: Vec2, len_m: f64, clear_m: f64) -> bool {
+    fn probe_free(
+        &self,
+        grid: &ObstacleGrid,
+        p: Vec2,
+        dir: Vec2,
+        len_m: f64,
+        clear_m: f64,
+    ) -> bool {
         let ds = grid.step_m() * 0.5;
         let mut s = grid.step_m();
         while s <= len_m {
@@ -136,7 +143,10 @@ impl CmuWaypointModel {
         let attempts = [
             (m.clearance_m, m.path_range_m),
             (m.squeezed_clearance_m, m.path_range_m * 2.0 / 3.0),
-            (m.squeezed_clearance_m, (m.path_range_m / 2.0).max(m.min_path_range_m)),
+            (
+                m.squeezed_clearance_m,
+                (m.path_range_m / 2.0).max(m.min_path_range_m),
+            ),
             (m.squeezed_clearance_m, m.min_path_range_m),
         ];
         let steps = (m.max_heading_deviation_deg / m.heading_step_deg.max(0.5)).floor() as i32;
@@ -161,7 +171,13 @@ impl CmuWaypointModel {
 
     /// The cheap screen: the converter's target, reached along the straight line from `from` unless
     /// an obstacle blocks it, in which case the robot stops a planner range short of the block.
-    pub fn screen(&self, world: &WorldState, grid: &ObstacleGrid, from: Vec2, w: Vec2) -> Prediction {
+    pub fn screen(
+        &self,
+        world: &WorldState,
+        grid: &ObstacleGrid,
+        from: Vec2,
+        w: Vec2,
+    ) -> Prediction {
         let Some(g) = self.converter_target(world, w) else {
             return Prediction {
                 rest: from,
@@ -206,7 +222,13 @@ impl CmuWaypointModel {
 
     /// The finer rollout: the converter (5 Hz, with its moving sub-goal) and the planner's choice
     /// of a free heading, one `rollout_step_m` per cycle, until reached, stopped or out of steps.
-    pub fn rollout(&self, world: &WorldState, grid: &ObstacleGrid, from: Vec2, w: Vec2) -> Prediction {
+    pub fn rollout(
+        &self,
+        world: &WorldState,
+        grid: &ObstacleGrid,
+        from: Vec2,
+        w: Vec2,
+    ) -> Prediction {
         let m = &self.params;
         let Some(nearest_w) = world.traversable.nearest(w, m.adj_dis_thre_m) else {
             return Prediction {
@@ -279,7 +301,13 @@ impl CmuWaypointModel {
     }
 
     /// The rollout from the robot's pose (what `predict` answers).
-    pub fn predict_with(&self, world: &WorldState, grid: &ObstacleGrid, pose: &Pose, w: Vec2) -> Prediction {
+    pub fn predict_with(
+        &self,
+        world: &WorldState,
+        grid: &ObstacleGrid,
+        pose: &Pose,
+        w: Vec2,
+    ) -> Prediction {
         self.rollout(world, grid, pose.xy(), w)
     }
 
@@ -361,7 +389,13 @@ impl CmuWaypointModel {
         let mut best: Option<(f64, DrivePlan)> = None;
         for s in &scored {
             let route = field.route(grid, s.target);
-            let points = split_legs(grid, &route, m.leg_length_m, m.squeezed_clearance_m, keep_outs);
+            let points = split_legs(
+                grid,
+                &route,
+                m.leg_length_m,
+                m.squeezed_clearance_m,
+                keep_outs,
+            );
             let mut legs: Vec<Leg> = Vec::with_capacity(points.len() + 1);
             let mut origin = start;
             let mut keeps_out = true;

@@ -259,9 +259,14 @@ mod tests {
 
     /// A 10 m x 10 m floor with a wall from y = -3 to 3 at x = 5.
     fn walled() -> ObstacleGrid {
-        let wall = (-30..=30).flat_map(|j| (0..5).map(move |k| [5.0f32, j as f32 * 0.1, 0.3 + k as f32 * 0.1]));
-        let floor = (0..200).flat_map(|i| (0..200).map(move |j| Vec2::new(i as f64 * 0.05, j as f64 * 0.05 - 5.0)));
-        let gp = GridParams { half_extent_m: 6.0, ..GridParams::default() };
+        let wall = (-30..=30)
+            .flat_map(|j| (0..5).map(move |k| [5.0f32, j as f32 * 0.1, 0.3 + k as f32 * 0.1]));
+        let floor = (0..200)
+            .flat_map(|i| (0..200).map(move |j| Vec2::new(i as f64 * 0.05, j as f64 * 0.05 - 5.0)));
+        let gp = GridParams {
+            half_extent_m: 6.0,
+            ..GridParams::default()
+        };
         ObstacleGrid::from_points(Vec2::new(5.0, 0.0), &gp, 0.0, wall, floor)
     }
 
@@ -271,7 +276,10 @@ mod tests {
         let f = RouteField::new(&g, Vec2::new(2.0, 0.0), &[], &params());
         let r = f.route(&g, Vec2::new(8.0, 0.0));
         assert!(!r.is_empty());
-        assert!(r.iter().any(|p| p.y.abs() > 3.0), "the route passes an end of the wall");
+        assert!(
+            r.iter().any(|p| p.y.abs() > 3.0),
+            "the route passes an end of the wall"
+        );
         assert!(f.cost(&g, Vec2::new(8.0, 0.0)) > 8.0);
         let legs = split_legs(&g, &r, 3.0, 0.3, &[]);
         assert!(legs.len() >= 2, "{legs:?}");
@@ -293,7 +301,10 @@ mod tests {
         let f = RouteField::new(&g, Vec2::new(2.0, 0.0), &keep, &params());
         let r = f.route(&g, Vec2::new(8.0, 0.0));
         assert!(r.iter().all(|p| !keep[0].contains(*p)));
-        assert!(r.iter().any(|p| p.y < -3.0), "the route takes the other end");
+        assert!(
+            r.iter().any(|p| p.y < -3.0),
+            "the route takes the other end"
+        );
         assert!(f.cost(&g, Vec2::new(8.0, 0.0)) >= open.cost(&g, Vec2::new(8.0, 0.0)));
     }
 }

@@ -13,9 +13,7 @@ pub mod watch;
 
 /// The controller model the configuration selects (`[motion] controller_model`): ablation arms are
 /// configuration, never code forks.
-pub fn controller_model(
-    params: &crate::config::MotionSection,
-) -> Box<dyn model::ControllerModel> {
+pub fn controller_model(params: &crate::config::MotionSection) -> Box<dyn model::ControllerModel> {
     match params.controller_model {
         crate::config::ControllerArm::Cmu => Box::new(cmu::CmuWaypointModel::new(params.clone())),
         crate::config::ControllerArm::Null => Box::new(model::NullModel),

@@ -80,7 +80,9 @@ pub struct DrivePlan {
 
 impl DrivePlan {
     pub fn predicted_rest(&self) -> Vec2 {
-        self.legs.last().map_or(Vec2::default(), |l| l.predicted_rest)
+        self.legs
+            .last()
+            .map_or(Vec2::default(), |l| l.predicted_rest)
     }
 }
 

@@ -65,9 +65,10 @@ impl ObstacleGrid {
     /// height above the local ground) and the accumulated scan (height from the robot's ground).
     pub fn build(world: &WorldState, pose_xy: Vec2, ground_z_m: f64, params: &GridParams) -> Self {
         let h = params.half_extent_m;
-        let scan = world
-            .scan_map
-            .points_in(pose_xy.x - h, pose_xy.y - h, pose_xy.x + h, pose_xy.y + h);
+        let scan =
+            world
+                .scan_map
+                .points_in(pose_xy.x - h, pose_xy.y - h, pose_xy.x + h, pose_xy.y + h);
         let terrain = world
             .terrain
             .iter()
@@ -235,7 +236,8 @@ fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     z[0] = f64::NEG_INFINITY;
     z[1] = f64::INFINITY;
     for q in 1..n {
-        let s_of = |p: usize| ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
+        let s_of =
+            |p: usize| ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
         let mut s = s_of(v[k]);
         // z[0] is -inf, so the loop ends at k = 0 at the latest.
         while s <= z[k] {

@@ -46,8 +46,16 @@ pub fn candidates(b: &OrientedBox, p: &CandidateParams) -> Vec<Vec2> {
             // The ray from the centre leaves the footprint grown by r (a rectangle) here.
             let a = k as f64 * std::f64::consts::TAU / count as f64;
             let (dx, dy) = (a.cos(), a.sin());
-            let tx = if dx.abs() > 1e-9 { (hx + r) / dx.abs() } else { f64::INFINITY };
-            let ty = if dy.abs() > 1e-9 { (hy + r) / dy.abs() } else { f64::INFINITY };
+            let tx = if dx.abs() > 1e-9 {
+                (hx + r) / dx.abs()
+            } else {
+                f64::INFINITY
+            };
+            let ty = if dy.abs() > 1e-9 {
+                (hy + r) / dy.abs()
+            } else {
+                f64::INFINITY
+            };
             let t = tx.min(ty);
             out.push(c + Vec2::new(dx * t, dy * t).rotated(b.yaw_rad));
         }

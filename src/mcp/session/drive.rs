@@ -54,8 +54,14 @@ impl Session {
                     let Some(b) = r.bbox else {
                         return Err(Refusal::new(
                             "unmeasured",
-                            format!("{} has no measured box, so the area near it is unknown", r.handle),
-                            format!("Call ground from where {} is in view so the lidar measures it, then drive_to again.", r.handle),
+                            format!(
+                                "{} has no measured box, so the area near it is unknown",
+                                r.handle
+                            ),
+                            format!(
+                                "Call ground from where {} is in view so the lidar measures it, then drive_to again.",
+                                r.handle
+                            ),
                         ));
                     };
                     out.push(KeepOut::near(&b, g.near_margin_m));
@@ -208,7 +214,11 @@ impl Session {
 
     /// Resolve `handle` into what a drive aims at; an unmeasured object becomes a bounded step along
     /// its bearing (with the note that says so).
-    pub(crate) fn drive_goal(&self, handle: &str, pose: &Pose) -> Result<(DriveGoal, String), Refusal> {
+    pub(crate) fn drive_goal(
+        &self,
+        handle: &str,
+        pose: &Pose,
+    ) -> Result<(DriveGoal, String), Refusal> {
         let h = crate::handle::Handle::parse(handle)?;
         let d = &self.config.drive;
         Ok(match h.kind {
@@ -297,7 +307,9 @@ impl Session {
             };
         }
         if !keep_outs.is_empty() && !out.keeps_out {
-            note.push_str(" No route found that stays out of every avoided area; the closest was taken.");
+            note.push_str(
+                " No route found that stays out of every avoided area; the closest was taken.",
+            );
         }
         let distance = goal.goal.distance(out.pose.xy());
         Ok(DriveResult {
