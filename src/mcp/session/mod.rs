@@ -338,7 +338,6 @@ impl Session {
         }
     }
 
-    /// The forward camera face now (for attaching to motion results): the view after the move.
     // ---- publish -----------------------------------------------------------------------------
 
     /// `publish`: one object as the Marker answer, or the count of distinct records.

@@ -153,12 +153,12 @@ impl Session {
                 .graph
                 .records()
                 .filter(|r| matcher.same(&r.label, &class) || r.label == class)
-                .filter_map(|r| {
+                .map(|r| {
                     let d = match (r.bbox, pose) {
                         (Some(b), Some(p)) => b.distance_xy(p),
                         _ => f64::INFINITY,
                     };
-                    Some((r.handle, d))
+                    (r.handle, d)
                 })
                 .min_by(|a, b| a.1.total_cmp(&b.1))
                 .map(|(h, _)| h)
