@@ -389,8 +389,8 @@ pub struct MotionSection {
     pub path_range_m: f64,
     /// ... and, when no path is free, down to this range (`minPathRange 1.0`).
     pub min_path_range_m: f64,
-    /// Rollout: a heading more than this off the goal bearing is never chosen (the planner ignores
-    /// paths ending 50 deg or more off the goal; the start segments bend up to 27 deg more).
+    /// Rollout: a heading more than this off the goal bearing is never chosen (the planner
+    /// evaluates its library in the rotations within `dirThre` 90 deg of the goal bearing).
     pub max_heading_deviation_deg: f64,
     /// Rollout: heading step of the probes (the library's rotations are 10 deg apart).
     pub heading_step_deg: f64,
@@ -447,7 +447,7 @@ impl Default for MotionSection {
             squeezed_clearance_m: 0.225,
             path_range_m: 3.0,
             min_path_range_m: 1.0,
-            max_heading_deviation_deg: 60.0,
+            max_heading_deviation_deg: 90.0,
             heading_step_deg: 5.0,
             rollout_step_m: 0.2,
             rollout_max_steps: 400,

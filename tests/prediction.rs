@@ -146,7 +146,9 @@ fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
     let model = CmuWaypointModel::new(MotionSection::default());
     let mut errors: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
     let mut worst: Vec<(f64, String)> = Vec::new();
+    let (mut predict_s, mut sim_s, mut setup_s) = (0.0, 0.0, 0.0);
     for (si, path) in scenes().iter().enumerate() {
+        let t_setup = std::time::Instant::now();
         let scene = load_scene(path).expect("fixture loads");
         let mut sim = SimWorld::new(
             scene.clone(),
@@ -158,23 +160,51 @@ fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
         let mut server = WorldState::new(StateParams::default());
         sim.step(1_000_000_000);
         sync(&mut sim, &mut server);
+        setup_s += t_setup.elapsed().as_secs_f64();
         let mut rng = ChaCha8Rng::seed_from_u64(0x6e61_7600 + si as u64);
         for k in 0..per_scene {
-            let kind = k % 3;
+            // The kinds rotate with the scene so every kind is a third of any draw size.
+            let kind = (k + si) % 3;
             let Some((_, pose)) = server.pose() else {
                 panic!("no odometry")
             };
             let Some(w) = draw(kind, &scene, &server, pose.xy(), &mut rng) else {
                 continue;
             };
+            let t0 = std::time::Instant::now();
             let pred = model.predict(&server, &pose, w);
+            predict_s += t0.elapsed().as_secs_f64();
+            let t1 = std::time::Instant::now();
             sim.send_waypoint(Pose2D {
                 x: w.x,
                 y: w.y,
                 theta: 0.0,
             });
             let rest = run_to_rest(&mut sim, &mut server);
+            sim_s += t1.elapsed().as_secs_f64();
             let e = pred.rest.distance(rest);
+            if e > 0.3 && std::env::var("PREDICTION_DUMP").is_ok() {
+                let grid = model.grid(&server, &pose);
+                let near: Vec<String> = (0..grid.side() * grid.side())
+                    .filter(|&i| {
+                        grid.clearance_at(i) < 1e-6 && grid.centre(i).distance(pose.xy()) < 1.0
+                    })
+                    .map(|i| {
+                        let c = grid.centre(i);
+                        format!("({:.2},{:.2})", c.x, c.y)
+                    })
+                    .collect();
+                eprintln!(
+                    "FAIL {} {}: start ({:.2},{:.2}) clearance {:.2}, {} occupied cells within 1 m: {}",
+                    scene.name,
+                    KINDS[kind],
+                    pose.x,
+                    pose.y,
+                    grid.clearance(pose.xy()),
+                    near.len(),
+                    near.iter().take(12).cloned().collect::<Vec<_>>().join(" ")
+                );
+            }
             errors[kind].push(e);
             worst.push((
                 e,
@@ -206,6 +236,7 @@ fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
         percentile(&mut all, 0.5),
         percentile(&mut all, 0.9)
     );
+    eprintln!("wall: setup {setup_s:.1} s, predictions {predict_s:.1} s, sim drives {sim_s:.1} s");
     worst.sort_by(|a, b| b.0.total_cmp(&a.0));
     for (e, s) in worst.iter().take(8) {
         eprintln!("  error {e:.2} m: {s}");

@@ -114,24 +114,38 @@ impl CmuWaypointModel {
         Some(self.push(q, w))
     }
 
-    /// Whether the straight probe from `p` along `dir` for `len_m` keeps `clear_m` from obstacles.
-    fn probe_free(
-        &self,
-        grid: &ObstacleGrid,
-        p: Vec2,
-        dir: Vec2,
-        len_m: f64,
-        clear_m: f64,
-    ) -> bool {
-        let ds = grid.step_m() * 0.5;
-        let mut s = grid.step_m();
-        while s <= len_m {
-            if grid.clearance(p + dir * s) < clear_m {
-                return false;
+    /// Whether the straight probe from `p` along `dir` for `len_m` keeps `clear_m` from the
+    /// obstacle cells `obs`: only cells ahead of the robot count (the planner's path library lies
+    /// in front of the vehicle, so a wall beside or behind a parked robot blocks nothing).
+    fn probe_free(obs: &[Vec2], p: Vec2, dir: Vec2, len_m: f64, clear_m: f64) -> bool {
+        let side = dir.perp();
+        !obs.iter().any(|&o| {
+            let rel = o - p;
+            let along = rel.dot(dir);
+            along > 0.0 && along <= len_m && rel.dot(side).abs() < clear_m
+        })
+    }
+
+    /// The obstacle cells the planner considers from `p`: within its range (`adjacentRange`).
+    fn obstacles_near(&self, grid: &ObstacleGrid, p: Vec2) -> Vec<Vec2> {
+        let r = self.params.path_range_m;
+        let step = grid.step_m();
+        let mut out = Vec::new();
+        let k = (r / step).ceil() as i64;
+        for dj in -k..=k {
+            for di in -k..=k {
+                let q = p + Vec2::new(di as f64 * step, dj as f64 * step);
+                if q.distance(p) > r {
+                    continue;
+                }
+                if let Some(i) = grid.index(q)
+                    && grid.clearance_at(i) < 1e-6
+                {
+                    out.push(grid.centre(i));
+                }
             }
-            s += ds;
         }
-        true
+        out
     }
 
     /// The direction the local planner takes from `p` towards `goal`: the free probe nearest the
@@ -140,6 +154,7 @@ impl CmuWaypointModel {
         let m = &self.params;
         let d = p.distance(goal);
         let bearing = (goal - p).angle();
+        let obs = self.obstacles_near(grid, p);
         let attempts = [
             (m.clearance_m, m.path_range_m),
             (m.squeezed_clearance_m, m.path_range_m * 2.0 / 3.0),
@@ -160,7 +175,7 @@ impl CmuWaypointModel {
                     }
                     let a = bearing + sign * (k as f64 * m.heading_step_deg).to_radians();
                     let dir = Vec2::new(a.cos(), a.sin());
-                    if self.probe_free(grid, p, dir, len, clear) {
+                    if Self::probe_free(&obs, p, dir, len, clear) {
                         return Some(dir);
                     }
                 }
