@@ -194,6 +194,18 @@ fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
                         format!("({:.2},{:.2})", c.x, c.y)
                     })
                     .collect();
+                let tail: Vec<String> = pred
+                    .path
+                    .iter()
+                    .rev()
+                    .take(6)
+                    .map(|q| format!("({:.2},{:.2})", q.x, q.y))
+                    .collect();
+                eprintln!(
+                    "  rollout: {} steps, last {}",
+                    pred.path.len(),
+                    tail.join(" ")
+                );
                 eprintln!(
                     "FAIL {} {}: start ({:.2},{:.2}) clearance {:.2}, {} occupied cells within 1 m: {}",
                     scene.name,

@@ -148,9 +148,20 @@ impl CmuWaypointModel {
         out
     }
 
-    /// The direction the local planner takes from `p` towards `goal`: the free probe nearest the
-    /// goal bearing, at full clearance and range first, then squeezed with shrinking ranges.
-    fn free_heading(&self, grid: &ObstacleGrid, p: Vec2, goal: Vec2) -> Option<Vec2> {
+    /// The direction the local planner takes from `p` towards `goal` with the vehicle's axis at
+    /// `axis_rad`: among the free probes within `dirThre` of the goal bearing, the best by the
+    /// planner's score `(1 - (dirWeight * dev_deg)^(1/4)) * w^4`, where `w` runs from 10 along the
+    /// vehicle's fore-aft axis (it drives both ways) down to 1 sideways, one per 10 deg rotation of
+    /// the library. That weight is the planner's inertia: it keeps the way it is going round an
+    /// obstacle instead of turning back. Full clearance and range first, then squeezed with
+    /// shrinking ranges, as the planner shrinks its scale and range.
+    fn free_heading(
+        &self,
+        grid: &ObstacleGrid,
+        p: Vec2,
+        goal: Vec2,
+        axis_rad: f64,
+    ) -> Option<Vec2> {
         let m = &self.params;
         let d = p.distance(goal);
         let bearing = (goal - p).angle();
@@ -168,17 +179,31 @@ impl CmuWaypointModel {
         for (clear, range) in attempts {
             // pathCropByGoal: nothing beyond the goal counts.
             let len = range.min(d);
-            for k in 0..=steps {
-                for sign in [1.0, -1.0] {
-                    if k == 0 && sign < 0.0 {
-                        continue;
-                    }
-                    let a = bearing + sign * (k as f64 * m.heading_step_deg).to_radians();
-                    let dir = Vec2::new(a.cos(), a.sin());
-                    if Self::probe_free(&obs, p, dir, len, clear) {
-                        return Some(dir);
-                    }
+            let mut best: Option<(f64, Vec2)> = None;
+            for k in -steps..=steps {
+                // The library's paths bend back towards the goal after their start segment, so
+                // a start heading `path_bend_deg` off still ends on the goal bearing.
+                let dev_deg = ((k as f64 * m.heading_step_deg).abs() - m.path_bend_deg).max(0.0);
+                let score_dir = 1.0 - (m.dir_weight * dev_deg).sqrt().sqrt();
+                if score_dir <= 0.0 {
+                    continue;
                 }
+                let a = bearing + (k as f64 * m.heading_step_deg).to_radians();
+                let rot = crate::geometry::wrap_angle(a - axis_rad).abs().to_degrees();
+                let axis_dev = rot.min(180.0 - rot);
+                // 10 deg: the library's rotation step (36 rotations).
+                let w = 1.0 + (90.0 - axis_dev) / 10.0;
+                let score = score_dir * w.powi(4);
+                if best.is_some_and(|(b, _)| b >= score) {
+                    continue;
+                }
+                let dir = Vec2::new(a.cos(), a.sin());
+                if Self::probe_free(&obs, p, dir, len, clear) {
+                    best = Some((score, dir));
+                }
+            }
+            if let Some((_, dir)) = best {
+                return Some(dir);
             }
         }
         None
@@ -242,6 +267,7 @@ impl CmuWaypointModel {
         world: &WorldState,
         grid: &ObstacleGrid,
         from: Vec2,
+        from_yaw_rad: f64,
         w: Vec2,
     ) -> Prediction {
         let m = &self.params;
@@ -257,6 +283,7 @@ impl CmuWaypointModel {
         let mut path = vec![p];
         let mut target = w;
         let mut adjusting = false;
+        let mut axis = from_yaw_rad;
         let window = 25usize;
         for _ in 0..m.rollout_max_steps {
             if !adjusting && p.distance(target) < m.adj_dis_thre_m {
@@ -276,7 +303,7 @@ impl CmuWaypointModel {
                     path,
                 };
             }
-            let Some(dir) = self.free_heading(grid, p, target) else {
+            let Some(dir) = self.free_heading(grid, p, target, axis) else {
                 return Prediction {
                     rest: p,
                     kind: RestKind::StoppedShort,
@@ -296,6 +323,7 @@ impl CmuWaypointModel {
                 };
             }
             p = p + dir * m.rollout_step_m.min(d);
+            axis = dir.angle();
             path.push(p);
             if path.len() > window && p.distance(path[path.len() - 1 - window]) < 0.3 {
                 // Dithering in front of clutter: the planner never commits, the robot stays about.
@@ -323,7 +351,7 @@ impl CmuWaypointModel {
         pose: &Pose,
         w: Vec2,
     ) -> Prediction {
-        self.rollout(world, grid, pose.xy(), w)
+        self.rollout(world, grid, pose.xy(), pose.yaw_rad, w)
     }
 
     fn candidate_params(&self) -> CandidateParams {
@@ -393,7 +421,7 @@ impl CmuWaypointModel {
         if scored.is_empty() {
             // Nothing reachable on the route field: the rollout from the pose decides alone.
             let w = requests.first().copied().unwrap_or(start);
-            let pred = self.rollout(world, grid, start, w);
+            let pred = self.rollout(world, grid, start, pose.yaw_rad, w);
             return DrivePlan {
                 legs: vec![leg(w, pred.rest)],
                 keeps_out: path_keeps_out(&pred.path, keep_outs),
@@ -413,6 +441,7 @@ impl CmuWaypointModel {
             );
             let mut legs: Vec<Leg> = Vec::with_capacity(points.len() + 1);
             let mut origin = start;
+            let mut axis = pose.yaw_rad;
             let mut keeps_out = true;
             for q in points {
                 let rest = self.converter_target(world, q).unwrap_or(q);
@@ -420,9 +449,12 @@ impl CmuWaypointModel {
                     .iter()
                     .any(|k| segment_enters(k, Segment2::new(origin, rest)));
                 legs.push(leg(q, rest));
+                if rest.distance(origin) > 1e-6 {
+                    axis = (rest - origin).angle();
+                }
                 origin = rest;
             }
-            let pred = self.rollout(world, grid, origin, s.waypoint);
+            let pred = self.rollout(world, grid, origin, axis, s.waypoint);
             keeps_out &= path_keeps_out(&pred.path, keep_outs);
             legs.push(leg(s.waypoint, pred.rest));
             if let Target::Crossing { at, segment } = target {
