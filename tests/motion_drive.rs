@@ -10,8 +10,10 @@
 //!
 //! The ablation's draw is seeded and committed (`SEED`): every object of 0.3 m or more in the
 //! apartment and hotel_room fixtures, a spawn for each drawn from the traversable area 3-8 m from
-//! it. CI runs every `ABLATION_STRIDE`-th (default 8) of them; the full draw:
-//! `ABLATION_STRIDE=1 cargo test --release --test motion_drive -- --ignored --nocapture ablation`.
+//! it (up to 4 spawns an object, the first that measures it is driven from). CI runs every
+//! `ABLATION_STRIDE`-th (default 4) of them and requires cmu never worse than null; the full draw
+//! also requires +20 points on the drives crossing an obstacle:
+//! `cargo test --release --test motion_drive -- --ignored --nocapture ablation_full_draw`.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -77,9 +79,12 @@ fn fixture(name: &str) -> Scene {
 struct Drive {
     scene: Scene,
     object: usize,
-    spawn: Vec2,
-    crosses: bool,
+    /// Spawns in draw order, each with whether its segment to the target crosses an obstacle.
+    spawns: Vec<(Vec2, bool)>,
 }
+
+/// Spawns drawn per object: the first whose sensing measures the target is driven from.
+const SPAWNS_PER_OBJECT: usize = 4;
 
 fn obstacle_boxes_except(scene: &Scene, skip: usize) -> Vec<OrientedBox> {
     scene
@@ -123,44 +128,55 @@ fn draw() -> Vec<Drive> {
             if near.is_empty() {
                 continue;
             }
-            let spawn = near[rng.random_range(0..near.len())];
-            let seg = Segment2::new(spawn, b.centre.xy());
-            let n = (seg.length() / 0.05).ceil() as usize;
-            let crosses = obstacle_boxes_except(&scene, i).iter().any(|ob| {
-                (0..=n).any(|k| {
-                    ob.contains_xy(spawn + (seg.b - spawn) * (k as f64 / n as f64))
-                        && !b.contains_xy(spawn + (seg.b - spawn) * (k as f64 / n as f64))
+            let spawns = (0..SPAWNS_PER_OBJECT)
+                .map(|_| {
+                    let spawn = near[rng.random_range(0..near.len())];
+                    let seg = Segment2::new(spawn, b.centre.xy());
+                    let n = (seg.length() / 0.05).ceil() as usize;
+                    let crosses = obstacle_boxes_except(&scene, i).iter().any(|ob| {
+                        (0..=n).any(|k| {
+                            let q = spawn + (seg.b - spawn) * (k as f64 / n as f64);
+                            ob.contains_xy(q) && !b.contains_xy(q)
+                        })
+                    });
+                    (spawn, crosses)
                 })
-            });
+                .collect();
             out.push(Drive {
                 scene: scene.clone(),
                 object: i,
-                spawn,
-                crosses,
+                spawns,
             });
         }
     }
     out
 }
 
-/// Run one drive with `arm`; `None` when the server's lidar did not see the target from the spawn.
-fn run(d: &Drive, arm: ControllerArm) -> Option<(bool, f64)> {
-    let mut scene = d.scene.clone();
-    let o = &scene.objects[d.object];
-    let (b, label) = (o.bbox(), o.label.clone());
-    let yaw = (b.centre.xy() - d.spawn).angle();
-    scene.spawn = Spawn {
-        x: d.spawn.x,
-        y: d.spawn.y,
-        yaw_rad: yaw,
-    };
-    let mut s = session(scene, arm);
-    let h = measure(&mut s, &label, &b)?;
-    let r = s.drive_to(&h, &[], &mut NoControl).ok()?;
-    let end = s.world.pose()?.1.xy();
-    // Arrival is judged against the scene's box here: the test's own ground truth.
-    let dist = b.distance_xy(end);
-    Some((dist <= 1.25, r.prediction_error_m))
+/// Run one drive with `arm` from the first spawn whose second of sensing measures the target
+/// (sensing before the drive does not depend on the arm, so both arms pick the same spawn):
+/// (arrived, prediction error, crosses an obstacle); `None` when no spawn measured it.
+fn run(d: &Drive, arm: ControllerArm) -> Option<(bool, f64, bool)> {
+    for &(spawn, crosses) in &d.spawns {
+        let mut scene = d.scene.clone();
+        let o = &scene.objects[d.object];
+        let (b, label) = (o.bbox(), o.label.clone());
+        let yaw = (b.centre.xy() - spawn).angle();
+        scene.spawn = Spawn {
+            x: spawn.x,
+            y: spawn.y,
+            yaw_rad: yaw,
+        };
+        let mut s = session(scene, arm);
+        let Some(h) = measure(&mut s, &label, &b) else {
+            continue;
+        };
+        let r = s.drive_to(&h, &[], &mut NoControl).ok()?;
+        let end = s.world.pose()?.1.xy();
+        // Arrival is judged against the scene's box here: the test's own ground truth.
+        let dist = b.distance_xy(end);
+        return Some((dist <= 1.25, r.prediction_error_m, crosses));
+    }
+    None
 }
 
 /// Two-sided sign test p-value for `wins` against `losses` (ties dropped).
@@ -181,14 +197,15 @@ fn sign_test_p(wins: usize, losses: usize) -> f64 {
     (2.0 * tail / 2f64.powi(n as i32)).min(1.0)
 }
 
-fn ablation(stride: usize) {
+/// `full`: the whole "Done when", including +20 points on the crossing drives.
+fn ablation(stride: usize, full: bool) {
     let drives = draw();
     assert!(drives.len() >= 40, "the draw has {} drives", drives.len());
     let (mut n, mut cmu, mut null, mut wins, mut losses) = (0, 0, 0, 0, 0);
     let (mut nx, mut cmux, mut nullx) = (0, 0, 0);
     let mut pred_err = Vec::new();
     for d in drives.iter().step_by(stride.max(1)) {
-        let (Some((c, e)), Some((z, _))) =
+        let (Some((c, e, crosses)), Some((z, _, _))) =
             (run(d, ControllerArm::Cmu), run(d, ControllerArm::Null))
         else {
             continue;
@@ -199,7 +216,7 @@ fn ablation(stride: usize) {
         null += z as usize;
         wins += (c && !z) as usize;
         losses += (z && !c) as usize;
-        if d.crosses {
+        if crosses {
             nx += 1;
             cmux += c as usize;
             nullx += z as usize;
@@ -224,7 +241,7 @@ fn ablation(stride: usize) {
     );
     assert!(n >= 5, "too few measured drives: {n}");
     assert!(cmu >= null, "cmu {cmu} < null {null} of {n}");
-    if nx >= 5 {
+    if full && nx >= 5 {
         assert!(
             pct(cmux, nx) >= pct(nullx, nx) + 20.0,
             "crossing drives: cmu {cmux}, null {nullx} of {nx}"
@@ -237,14 +254,14 @@ fn ablation_cmu_arrives_at_least_as_often_as_null() {
     let stride = std::env::var("ABLATION_STRIDE")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(8);
-    ablation(stride);
+        .unwrap_or(4);
+    ablation(stride, false);
 }
 
 #[test]
 #[ignore = "full draw: minutes; run with --release"]
 fn ablation_full_draw() {
-    ablation(1);
+    ablation(1, true);
 }
 
 fn structure(kind: StructureKind, x: f64, y: f64, l: f64, w: f64, h: f64) -> Structure {

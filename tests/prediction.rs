@@ -5,8 +5,10 @@
 //! from the frames the platform produced (as `Session` builds it), never from the scene; the
 //! scene is used only to draw the waypoints. The robot drives on from where it rested.
 //!
-//! CI size: `PREDICTION_PER_SCENE` waypoints a scene (default 15). The full draw:
-//! `PREDICTION_PER_SCENE=100 cargo test --release --test prediction -- --nocapture`.
+//! CI size: 4 waypoints a scene (`PREDICTION_PER_SCENE` overrides), held to a regression floor.
+//! The full draw (100 a scene, held to the 90% target):
+//! `cargo test --release --test prediction -- --ignored --nocapture`.
+//! `PREDICTION_DUMP=1` prints each failure's start clearance, nearby obstacle cells and rollout.
 
 use std::path::PathBuf;
 
@@ -136,13 +138,32 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
-#[test]
-#[ignore = "model below target: 65.7% within 0.3 m on the CI draw (see the motion branch report)"]
-fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
-    let per_scene: usize = std::env::var("PREDICTION_PER_SCENE")
+/// The target: within 0.3 m in 90% of waypoints (asserted on the full draw).
+const TARGET: f64 = 0.9;
+/// The CI-sized draw's regression floor: the model meets about 83% on the draws measured so far,
+/// below the target; this catches a regression without pretending the target is met.
+const CI_FLOOR: f64 = 0.7;
+
+fn per_scene(default: usize) -> usize {
+    std::env::var("PREDICTION_PER_SCENE")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(15);
+        .unwrap_or(default)
+}
+
+#[test]
+fn predicted_resting_place_ci_draw_holds_the_regression_floor() {
+    prediction_draw(per_scene(4), CI_FLOOR);
+}
+
+#[test]
+#[ignore = "full draw (100 a scene, minutes); the model is below the 90% target (see the report)"]
+fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
+    prediction_draw(per_scene(100), TARGET);
+}
+
+/// Draw `per_scene` waypoints a scene, drive each, and require `required` within 0.3 m.
+fn prediction_draw(per_scene: usize, required: f64) {
     let model = CmuWaypointModel::new(MotionSection::default());
     let mut errors: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
     let mut worst: Vec<(f64, String)> = Vec::new();
@@ -260,7 +281,7 @@ fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
         );
     }
     assert!(
-        overall >= 0.9,
+        overall >= required,
         "within 0.3 m in {:.1}% of waypoints",
         100.0 * overall
     );
