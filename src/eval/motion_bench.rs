@@ -50,6 +50,13 @@ pub fn bench_motion(scene: &Scene, reps: usize) -> serde_json::Value {
         }
         screen.push(t.elapsed().as_secs_f64() * 1e3 / chunk.len() as f64);
     }
+    // The finer rollout (what `predict` answers), on the first 20 of the same waypoints.
+    let mut rollout = Vec::new();
+    for w in waypoints.iter().take(20) {
+        let t = Instant::now();
+        std::hint::black_box(model.rollout(&world, &grid, pose.xy(), pose.yaw_rad, *w));
+        rollout.push(t.elapsed().as_secs_f64() * 1e3);
+    }
     let target = scene
         .objects
         .iter()
@@ -75,6 +82,7 @@ pub fn bench_motion(scene: &Scene, reps: usize) -> serde_json::Value {
     json!({
         "grid_build_ms": grid_ms,
         "prediction_screen_ms": median(screen),
+        "prediction_rollout_ms": median(rollout),
         "drive_to_search_ms": median(search),
     })
 }
