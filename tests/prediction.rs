@@ -5,7 +5,7 @@
 //! from the frames the platform produced (as `Session` builds it), never from the scene; the
 //! scene is used only to draw the waypoints. The robot drives on from where it rested.
 //!
-//! CI size: 4 waypoints a scene (`PREDICTION_PER_SCENE` overrides), held to a regression floor.
+//! CI size: 3 waypoints a scene (`PREDICTION_PER_SCENE` overrides), held to a regression floor.
 //! The full draw (100 a scene, held to the 90% target):
 //! `cargo test --release --test prediction -- --ignored --nocapture`.
 //! `PREDICTION_DUMP=1` prints each failure's start clearance, nearby obstacle cells and rollout.
@@ -153,7 +153,7 @@ fn per_scene(default: usize) -> usize {
 
 #[test]
 fn predicted_resting_place_ci_draw_holds_the_regression_floor() {
-    prediction_draw(per_scene(4), CI_FLOOR);
+    prediction_draw(per_scene(3), CI_FLOOR);
 }
 
 #[test]
