@@ -140,8 +140,9 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
 
 /// The target: within 0.3 m in 90% of waypoints (asserted on the full draw).
 const TARGET: f64 = 0.9;
-/// The CI-sized draw's regression floor: the model meets about 83% on the draws measured so far,
-/// below the target; this catches a regression without pretending the target is met.
+/// The CI-sized draw's regression floor: the model meets 79.7% on the full draw (699 waypoints)
+/// and 82-86% on CI-sized ones, below the target; this catches a regression without pretending
+/// the target is met.
 const CI_FLOOR: f64 = 0.7;
 
 fn per_scene(default: usize) -> usize {
