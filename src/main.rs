@@ -11,7 +11,6 @@ use clap::{Args, Parser, Subcommand};
 use embodied_nav_mcp::config::Config;
 use embodied_nav_mcp::mcp::server::NavServer;
 use embodied_nav_mcp::mcp::trace::Trace;
-use embodied_nav_mcp::motion::model::NullModel;
 use embodied_nav_mcp::perception::vlm_client::VlmClient;
 use embodied_nav_mcp::{eval, sim};
 
@@ -158,7 +157,8 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         if args.exact_detector {
             wiring.detector = sim::detector::PaletteDetectorParams::exact();
         }
-        let session = wiring.build(scene, config, Box::new(NullModel))?;
+        let model = embodied_nav_mcp::motion::controller_model(&config.motion);
+        let session = wiring.build(scene, config, model)?;
         let server = NavServer::new(session, Arc::new(client), args.question.clone());
         embodied_nav_mcp::mcp::serve_stdio(server).await?;
         drop(sim_vlm);
@@ -175,7 +175,8 @@ fn bench(args: sim::cli::BenchArgs) -> anyhow::Result<()> {
     let flat = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes/flat.json");
     let scene = sim::scene_io::load_scene(&flat)?;
     let v = eval::bench::run(&scene, &flat, 20)?;
-    println!("{}", serde_json::json!({ "server": v }));
+    let motion = eval::motion_bench::bench_motion(&scene, 20);
+    println!("{}", serde_json::json!({ "server": v, "motion": motion }));
     Ok(())
 }
 

@@ -6,4 +6,5 @@
 pub mod bench;
 pub mod client;
 pub mod demo;
+pub mod motion_bench;
 pub mod wiring;

@@ -51,9 +51,19 @@ impl SimSession {
             .matcher
             .unwrap_or_else(|| matcher_from_env(&config.matcher.settings()));
         let perception = if config.perception.enabled {
-            let detector = PaletteDetector::new(&scene, matcher.clone(), self.detector, self.seed);
+            // `[detector] model` names an ONNX model: it looks at the rendered faces instead of the
+            // palette detector (a real detector on the simulator's flat colours, for trying a model).
+            let detector: Box<dyn crate::contract::Detector> = match config.detector.onnx_params() {
+                Some(p) => Box::new(crate::perception::onnx::OnnxDetector::open(&p, None)?),
+                None => Box::new(PaletteDetector::new(
+                    &scene,
+                    matcher.clone(),
+                    self.detector,
+                    self.seed,
+                )),
+            };
             let params = config.perception.params(&config.lift);
-            Some(Perception::new(Box::new(detector), params)?)
+            Some(Perception::new(detector, params)?)
         } else {
             None
         };

@@ -224,32 +224,6 @@ impl Session {
 
     // ---- keep-outs and legs --------------------------------------------------------------------
 
-    /// Keep-out regions from `avoid` handles (ARCHITECTURE's definitions).
-    pub(crate) fn keep_outs(&self, avoid: &[String]) -> Result<Vec<KeepOut>, Refusal> {
-        let g = &self.config.geometry;
-        let mut out = Vec::new();
-        for a in avoid {
-            match crate::handle::Handle::parse(a)?.kind {
-                HandleKind::Object => {
-                    let r = self.object(a)?;
-                    let Some(b) = r.bbox else {
-                        return Err(Refusal::new(
-                            "unmeasured",
-                            format!("{a} has no measured box, so the area near it is unknown"),
-                            format!("Ground {a} again from closer before avoiding it."),
-                        ));
-                    };
-                    out.push(KeepOut::near(&b, g.near_margin_m));
-                }
-                HandleKind::Passage => {
-                    let p = self.passage(a)?;
-                    out.push(KeepOut::corridor(&p.passage, g.corridor_half_width_m));
-                }
-            }
-        }
-        Ok(out)
-    }
-
     /// Drive through `legs` (the last one with `final_tolerance_m`), each leg's waypoint chosen by
     /// the controller model. `found` is asked after every poll.
     fn drive_legs(
