@@ -176,7 +176,15 @@ fn bench(args: sim::cli::BenchArgs) -> anyhow::Result<()> {
     let scene = sim::scene_io::load_scene(&flat)?;
     let v = eval::bench::run(&scene, &flat, 20)?;
     let motion = eval::motion_bench::bench_motion(&scene, 20);
-    println!("{}", serde_json::json!({ "server": v, "motion": motion }));
+    // The perception frame on the apartment's spawn (many objects in view), detector answers replayed.
+    let apt =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes/apartment.json");
+    let perception =
+        eval::perception_bench::perception_tick(&sim::scene_io::load_scene(&apt)?, 15)?;
+    println!(
+        "{}",
+        serde_json::json!({ "server": v, "motion": motion, "perception": perception })
+    );
     Ok(())
 }
 

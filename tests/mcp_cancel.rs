@@ -163,12 +163,24 @@ fn closing_stdin_mid_drive_leaves_the_robot_holding_position() {
             (x - hx).hypot(y - hy) < 0.05,
             "last pose2d ({hx}, {hy}) vs robot ({x}, {y})"
         );
-        let first = &sent[0]["body"];
-        let moved_to = (first["x"].as_f64().unwrap_or(0.0) - hx)
-            .hypot(first["y"].as_f64().unwrap_or(0.0) - hy);
+        // The drive was interrupted: the waypoint it was heading for (the last one before the
+        // holds; a drive may send legs) lies away from where the robot was held.
+        let xy = |e: &Value| {
+            (
+                e["body"]["x"].as_f64().unwrap_or(0.0),
+                e["body"]["y"].as_f64().unwrap_or(0.0),
+            )
+        };
+        let heading_for = sent
+            .iter()
+            .rev()
+            .map(xy)
+            .find(|p| (p.0 - hx).hypot(p.1 - hy) > 1e-6)
+            .expect("a drive waypoint before the hold");
+        let short_by = (heading_for.0 - hx).hypot(heading_for.1 - hy);
         assert!(
-            moved_to > 0.5,
-            "the last waypoint is the hold, not the target"
+            short_by > 0.1,
+            "the robot was held short of its waypoint ({short_by} m): {sent:?}"
         );
     });
 }

@@ -7,4 +7,5 @@ pub mod bench;
 pub mod client;
 pub mod demo;
 pub mod motion_bench;
+pub mod perception_bench;
 pub mod wiring;
