@@ -136,10 +136,14 @@ pub fn round_trip_ms(
         .enable_all()
         .build()?;
     rt.block_on(async {
+        // No think time: the figure is the protocol's and the server's overhead, not the 30 s of
+        // platform time the simulator charges a call by default to imitate the model's latency.
         let args = vec![
             "serve".to_string(),
             "--sim".to_string(),
             scene_path.display().to_string(),
+            "--think-time".to_string(),
+            "0".to_string(),
         ];
         let s = SpawnedServer::launch(binary, &args).await?;
         let g = s.call("ground", json!({"phrase": "chair"})).await?;
