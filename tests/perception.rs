@@ -17,10 +17,8 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::{Arc, Mutex};
 
 use embodied_nav_mcp::config::Config;
-use embodied_nav_mcp::contract::{
-    Detection, Detector, DetectorError, Image, Pose2D, SharedMatcher,
-};
-use embodied_nav_mcp::geometry::{OrientedBox, Vec2, Vec3, iou_3d};
+use embodied_nav_mcp::contract::{Detection, Detector, DetectorError, Image, SharedMatcher};
+use embodied_nav_mcp::geometry::{OrientedBox, Vec3, iou_3d};
 use embodied_nav_mcp::mcp::session::Session;
 use embodied_nav_mcp::motion::model::NullModel;
 use embodied_nav_mcp::perception::builder::Perception;
@@ -28,9 +26,11 @@ use embodied_nav_mcp::perception::matcher::matcher_from_env;
 use embodied_nav_mcp::sim::detector::{PaletteDetector, PaletteDetectorParams};
 use embodied_nav_mcp::sim::platform::SimPlatform;
 use embodied_nav_mcp::sim::scene::Scene;
-use embodied_nav_mcp::sim::scene_io::load_scene;
-use embodied_nav_mcp::sim::traversable::points_xy;
 use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
+
+#[path = "support/tour.rs"]
+mod tour;
+use tour::{drive, fixture, tour};
 
 /// What the detector saw, per processed frame: every visible object's largest area over the faces.
 #[derive(Debug, Default)]
@@ -75,11 +75,6 @@ impl Detector for Recording {
     }
 }
 
-fn fixture(name: &str) -> Scene {
-    let path = format!("{}/fixtures/scenes/{name}.json", env!("CARGO_MANIFEST_DIR"));
-    load_scene(std::path::Path::new(&path)).expect("fixture loads")
-}
-
 fn matcher(config: &Config) -> SharedMatcher {
     matcher_from_env(&config.matcher.settings())
 }
@@ -114,99 +109,6 @@ fn session(
     )
     .with_perception(Some(perception), m);
     (s, seen)
-}
-
-/// Whether the segment from `a` to `b` at sensor height passes no wall or obstacle structure.
-fn line_of_sight(scene: &Scene, a: Vec2, b: Vec2) -> bool {
-    let o = Vec3::new(a.x, a.y, 0.75);
-    let d = Vec3::new(b.x - a.x, b.y - a.y, 0.0);
-    let len = d.norm();
-    if len < 1e-6 {
-        return true;
-    }
-    let dir = d * (1.0 / len);
-    scene
-        .structures
-        .iter()
-        .filter(|s| s.is_obstacle())
-        .all(|s| s.bbox().ray_hit(o, dir).is_none_or(|t| t > len))
-}
-
-/// Tour stops in the spawn's room: traversable points within `radius_m` in line of sight of the
-/// spawn, chosen by farthest-point sampling (deterministic).
-fn tour(world: &SimWorld, scene: &Scene, radius_m: f64, stops: usize) -> Vec<Vec2> {
-    let spawn = Vec2::new(scene.spawn.x, scene.spawn.y);
-    let pool: Vec<Vec2> = points_xy(world.traversable())
-        .into_iter()
-        .filter(|p| p.distance(spawn) <= radius_m && line_of_sight(scene, spawn, *p))
-        .collect();
-    let mut chosen = vec![spawn];
-    while chosen.len() <= stops && !pool.is_empty() {
-        let next = pool
-            .iter()
-            .copied()
-            .max_by(|a, b| {
-                let da = chosen
-                    .iter()
-                    .map(|c| c.distance(*a))
-                    .fold(f64::INFINITY, f64::min);
-                let db = chosen
-                    .iter()
-                    .map(|c| c.distance(*b))
-                    .fold(f64::INFINITY, f64::min);
-                da.total_cmp(&db)
-            })
-            .expect("non-empty");
-        chosen.push(next);
-    }
-    // Visit in a nearest-next order from the spawn.
-    let mut order = vec![chosen.remove(0)];
-    while !chosen.is_empty() {
-        let last = *order.last().expect("non-empty");
-        let i = (0..chosen.len())
-            .min_by(|&a, &b| {
-                chosen[a]
-                    .distance(last)
-                    .total_cmp(&chosen[b].distance(last))
-            })
-            .expect("non-empty");
-        order.push(chosen.remove(i));
-    }
-    order.remove(0);
-    order
-}
-
-/// Drive the robot through `stops` with raw waypoints, letting platform time pass in 0.1 s steps
-/// (each step syncs, so the perception process ticks at 2 Hz throughout).
-fn drive(s: &mut Session, stops: &[Vec2]) {
-    for p in stops {
-        let from = s.world.pose().map(|(_, q)| q.xy()).unwrap_or(*p);
-        let theta = (*p - from).angle();
-        s.platform
-            .send_waypoint(Pose2D {
-                x: p.x,
-                y: p.y,
-                theta,
-            })
-            .expect("waypoint");
-        let start = s.now_ns();
-        let mut still_since = start;
-        let mut last = from;
-        while s.now_ns() - start < 25_000_000_000 {
-            s.platform.advance(100_000_000);
-            s.sync();
-            let Some((_, q)) = s.world.pose() else {
-                continue;
-            };
-            if q.xy().distance(last) > 0.02 {
-                still_since = s.now_ns();
-                last = q.xy();
-            }
-            if q.xy().distance(*p) < 0.3 || s.now_ns() - still_since > 2_000_000_000 {
-                break;
-            }
-        }
-    }
 }
 
 #[derive(Debug, Default)]
@@ -357,8 +259,7 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
             PaletteDetectorParams::default(),
             7,
         );
-        let world = SimWorld::new(scene.clone(), WorldParams::default());
-        let stops = tour(&world, &scene, 4.0, 6);
+        let stops = tour(&scene, 4.0, 6);
         drive(&mut s, &stops);
         let seen = seen.lock().unwrap_or_else(|p| p.into_inner());
         let mut sc = score(&s, &scene, &seen);
@@ -478,8 +379,7 @@ fn expand_vocab_before_a_drive_records_a_class_outside_the_prior() {
     )
     .expect("sim VLM");
     let client = VlmClient::new(config.vlm.client_config(&vlm.base_url())).expect("client");
-    let world = SimWorld::new(scene.clone(), WorldParams::default());
-    let stops = tour(&world, &scene, 6.0, 6);
+    let stops = tour(&scene, 6.0, 6);
     let mut found_any = 0;
     for expand in [false, true] {
         let (mut s, seen) = session(&scene, config.clone(), PaletteDetectorParams::default(), 11);
@@ -568,8 +468,7 @@ fn verify_present_recovers_a_small_object_under_the_default_floor() {
     let config = Config::default();
     let (mut s, seen) = session(&scene, config, PaletteDetectorParams::default(), 5);
     // Let a few ticks pass where the robot stands: the spawn's frames are the recent ones.
-    let world = SimWorld::new(scene.clone(), WorldParams::default());
-    let stops = tour(&world, &scene, 2.0, 1);
+    let stops = tour(&scene, 2.0, 1);
     drive(&mut s, &stops);
     // A small object (class in the vocabulary) seen only under the admission floor: visible in the
     // recent frames at 30..110 px, never admitted, so the graph holds no record of it.

@@ -8,19 +8,19 @@
 use std::collections::BTreeMap;
 
 use embodied_nav_mcp::config::Config;
-use embodied_nav_mcp::contract::Pose2D;
 use embodied_nav_mcp::eval::wiring::SimSession;
-use embodied_nav_mcp::geometry::{OrientedBox, Vec2, Vec3, iou_3d};
+use embodied_nav_mcp::geometry::{OrientedBox, Vec3, iou_3d};
 use embodied_nav_mcp::mcp::session::Session;
 use embodied_nav_mcp::motion::model::NullModel;
 use embodied_nav_mcp::perception::vlm_client::VlmClient;
 use embodied_nav_mcp::sim::scene::Scene;
-use embodied_nav_mcp::sim::scene_io::load_scene;
-use embodied_nav_mcp::sim::traversable::points_xy;
 use embodied_nav_mcp::sim::vlm::{SimVlm, VlmParams};
-use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
 use embodied_nav_mcp::world::comparative::Extreme;
 use serde::Deserialize;
+
+#[path = "support/tour.rs"]
+mod tour;
+use tour::{drive, fixture, tour};
 
 #[derive(Debug, Deserialize)]
 struct Question {
@@ -33,94 +33,6 @@ struct Question {
 #[derive(Debug, Deserialize)]
 struct Questions {
     questions: Vec<Question>,
-}
-
-fn fixture(name: &str) -> Scene {
-    let path = format!("{}/fixtures/scenes/{name}.json", env!("CARGO_MANIFEST_DIR"));
-    load_scene(std::path::Path::new(&path)).expect("fixture loads")
-}
-
-fn line_of_sight(scene: &Scene, a: Vec2, b: Vec2) -> bool {
-    let o = Vec3::new(a.x, a.y, 0.75);
-    let d = Vec3::new(b.x - a.x, b.y - a.y, 0.0);
-    let len = d.norm();
-    if len < 1e-6 {
-        return true;
-    }
-    let dir = d * (1.0 / len);
-    scene
-        .structures
-        .iter()
-        .filter(|s| s.is_obstacle())
-        .all(|s| s.bbox().ray_hit(o, dir).is_none_or(|t| t > len))
-}
-
-/// Tour stops: traversable points in line of sight of the spawn within `radius_m`, by farthest-point
-/// sampling, visited nearest-next.
-fn tour(scene: &Scene, radius_m: f64, stops: usize) -> Vec<Vec2> {
-    let world = SimWorld::new(scene.clone(), WorldParams::default());
-    let spawn = Vec2::new(scene.spawn.x, scene.spawn.y);
-    let pool: Vec<Vec2> = points_xy(world.traversable())
-        .into_iter()
-        .filter(|p| p.distance(spawn) <= radius_m && line_of_sight(scene, spawn, *p))
-        .collect();
-    let mut chosen = vec![spawn];
-    while chosen.len() <= stops && !pool.is_empty() {
-        let d = |p: &Vec2, c: &[Vec2]| {
-            c.iter()
-                .map(|q| q.distance(*p))
-                .fold(f64::INFINITY, f64::min)
-        };
-        let next = *pool
-            .iter()
-            .max_by(|a, b| d(a, &chosen).total_cmp(&d(b, &chosen)))
-            .expect("non-empty");
-        chosen.push(next);
-    }
-    let mut order = vec![chosen.remove(0)];
-    while !chosen.is_empty() {
-        let last = *order.last().expect("non-empty");
-        let i = (0..chosen.len())
-            .min_by(|&a, &b| {
-                chosen[a]
-                    .distance(last)
-                    .total_cmp(&chosen[b].distance(last))
-            })
-            .expect("non-empty");
-        order.push(chosen.remove(i));
-    }
-    order.remove(0);
-    order
-}
-
-fn drive(s: &mut Session, stops: &[Vec2]) {
-    for p in stops {
-        let from = s.world.pose().map(|(_, q)| q.xy()).unwrap_or(*p);
-        let theta = (*p - from).angle();
-        s.platform
-            .send_waypoint(Pose2D {
-                x: p.x,
-                y: p.y,
-                theta,
-            })
-            .expect("waypoint");
-        let start = s.now_ns();
-        let (mut still_since, mut last) = (start, from);
-        while s.now_ns() - start < 25_000_000_000 {
-            s.platform.advance(100_000_000);
-            s.sync();
-            let Some((_, q)) = s.world.pose() else {
-                continue;
-            };
-            if q.xy().distance(last) > 0.02 {
-                still_since = s.now_ns();
-                last = q.xy();
-            }
-            if q.xy().distance(*p) < 0.3 || s.now_ns() - still_since > 2_000_000_000 {
-                break;
-            }
-        }
-    }
 }
 
 fn box_of(b: &embodied_nav_mcp::mcp::results::BoxOut) -> OrientedBox {
@@ -152,6 +64,21 @@ fn answer(scene: &Scene, q: &Question) -> OrientedBox {
         .expect("the target is in the scene")
 }
 
+/// The measured handles of a `ground` result: in view first, then seen earlier.
+fn measured_handles(r: &embodied_nav_mcp::mcp::results::GroundResult) -> Vec<String> {
+    r.candidates
+        .iter()
+        .filter(|c| c.measured)
+        .map(|c| c.handle.clone())
+        .chain(
+            r.earlier_seen
+                .iter()
+                .filter(|e| e.measured)
+                .map(|e| e.handle.clone()),
+        )
+        .collect()
+}
+
 /// One question through the tools: ground X, ground Y, nearest, publish. Returns the IoU.
 fn ask(
     s: &mut Session,
@@ -163,36 +90,12 @@ fn ask(
     let x = rt
         .block_on(s.ground(&q.target, client))
         .map_err(|e| format!("ground {}: {}", q.target, e.code))?;
-    let candidates: Vec<String> = x
-        .result
-        .candidates
-        .iter()
-        .filter(|c| c.measured)
-        .map(|c| c.handle.clone())
-        .chain(
-            x.result
-                .earlier_seen
-                .iter()
-                .filter(|e| e.measured)
-                .map(|e| e.handle.clone()),
-        )
-        .collect();
+    let candidates = measured_handles(&x.result);
     let y = rt
         .block_on(s.ground(&q.anchor, client))
         .map_err(|e| format!("ground {}: {}", q.anchor, e.code))?;
-    let anchor = y
-        .result
-        .candidates
-        .iter()
-        .filter(|c| c.measured)
-        .map(|c| c.handle.clone())
-        .chain(
-            y.result
-                .earlier_seen
-                .iter()
-                .filter(|e| e.measured)
-                .map(|e| e.handle.clone()),
-        )
+    let anchor = measured_handles(&y.result)
+        .into_iter()
         .find(|h| !candidates.contains(h))
         .ok_or("no measured anchor")?;
     let n = s
