@@ -15,8 +15,8 @@ use crate::perception::lift::LiftParams;
 use crate::perception::matcher::MatcherSettings;
 use crate::perception::matcher::lexical::LexicalParams;
 use crate::perception::matcher::minilm::MiniLmParams;
-use crate::perception::onnx::OnnxDetectorParams;
 use crate::perception::onnx::layout::LayoutKind;
+use crate::perception::onnx::{OnnxDetectorParams, SamParams, SamResize};
 use crate::perception::vlm_client::{VlmConfig, VlmDialect as ClientDialect};
 use crate::world::graph::FusionParams;
 
@@ -391,6 +391,90 @@ impl DetectorSection {
     }
 }
 
+/// How `[segmenter]` puts the image into the encoder's square input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SegmenterResizeChoice {
+    /// SAM 1's longest side when the decoder takes `orig_im_size`, else SAM 2's stretch.
+    #[default]
+    Auto,
+    LongestSide,
+    Stretch,
+}
+
+/// `[segmenter]`: the optional segmentation stage (issue #5 item 1), a SAM-style ONNX encoder and
+/// decoder pair (`perception::onnx::sam`). Unset: detections without a mask are lifted through
+/// their box eroded by `[perception] box_erode_fraction`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SegmenterSection {
+    /// The image encoder (e.g. SAM's `vit_b` encoder exported to ONNX).
+    pub encoder: Option<PathBuf>,
+    /// The prompt decoder (segment-anything's `export_onnx_model.py` output, or a SAM 2 decoder).
+    pub decoder: Option<PathBuf>,
+    pub resize: SegmenterResizeChoice,
+    /// Encoder input side for a model whose input size is dynamic (SAM: 1024).
+    pub input_size_px: u32,
+    /// Logit above which a pixel is the object (SAM's `mask_threshold`: 0).
+    pub mask_threshold: f64,
+    /// A mask covering less of its box than this is no object: the box is eroded instead.
+    pub min_box_fraction: f64,
+    /// `libonnxruntime.so`; unset: `[detector] ort_library`, else `$EMBODIED_NAV_ORT_LIB`.
+    pub ort_library: Option<PathBuf>,
+    /// ONNX Runtime intra-op threads (2, as the detector's).
+    pub intra_op_threads: usize,
+}
+
+impl Default for SegmenterSection {
+    fn default() -> Self {
+        Self {
+            encoder: None,
+            decoder: None,
+            resize: SegmenterResizeChoice::Auto,
+            input_size_px: 1024,
+            mask_threshold: 0.0,
+            min_box_fraction: 0.05,
+            ort_library: None,
+            intra_op_threads: 2,
+        }
+    }
+}
+
+impl SegmenterSection {
+    /// The segmenter's parameters: `None` when neither model is named, an error when only one is.
+    pub fn sam_params(
+        &self,
+        detector_ort_library: Option<&Path>,
+    ) -> Result<Option<SamParams>, String> {
+        let (encoder, decoder) = match (&self.encoder, &self.decoder) {
+            (None, None) => return Ok(None),
+            (Some(e), Some(d)) => (e.clone(), d.clone()),
+            _ => {
+                return Err(
+                    "[segmenter] needs both encoder and decoder (a SAM-style pair), or neither"
+                        .into(),
+                );
+            }
+        };
+        Ok(Some(SamParams {
+            resize: match self.resize {
+                SegmenterResizeChoice::Auto => SamResize::Auto,
+                SegmenterResizeChoice::LongestSide => SamResize::LongestSide,
+                SegmenterResizeChoice::Stretch => SamResize::Stretch,
+            },
+            input_size_px: self.input_size_px,
+            mask_threshold: self.mask_threshold,
+            min_box_fraction: self.min_box_fraction,
+            ort_library: self
+                .ort_library
+                .clone()
+                .or_else(|| detector_ort_library.map(Path::to_path_buf)),
+            intra_op_threads: self.intra_op_threads,
+            ..SamParams::new(encoder, decoder)
+        }))
+    }
+}
+
 /// `[explore]`: frontier exploration (issue #6 item 4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -548,6 +632,7 @@ pub struct Config {
     pub perception: PerceptionSection,
     pub matcher: MatcherSection,
     pub detector: DetectorSection,
+    pub segmenter: SegmenterSection,
     pub explore: ExploreSection,
     pub orbit: OrbitSection,
     pub budget: BudgetSection,
@@ -861,5 +946,29 @@ mod tests {
         assert_eq!(p.expect_layout, Some(LayoutKind::YoloText));
         assert_eq!((p.intra_op_threads, p.nms_iou), (1, 0.5));
         assert!(toml::from_str::<Config>("[detector]\nlayout = \"yolo\"\n").is_err());
+    }
+
+    #[test]
+    fn segmenter_section_needs_both_models_and_inherits_the_runtime() {
+        let none = SegmenterSection::default();
+        assert_eq!(
+            none.sam_params(None),
+            Ok(None),
+            "no models, no segmentation stage"
+        );
+        let c: Config = toml::from_str(
+            "[segmenter]\nencoder = \"e.onnx\"\ndecoder = \"d.onnx\"\nresize = \"stretch\"\n",
+        )
+        .expect("parse");
+        let p = c
+            .segmenter
+            .sam_params(Some(Path::new("/lib/ort.so")))
+            .expect("valid")
+            .expect("a pair is set");
+        assert_eq!(p.resize, SamResize::Stretch);
+        assert_eq!((p.input_size_px, p.mask_threshold), (1024, 0.0));
+        assert_eq!(p.ort_library, Some(PathBuf::from("/lib/ort.so")));
+        let half: Config = toml::from_str("[segmenter]\nencoder = \"e.onnx\"\n").expect("parse");
+        assert!(half.segmenter.sam_params(None).is_err(), "an encoder alone");
     }
 }

@@ -1,7 +1,8 @@
 //! The ONNX detector end to end through ONNX Runtime: NanoDet-m on the two photographs of
 //! `../shared/models/` against the onnxruntime Python reference (`scripts/onnx/nanodet_reference.py`,
 //! boxes within 2 px), the tiny YOLO-World-layout models of `scripts/onnx/make_tiny_models.py`
-//! against theirs, and the refusals: a missing or non-ONNX-Runtime library, a missing model, a model
+//! against theirs, the tiny SAM-layout pair of `scripts/onnx/make_tiny_sam.py` (the optional
+//! segmentation stage) against its masks, and the refusals: a missing or non-ONNX-Runtime library, a missing model, a model
 //! of unknown layout, a closed vocabulary asked for a class it lacks.
 //!
 //! Needs `EMBODIED_NAV_ORT_LIB` (scripts/test.sh sets it) and, for NanoDet,
@@ -14,13 +15,15 @@
 
 use std::path::{Path, PathBuf};
 
+use embodied_nav_mcp::contract::detect::Segmenter;
 use embodied_nav_mcp::contract::detect::{Detection, Detector, DetectorError};
 use embodied_nav_mcp::contract::sensors::Image;
 use embodied_nav_mcp::perception::onnx::classes::same_class;
 use embodied_nav_mcp::perception::onnx::layout::LayoutKind;
 use embodied_nav_mcp::perception::onnx::runtime::{self, ORT_LIB_ENV};
 use embodied_nav_mcp::perception::onnx::{
-    OnnxDetector, OnnxDetectorParams, TableEmbedder, bench_nanodet,
+    OnnxDetector, OnnxDetectorParams, SamParams, SamResize, SamSegmenter, TableEmbedder,
+    bench_nanodet,
 };
 use serde_json::Value;
 
@@ -298,6 +301,111 @@ fn tiny_yolo_with_text_embeddings_takes_any_vocabulary_in_chunks() {
     // A phrase the embedder cannot embed is an error, and the vocabulary is kept.
     assert!(det.set_vocabulary(&["purple cow".to_string()]).is_err());
     assert_eq!(det.vocabulary(), vec!["green plant".to_string()]);
+}
+
+/// The segmentation stage on the tiny SAM-layout pair of `scripts/onnx/make_tiny_sam.py`: the
+/// masks of three prompt boxes (a red disc, a blue bar, bare grey) against the onnxruntime
+/// reference, and a decoder of no SAM layout refused.
+#[test]
+fn tiny_sam_masks_the_object_inside_each_box_as_the_reference_does() {
+    let Some(lib) = ort_lib("tiny_sam_masks_the_object_inside_each_box_as_the_reference_does")
+    else {
+        return;
+    };
+    let reference = reference("tiny_sam_reference.json");
+    let params = SamParams {
+        ort_library: Some(lib.clone()),
+        ..SamParams::new(
+            repo("fixtures/models/tiny_sam_encoder.onnx"),
+            repo("fixtures/models/tiny_sam_decoder.onnx"),
+        )
+    };
+    let mut seg = SamSegmenter::open(&params).expect("opens");
+    // The decoder takes orig_im_size: SAM 1's longest-side geometry, on the encoder's 64 px.
+    assert_eq!(seg.layout().resize, SamResize::LongestSide);
+    assert_eq!(seg.layout().input_side_px, 64);
+    let img = load_image(&repo("fixtures/models/tiny_sam_test.png"));
+    let want = reference["masks"].as_array().expect("masks");
+    let boxes: Vec<[f64; 4]> = want
+        .iter()
+        .map(|m| {
+            let b: Vec<f64> = m["box"]
+                .as_array()
+                .expect("box")
+                .iter()
+                .map(|v| v.as_f64().expect("number"))
+                .collect();
+            [b[0], b[1], b[2], b[3]]
+        })
+        .collect();
+    let got = seg.segment(&img, &boxes).expect("segments");
+    assert_eq!(got.len(), 3);
+    for (i, (m, w)) in got.iter().zip(want).enumerate() {
+        let area = w["area"].as_u64().expect("area") as usize;
+        let Some(m) = m else {
+            assert_eq!(
+                area, 0,
+                "box {i}: no mask, but the reference has {area} pixels"
+            );
+            continue;
+        };
+        let rows: Vec<&str> = w["rows"]
+            .as_array()
+            .expect("rows")
+            .iter()
+            .map(|r| r.as_str().expect("row"))
+            .collect();
+        assert_eq!(
+            (m.x0 as u64, m.y0 as u64, m.width as u64, m.height as u64),
+            (
+                w["x0"].as_u64().expect("x0"),
+                w["y0"].as_u64().expect("y0"),
+                w["width"].as_u64().expect("width"),
+                w["height"].as_u64().expect("height")
+            ),
+            "box {i}: the mask covers the box"
+        );
+        let mut differ = 0;
+        for (r, row) in rows.iter().enumerate() {
+            for (c, bit) in row.chars().enumerate() {
+                let set = m.contains(m.x0 as i64 + c as i64, m.y0 as i64 + r as i64);
+                if set != (bit == '1') {
+                    differ += 1;
+                }
+            }
+        }
+        // Edge pixels may flip on float rounding; the shape must be the reference's.
+        assert!(
+            differ * 100 <= area,
+            "box {i}: {differ} of {area} pixels differ from the reference"
+        );
+        // It is the object, not the box: the disc leaves the box's corners out.
+        let cells = (m.width * m.height) as usize;
+        assert!(
+            m.area() < cells * 9 / 10,
+            "box {i}: {} of {cells} set",
+            m.area()
+        );
+        assert!(!m.contains(m.x0 as i64, m.y0 as i64), "box {i}: corner set");
+    }
+    assert!(got[2].is_none(), "bare grey holds no object");
+
+    // A decoder of no SAM layout, and a missing encoder, are errors.
+    let bad = SamParams {
+        decoder_path: repo("fixtures/models/tiny_unknown.onnx"),
+        ..params.clone()
+    };
+    let err = SamSegmenter::open(&bad).err();
+    assert!(
+        matches!(err, Some(DetectorError::Layout(ref m)) if m.contains("SAM prompt input")),
+        "{err:?}"
+    );
+    let missing = SamParams {
+        encoder_path: repo("fixtures/models/no_such_encoder.onnx"),
+        ..params
+    };
+    let err = SamSegmenter::open(&missing).err();
+    assert!(matches!(err, Some(DetectorError::Model(_))), "{err:?}");
 }
 
 #[test]

@@ -5,6 +5,11 @@
 //! (`perception::onnx`) and the simulator's palette detector (`sim::detector`). The perception
 //! loop lifts each detection with the lidar and fuses it into the object graph.
 //!
+//! A [`Segmenter`] is the optional segmentation stage: given a detector's boxes on one image, the
+//! object's pixels inside each (a SAM-style promptable model, `perception::onnx::sam`). Without one
+//! the perception loop erodes the box and relies on the lift's range split to keep the wall behind
+//! out.
+//!
 //! A [`LabelMatcher`] scores how well a phrase names a class: the detector's vocabulary is a list of
 //! class names, the model's phrases are free text ("the plant in a pot"), and the two meet through
 //! the matcher (a text encoder, or a lexical fallback). The simulator's palette detector is handed
@@ -149,6 +154,21 @@ pub trait Detector: Send {
         stamp_ns: u64,
         min_score: f64,
     ) -> Result<Vec<Detection>, DetectorError>;
+}
+
+/// The segmentation stage: masks for boxes a detector found on one image.
+pub trait Segmenter: Send {
+    /// A short name for traces ("onnx:sam_vit_b").
+    fn name(&self) -> &str;
+
+    /// One entry per box of `boxes_px` (`[x_min, y_min, x_max, y_max]` in `image`'s pixels): the
+    /// object's pixels inside that box, or `None` where the stage finds no object there (the
+    /// perception loop then falls back to the eroded box). Errors use the detector's codes.
+    fn segment(
+        &mut self,
+        image: &Image,
+        boxes_px: &[[f64; 4]],
+    ) -> Result<Vec<Option<Mask>>, DetectorError>;
 }
 
 /// How well a phrase names a class.

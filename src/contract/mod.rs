@@ -10,7 +10,9 @@ pub mod platform;
 pub mod sensors;
 pub mod vlm;
 
-pub use detect::{Detection, Detector, DetectorError, LabelMatcher, Mask, SharedMatcher};
+pub use detect::{
+    Detection, Detector, DetectorError, LabelMatcher, Mask, Segmenter, SharedMatcher,
+};
 pub use platform::{Marker, Platform, PlatformError};
 pub use sensors::{
     Image, Odometry, PointXyzi, Pose2D, RegisteredScan, SensorFrame, SensorPayload, TerrainMap,

@@ -62,8 +62,19 @@ impl SimSession {
                     self.seed,
                 )),
             };
+            // `[segmenter]` names a SAM-style pair: masks for detections that come without one
+            // (the palette detector's are exact, so only an ONNX detector's boxes use it).
+            let segmenter = match config
+                .segmenter
+                .sam_params(config.detector.ort_library.as_deref())
+                .map_err(anyhow::Error::msg)?
+            {
+                Some(p) => Some(Box::new(crate::perception::onnx::SamSegmenter::open(&p)?)
+                    as Box<dyn crate::contract::Segmenter>),
+                None => None,
+            };
             let params = config.perception.params(&config.lift);
-            Some(Perception::new(detector, params)?)
+            Some(Perception::new(detector, params)?.with_segmenter(segmenter))
         } else {
             None
         };

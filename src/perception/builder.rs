@@ -13,7 +13,7 @@ use std::collections::VecDeque;
 
 use serde::Serialize;
 
-use crate::contract::{Detection, Detector, DetectorError, Image, LabelMatcher, Mask};
+use crate::contract::{Detection, Detector, DetectorError, Image, LabelMatcher, Mask, Segmenter};
 use crate::geometry::camera::Gnomonic;
 use crate::geometry::{Bearing, Pose, Vec2, Vec3, ViewExtent, fit_box};
 use crate::handle::Handle;
@@ -22,6 +22,7 @@ use crate::world::state::{StampedImage, WorldState};
 
 use super::faces::{FaceParams, faces};
 use super::lift::{frustum_points, view_extent};
+use super::segment::segment_detections;
 use super::size_prior::SizePriors;
 use super::vocab::{Placement, Vocabulary, prior_classes};
 
@@ -125,6 +126,9 @@ pub struct PerceptionStats {
     pub merged: u64,
     /// Detector failures (the frame is skipped; the error is logged).
     pub detector_errors: u64,
+    /// Masks the segmentation stage gave; its failures (the face keeps eroded boxes).
+    pub segmented: u64,
+    pub segmenter_errors: u64,
 }
 
 /// A detection lifted onto the scan: the points of its nearest surface.
@@ -301,6 +305,8 @@ impl Only<'_> {
 pub struct Perception {
     pub params: PerceptionParams,
     detector: Box<dyn Detector>,
+    /// The optional segmentation stage (`perception::segment`).
+    segmenter: Option<Box<dyn Segmenter>>,
     vocab: Vocabulary,
     last_viewpoint: Option<Vec2>,
     last_stamp_ns: Option<u64>,
@@ -337,6 +343,7 @@ impl Perception {
         Ok(Perception {
             params,
             detector,
+            segmenter: None,
             vocab,
             last_viewpoint: None,
             last_stamp_ns: None,
@@ -345,6 +352,12 @@ impl Perception {
             recent: VecDeque::new(),
             stats: PerceptionStats::default(),
         })
+    }
+
+    /// Add the segmentation stage: detections without a mask get one from `segmenter`.
+    pub fn with_segmenter(mut self, segmenter: Option<Box<dyn Segmenter>>) -> Self {
+        self.segmenter = segmenter;
+        self
     }
 
     pub fn detector_name(&self) -> &str {
@@ -461,6 +474,16 @@ impl Perception {
                 .filter(|d| only.is_none_or(|o| o.class == d.label))
                 .filter(|d| d.score >= self.vocab.admission(&d.label, self.params.admission_score))
                 .collect();
+            let mut admitted = admitted;
+            if let Some(seg) = self.segmenter.as_mut() {
+                match segment_detections(seg.as_mut(), &image, &mut admitted) {
+                    Ok(n) => self.stats.segmented += n as u64,
+                    Err(e) => {
+                        self.stats.segmenter_errors += 1;
+                        tracing::warn!(segmenter = seg.name(), error = %e, "segmentation failed; boxes eroded");
+                    }
+                }
+            }
             let admitted = dedup_masks(
                 admitted,
                 self.params.mask_iou,

@@ -1,7 +1,9 @@
 //! Perception: turning what the platform sees into measured objects. [`lift`] is the ground ->
 //! lift -> gate arithmetic (a 2D box on a gnomonic face -> a bearing -> the cone-median range from
 //! the accumulated scan -> three refusal gates -> a box fitted to the scan points); [`size_prior`]
-//! holds the noun size priors the implied-size gate checks against. All pure (invariant 5), except
+//! holds the noun size priors the implied-size gate checks against. [`builder`] is the 2 Hz
+//! perception process (detector -> [`segment`] (optional) -> mask lift -> fusion), [`onnx`] its
+//! models, [`matcher`] the label matchers, [`vocab`] the vocabulary. All pure (invariant 5), except
 //! [`vlm_client`], the HTTP [`grounder::Grounder`] that asks a VLM for boxes on [`faces`].
 
 pub mod builder;
@@ -10,6 +12,7 @@ pub mod grounder;
 pub mod lift;
 pub mod matcher;
 pub mod onnx;
+pub mod segment;
 pub mod size_prior;
 pub mod vlm_client;
 pub mod vocab;

@@ -20,14 +20,12 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use ort::session::Session;
-use ort::session::builder::GraphOptimizationLevel;
-use ort::value::{TensorElementType, TensorRef};
 
 use super::classes::{COCO_CLASSES, display_name, parse_names, same_class, sidecar_names};
 use super::decode::{self, Anchors, NanoLevel};
-use super::layout::{Layout, LayoutKind, TensorInfo, classify};
+use super::layout::{Layout, LayoutKind, classify};
 use super::preprocess::{letterbox_tensor, nanodet_tensor};
-use super::runtime;
+use super::runtime::{self, OutputTensor, tensor_infos};
 use crate::contract::detect::{Detection, Detector, DetectorError};
 use crate::contract::sensors::Image;
 
@@ -120,9 +118,6 @@ impl OnnxDetectorParams {
     }
 }
 
-/// One output copied out of the runtime: its shape and values.
-type OutputTensor = (Vec<i64>, Vec<f32>);
-
 /// A detector over an ONNX model.
 pub struct OnnxDetector {
     session: Session,
@@ -140,21 +135,6 @@ pub struct OnnxDetector {
     nms_iou: f64,
 }
 
-fn tensor_infos(outlets: &[ort::value::Outlet]) -> Vec<TensorInfo> {
-    outlets
-        .iter()
-        .map(|o| TensorInfo {
-            name: o.name().to_string(),
-            shape: o
-                .dtype()
-                .tensor_shape()
-                .map(|s| s.to_vec())
-                .unwrap_or_default(),
-            is_f32: o.dtype().tensor_type() == Some(TensorElementType::Float32),
-        })
-        .collect()
-}
-
 impl OnnxDetector {
     /// Load the runtime (once per process) and the model, and recognise its layout. An open
     /// model needs an `embedder`; its vocabulary starts empty (call `set_vocabulary`).
@@ -162,29 +142,9 @@ impl OnnxDetector {
         params: &OnnxDetectorParams,
         embedder: Option<Box<dyn ClassEmbedder>>,
     ) -> Result<OnnxDetector, DetectorError> {
-        let (env, _) = runtime::environment(params.ort_library.as_deref())?;
         let path = &params.model_path;
-        if !path.is_file() {
-            return Err(DetectorError::Model(format!(
-                "{} does not exist",
-                path.display()
-            )));
-        }
-        let ort_err = |e: ort::Error| DetectorError::Model(format!("{}: {e}", path.display()));
-        let session = Session::builder(&env)
-            .map_err(ort_err)?
-            .with_optimization_level(GraphOptimizationLevel::Level3)
-            .map_err(|e| ort_err(e.into()))?
-            .with_intra_threads(params.intra_op_threads.max(1))
-            .map_err(|e| ort_err(e.into()))?
-            .with_inter_threads(1)
-            .map_err(|e| ort_err(e.into()))?
-            // Idle pool threads sleep rather than spin: the server shares its cores with the
-            // simulator and the MCP loop, and spinning workers starve them (and each other).
-            .with_intra_op_spinning(false)
-            .map_err(|e| ort_err(e.into()))?
-            .commit_from_file(path)
-            .map_err(ort_err)?;
+        let session =
+            runtime::session(params.ort_library.as_deref(), path, params.intra_op_threads)?;
         let inputs = tensor_infos(session.inputs());
         let outputs = tensor_infos(session.outputs());
 
@@ -283,33 +243,15 @@ impl OnnxDetector {
         &self.model_classes
     }
 
-    fn inference_error(e: ort::Error) -> DetectorError {
-        DetectorError::Inference(e.to_string())
-    }
-
     /// Run with the named inputs; every output copied out as (shape, data).
     fn run(
         &mut self,
         feeds: Vec<(String, Vec<usize>, &[f32])>,
     ) -> Result<Vec<OutputTensor>, DetectorError> {
-        let mut values = Vec::with_capacity(feeds.len());
-        for (name, shape, data) in feeds {
-            let tensor =
-                TensorRef::from_array_view((shape, data)).map_err(Self::inference_error)?;
-            values.push((
-                std::borrow::Cow::<str>::from(name),
-                ort::session::SessionInputValue::from(tensor),
-            ));
-        }
-        let outputs = self.session.run(values).map_err(Self::inference_error)?;
-        let mut out = Vec::with_capacity(outputs.len());
-        for (_, value) in outputs.iter() {
-            let (shape, data) = value
-                .try_extract_tensor::<f32>()
-                .map_err(Self::inference_error)?;
-            out.push((shape.to_vec(), data.to_vec()));
-        }
-        Ok(out)
+        Ok(runtime::run_f32(&mut self.session, feeds)?
+            .into_iter()
+            .map(|(_, t)| t)
+            .collect())
     }
 
     fn output_len_check(

@@ -11,7 +11,9 @@ pub mod detector;
 pub mod layout;
 pub mod preprocess;
 pub mod runtime;
+pub mod sam;
 
 pub use detector::{
     ClassEmbedder, NanodetBench, OnnxDetector, OnnxDetectorParams, TableEmbedder, bench_nanodet,
 };
+pub use sam::{SamParams, SamResize, SamSegmenter};

@@ -1,4 +1,5 @@
-//! Loading the ONNX Runtime shared library once per process (`ort` with `load-dynamic`).
+//! Loading the ONNX Runtime shared library once per process (`ort` with `load-dynamic`), and the
+//! session and run helpers every model here uses (the detector, the segmenter, the text encoder).
 //!
 //! Nothing is downloaded at build or run time: the library comes from the PyPI `onnxruntime` wheel,
 //! fetched and unpacked by `scripts/fetch_models.sh` (see `../shared/models/README.md`). Its path is
@@ -17,7 +18,11 @@ use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 
 use ort::environment::Environment;
+use ort::session::Session;
+use ort::session::builder::GraphOptimizationLevel;
+use ort::value::{TensorElementType, TensorRef};
 
+use super::layout::TensorInfo;
 use crate::contract::detect::DetectorError;
 
 /// The environment variable naming `libonnxruntime.so`.
@@ -95,6 +100,79 @@ pub fn environment(configured: Option<&Path>) -> Result<(Environment, PathBuf), 
     tracing::info!(library = %path.display(), "ONNX Runtime loaded");
     let stored = RUNTIME.get_or_init(|| (env, path));
     Ok((stored.0.clone(), stored.1.clone()))
+}
+
+/// A CPU session over the model at `path` in the process's environment: full graph optimisation,
+/// `intra_op_threads` workers that sleep when idle (the server shares its cores with the simulator
+/// and the MCP loop, and spinning workers starve them and each other), one inter-op thread.
+pub fn session(
+    ort_library: Option<&Path>,
+    path: &Path,
+    intra_op_threads: usize,
+) -> Result<Session, DetectorError> {
+    let (env, _) = environment(ort_library)?;
+    if !path.is_file() {
+        return Err(DetectorError::Model(format!(
+            "{} does not exist",
+            path.display()
+        )));
+    }
+    let ort_err = |e: ort::Error| DetectorError::Model(format!("{}: {e}", path.display()));
+    Session::builder(&env)
+        .map_err(ort_err)?
+        .with_optimization_level(GraphOptimizationLevel::Level3)
+        .map_err(|e| ort_err(e.into()))?
+        .with_intra_threads(intra_op_threads.max(1))
+        .map_err(|e| ort_err(e.into()))?
+        .with_inter_threads(1)
+        .map_err(|e| ort_err(e.into()))?
+        .with_intra_op_spinning(false)
+        .map_err(|e| ort_err(e.into()))?
+        .commit_from_file(path)
+        .map_err(ort_err)
+}
+
+/// One output copied out of the runtime: its shape and values.
+pub type OutputTensor = (Vec<i64>, Vec<f32>);
+
+/// Run `session` with named `f32` inputs (name, shape, values); every output copied out, named,
+/// in the model's order. Errors are [`DetectorError::Inference`].
+pub fn run_f32(
+    session: &mut Session,
+    feeds: Vec<(String, Vec<usize>, &[f32])>,
+) -> Result<Vec<(String, OutputTensor)>, DetectorError> {
+    let err = |e: ort::Error| DetectorError::Inference(e.to_string());
+    let mut values = Vec::with_capacity(feeds.len());
+    for (name, shape, data) in feeds {
+        let tensor = TensorRef::from_array_view((shape, data)).map_err(err)?;
+        values.push((
+            std::borrow::Cow::<str>::from(name),
+            ort::session::SessionInputValue::from(tensor),
+        ));
+    }
+    let outputs = session.run(values).map_err(err)?;
+    let mut out = Vec::with_capacity(outputs.len());
+    for (name, value) in outputs.iter() {
+        let (shape, data) = value.try_extract_tensor::<f32>().map_err(err)?;
+        out.push((name.to_string(), (shape.to_vec(), data.to_vec())));
+    }
+    Ok(out)
+}
+
+/// The name, shape and element type of each of a session's inputs or outputs.
+pub fn tensor_infos(outlets: &[ort::value::Outlet]) -> Vec<TensorInfo> {
+    outlets
+        .iter()
+        .map(|o| TensorInfo {
+            name: o.name().to_string(),
+            shape: o
+                .dtype()
+                .tensor_shape()
+                .map(|s| s.to_vec())
+                .unwrap_or_default(),
+            is_f32: o.dtype().tensor_type() == Some(TensorElementType::Float32),
+        })
+        .collect()
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {
