@@ -1,16 +1,21 @@
 //! Issue #6 item 7 over real MCP stdio with the binary (`serve --sim --realtime 1`, so a drive takes
 //! wall time): a cancelled `drive_to` stops the robot (a waypoint at its pose) and the server keeps
 //! serving; closing stdin mid-drive leaves, as the last Pose2D of the `--trace` file, a waypoint at
-//! the robot's current pose.
+//! the robot's current pose; a drive reports progress to a client that records it (monotone, at
+//! most one notification per `[budget] progress_interval_s`).
 
 mod common;
 
-use std::time::Duration;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use common::*;
 use embodied_nav_mcp::eval::client::SpawnedServer;
-use rmcp::model::{CallToolRequest, CallToolRequestParams, ClientRequest};
-use rmcp::service::PeerRequestOptions;
+use rmcp::model::{
+    CallToolRequest, CallToolRequestParams, ClientRequest, ProgressNotificationParam, ServerResult,
+};
+use rmcp::service::{NotificationContext, Peer, PeerRequestOptions};
+use rmcp::{ClientHandler, RoleClient, ServiceExt};
 use serde_json::{Value, json};
 
 /// A served apartment in real time with no think time, tracing to a fresh file.
@@ -40,11 +45,12 @@ async fn serve(tag: &str) -> (SpawnedServer, std::path::PathBuf) {
 }
 
 /// The farthest measured chair the camera sees.
-async fn far_target(s: &SpawnedServer) -> String {
-    let r = s
-        .call("ground", json!({"phrase": "chair"}))
-        .await
-        .expect("ground");
+async fn far_target(peer: &Peer<RoleClient>) -> String {
+    let mut p = CallToolRequestParams::new("ground");
+    if let Value::Object(m) = json!({"phrase": "chair"}) {
+        p = p.with_arguments(m);
+    }
+    let r = peer.call_tool(p).await.expect("ground");
     assert!(!is_error(&r), "{r:?}");
     let v = structured(&r);
     v["candidates"]
@@ -104,7 +110,7 @@ fn last_pose2d(trace: &std::path::Path) -> (f64, f64) {
 fn a_cancelled_drive_stops_the_robot_and_the_server_keeps_serving() {
     runtime().block_on(async {
         let (s, trace) = serve("cancel").await;
-        let target = far_target(&s).await;
+        let target = far_target(&s.client).await;
         let handle = s
             .client
             .send_cancellable_request(drive_request(&target), PeerRequestOptions::no_options())
@@ -146,7 +152,7 @@ fn a_cancelled_drive_stops_the_robot_and_the_server_keeps_serving() {
 fn closing_stdin_mid_drive_leaves_the_robot_holding_position() {
     runtime().block_on(async {
         let (s, trace) = serve("eof").await;
-        let target = far_target(&s).await;
+        let target = far_target(&s.client).await;
         let _pending = s
             .client
             .send_cancellable_request(drive_request(&target), PeerRequestOptions::no_options())
@@ -181,6 +187,98 @@ fn closing_stdin_mid_drive_leaves_the_robot_holding_position() {
         assert!(
             short_by > 0.1,
             "the robot was held short of its waypoint ({short_by} m): {sent:?}"
+        );
+    });
+}
+
+/// A client that records the progress notifications it receives, with their arrival times.
+#[derive(Clone, Default)]
+struct ProgressRecorder {
+    seen: Arc<Mutex<Vec<(Instant, ProgressNotificationParam)>>>,
+}
+
+impl ClientHandler for ProgressRecorder {
+    async fn on_progress(
+        &self,
+        params: ProgressNotificationParam,
+        _context: NotificationContext<RoleClient>,
+    ) {
+        self.seen
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push((Instant::now(), params));
+    }
+}
+
+#[test]
+fn a_drive_reports_monotone_rate_limited_progress() {
+    runtime().block_on(async {
+        let dir = std::env::temp_dir().join(format!("mcp_cancel_progress_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let cfg = dir.join("config.toml");
+        let interval_s = 0.5;
+        std::fs::write(
+            &cfg,
+            format!(
+                "[budget]\nthink_time_s = 0.0\nprogress_interval_s = {interval_s}\n[output]\nattach_images = false\n"
+            ),
+        )
+        .expect("config");
+        let mut child = tokio::process::Command::new(binary())
+            .args(["serve", "--sim", &fixture("flat.json"), "--realtime", "1"])
+            .args(["--config", cfg.to_str().expect("utf-8 path")])
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .kill_on_drop(true)
+            .spawn()
+            .expect("server launches");
+        let stdout = child.stdout.take().expect("stdout");
+        let stdin = child.stdin.take().expect("stdin");
+        let recorder = ProgressRecorder::default();
+        let client = recorder
+            .clone()
+            .serve((stdout, stdin))
+            .await
+            .expect("MCP initialisation");
+        let target = far_target(&client).await;
+        // rmcp gives every request a progress token; the server reports against it.
+        let started = Instant::now();
+        let handle = client
+            .send_cancellable_request(drive_request(&target), PeerRequestOptions::no_options())
+            .await
+            .expect("drive_to sent");
+        let token = handle.progress_token.clone();
+        let reply = handle.await_response().await.expect("drive_to answers");
+        let elapsed_s = started.elapsed().as_secs_f64();
+        let ServerResult::CallToolResult(r) = reply else {
+            panic!("not a tool result: {reply:?}");
+        };
+        assert!(!is_error(&r), "{r:?}");
+        client.cancel().await.ok();
+        let _ = child.wait().await;
+        let seen = recorder.seen.lock().unwrap_or_else(|p| p.into_inner()).clone();
+        let ours: Vec<&(Instant, ProgressNotificationParam)> =
+            seen.iter().filter(|(_, p)| p.progress_token == token).collect();
+        assert!(
+            ours.len() >= 2,
+            "a drive of {elapsed_s:.1} s reported {} progress notifications",
+            ours.len()
+        );
+        for w in ours.windows(2) {
+            let ((t0, a), (t1, b)) = (w[0], w[1]);
+            assert!(b.progress > a.progress, "progress went {} -> {}", a.progress, b.progress);
+            // Rate limited at the server; allow the pipe's jitter on arrival.
+            let gap_s = t1.duration_since(*t0).as_secs_f64();
+            assert!(gap_s > 0.5 * interval_s, "notifications {gap_s:.3} s apart");
+        }
+        for (_, p) in &ours {
+            assert!(p.total.is_none_or(|t| t >= p.progress), "{p:?}");
+            assert!(p.message.as_ref().is_some_and(|m| !m.is_empty()), "{p:?}");
+        }
+        assert!(
+            ours.len() as f64 <= elapsed_s / interval_s + 2.0,
+            "{} notifications in {elapsed_s:.1} s",
+            ours.len()
         );
     });
 }
