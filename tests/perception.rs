@@ -587,3 +587,146 @@ fn diagnose_single_view_boxes() {
         }
     }
 }
+
+/// Diagnostic: after the CI tour, each record's support against the ground-truth object it is
+/// assigned to (the share of its points inside the true box), its IoU, and the IoU an oracle fit
+/// to the inside points alone would reach; writes a top-down PNG to `PERCEPTION_PNG` when set.
+#[test]
+#[ignore]
+fn diagnose_support() {
+    use embodied_nav_mcp::geometry::fit_box;
+    let name = std::env::var("PERCEPTION_SCENES").unwrap_or("office".into());
+    let scene = fixture(&name);
+    let (mut s, _seen) = session(
+        &scene,
+        Config::default(),
+        PaletteDetectorParams::default(),
+        7,
+    );
+    let stops = tour(&scene, 4.0, 6);
+    drive(&mut s, &stops);
+    let mut rows = Vec::new();
+    for r in s.world.graph.records() {
+        let Some(b) = r.bbox else { continue };
+        let Some((o, iou)) = scene
+            .objects
+            .iter()
+            .map(|o| (o, iou_3d(&b, &o.bbox())))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+        else {
+            continue;
+        };
+        let gt = o.bbox();
+        let grown = {
+            let mut g = gt.grown_xy(0.05);
+            g.size.z += 0.1;
+            g
+        };
+        let inside: Vec<Vec3> = r
+            .support
+            .iter()
+            .copied()
+            .filter(|p| grown.contains(*p))
+            .collect();
+        let oracle = if inside.len() >= 4 {
+            iou_3d(&fit_box(&inside), &gt)
+        } else {
+            0.0
+        };
+        let raw = iou_3d(
+            &embodied_nav_mcp::geometry::fit_box_trimmed(&r.support, 0.02, 50),
+            &gt,
+        );
+        if std::env::var("PERCEPTION_OUTLIERS").is_ok() {
+            let mut hist = BTreeMap::new();
+            for p in r.support.iter().filter(|p| !grown.contains(**p)) {
+                let d = gt.distance_xy(p.xy());
+                let near = scene
+                    .objects
+                    .iter()
+                    .filter(|q| q.id != o.id)
+                    .map(|q| (q.bbox().grown_xy(0.05).contains(*p), q.label.clone()))
+                    .find(|q| q.0)
+                    .map(|q| q.1)
+                    .unwrap_or("-".into());
+                let zo = if p.z > gt.z_max() + 0.05 {
+                    "above"
+                } else if p.z < gt.z_min() - 0.05 {
+                    "below"
+                } else {
+                    "level"
+                };
+                *hist.entry((((d * 10.0) as i64), zo, near)).or_insert(0) += 1;
+            }
+            eprintln!("   outside: {hist:?}");
+        }
+        eprintln!(
+            "{} {:>12} -> gt {:>2} {:>12} n={:4} inside {:3.0}% iou {:.2} raw-fit {:.2} oracle {:.2} | rec s=({:.2},{:.2},{:.2}) gt s=({:.2},{:.2},{:.2})",
+            r.handle,
+            r.label,
+            o.id,
+            o.label,
+            r.support.len(),
+            100.0 * inside.len() as f64 / r.support.len().max(1) as f64,
+            iou,
+            raw,
+            oracle,
+            b.size.x,
+            b.size.y,
+            b.size.z,
+            gt.size.x,
+            gt.size.y,
+            gt.size.z
+        );
+        rows.push((r.support.clone(), b, gt));
+    }
+    if let Ok(path) = std::env::var("PERCEPTION_PNG") {
+        let (x0, y0, x1, y1) = scene.objects.iter().fold(
+            (
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ),
+            |a, o| {
+                let c = o.bbox().centre;
+                (a.0.min(c.x), a.1.min(c.y), a.2.max(c.x), a.3.max(c.y))
+            },
+        );
+        let px_m = 100.0;
+        let (w, h) = (
+            ((x1 - x0 + 2.0) * px_m) as u32,
+            ((y1 - y0 + 2.0) * px_m) as u32,
+        );
+        let mut img = image::RgbImage::from_pixel(w, h, image::Rgb([255, 255, 255]));
+        let mut put = |p: embodied_nav_mcp::geometry::Vec2, c: [u8; 3]| {
+            let u = ((p.x - x0 + 1.0) * px_m) as i64;
+            let v = (h as f64 - (p.y - y0 + 1.0) * px_m) as i64;
+            if u >= 0 && v >= 0 && (u as u32) < w && (v as u32) < h {
+                img.put_pixel(u as u32, v as u32, image::Rgb(c));
+            }
+        };
+        let outline =
+            |b: &OrientedBox,
+             c: [u8; 3],
+             put: &mut dyn FnMut(embodied_nav_mcp::geometry::Vec2, [u8; 3])| {
+                let k = b.corners_xy();
+                for i in 0..4 {
+                    let (a, e) = (k[i], k[(i + 1) % 4]);
+                    for t in 0..200 {
+                        put(a + (e - a) * (t as f64 / 200.0), c);
+                    }
+                }
+            };
+        for o in &scene.objects {
+            outline(&o.bbox(), [0, 160, 0], &mut put);
+        }
+        for (support, b, _) in &rows {
+            for p in support {
+                put(p.xy(), [0, 0, 255]);
+            }
+            outline(b, [220, 0, 0], &mut put);
+        }
+        img.save(&path).expect("png written");
+    }
+}

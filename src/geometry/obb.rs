@@ -154,6 +154,96 @@ pub fn fit_box(points: &[Vec3]) -> OrientedBox {
     )
 }
 
+/// The `k`-th smallest and `k`-th largest of `v` (reorders `v`); `v` must not be empty.
+/// Closeness below this counts as on the edge (m): about the lidar's range noise (Zhang et al.'s
+/// d0 is 1 cm).
+const CLOSENESS_FLOOR_M: f64 = 0.02;
+
+fn trimmed_range(v: &mut [f64], k: usize) -> (f64, f64) {
+    let n = v.len();
+    let k = k.min((n - 1) / 2);
+    let lo = *v.select_nth_unstable_by(k, f64::total_cmp).1;
+    let hi = *v.select_nth_unstable_by(n - 1 - k, f64::total_cmp).1;
+    (lo, hi)
+}
+
+/// Oriented box of a point set that a few stray points cannot stretch: as [`fit_box`], but every
+/// extent (and the area the yaw search minimises) runs from the `trim_fraction` quantile to the
+/// `1 - trim_fraction` quantile instead of the minimum to the maximum. Lidar range noise and the
+/// odd return from a neighbour or the wall behind sit in those tails; an object's faces do not.
+/// With fewer than `min_points` points, or no trim, it is [`fit_box`].
+pub fn fit_box_trimmed(points: &[Vec3], trim_fraction: f64, min_points: usize) -> OrientedBox {
+    let n = points.len();
+    if n < min_points.max(2) || trim_fraction <= 0.0 {
+        return fit_box(points);
+    }
+    let k = ((n as f64) * trim_fraction.min(0.25)).floor() as usize;
+    // The yaw search sees at most this many points (evenly strided): the area's minimum does not
+    // move with more, and the search runs on every observation.
+    const YAW_SAMPLE: usize = 800;
+    let stride = n.div_ceil(YAW_SAMPLE).max(1);
+    let sample: Vec<Vec2> = points.iter().step_by(stride).map(|p| p.xy()).collect();
+    let ks = ((sample.len() as f64) * trim_fraction.min(0.25)).floor() as usize;
+    let mut u = vec![0.0; sample.len()];
+    let mut w = vec![0.0; sample.len()];
+    // The yaw whose rectangle the points hug: each point scores by its nearness to the nearest
+    // edge ("closeness", Zhang et al. 2017, L-shape fitting), the edges at the trimmed quantiles.
+    // A minimum-area search prefers the diagonal of a partly seen L (its trimmed area ties or
+    // wins there); closeness puts the edges on the faces the lidar saw.
+    let mut score = |yaw: f64| {
+        let (c, s) = (yaw.cos(), yaw.sin());
+        for (i, p) in sample.iter().enumerate() {
+            u[i] = p.x * c + p.y * s;
+            w[i] = -p.x * s + p.y * c;
+        }
+        let mut us = u.clone();
+        let mut ws = w.clone();
+        let (a, b) = trimmed_range(&mut us, ks);
+        let (e, f) = trimmed_range(&mut ws, ks);
+        u.iter()
+            .zip(&w)
+            .map(|(x, y)| {
+                let d = (x - a)
+                    .abs()
+                    .min((b - x).abs())
+                    .min((y - e).abs())
+                    .min((f - y).abs());
+                1.0 / d.max(CLOSENESS_FLOOR_M)
+            })
+            .sum::<f64>()
+    };
+    let coarse = (0..90)
+        .map(|d| (d as f64).to_radians())
+        .map(|y| (y, score(y)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(0.0, |t| t.0);
+    let yaw = (-10..=10)
+        .map(|k| coarse + (k as f64 * 0.1).to_radians())
+        .map(|y| (y, score(y)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(coarse, |t| t.0);
+    let (c, s) = (yaw.cos(), yaw.sin());
+    let mut u: Vec<f64> = points.iter().map(|p| p.x * c + p.y * s).collect();
+    let mut w: Vec<f64> = points.iter().map(|p| -p.x * s + p.y * c).collect();
+    let mut z: Vec<f64> = points.iter().map(|p| p.z).collect();
+    let (u0, u1) = trimmed_range(&mut u, k);
+    let (w0, w1) = trimmed_range(&mut w, k);
+    let (z0, z1) = trimmed_range(&mut z, k);
+    let centre = Vec2::new((u0 + u1) / 2.0, (w0 + w1) / 2.0).rotated(yaw);
+    let min_extent = 0.05;
+    let (mut l, mut wd) = ((u1 - u0).max(min_extent), (w1 - w0).max(min_extent));
+    let mut yaw = yaw;
+    if wd > l {
+        std::mem::swap(&mut l, &mut wd);
+        yaw += std::f64::consts::FRAC_PI_2;
+    }
+    OrientedBox::new(
+        Vec3::new(centre.x, centre.y, (z0 + z1) / 2.0),
+        Vec3::new(l, wd, (z1 - z0).max(min_extent)),
+        super::vec::wrap_angle(yaw),
+    )
+}
+
 /// What one view saw of an object, for completing a box fitted to the visible surfaces alone.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViewExtent {

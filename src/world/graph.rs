@@ -17,7 +17,9 @@
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 
 use crate::contract::SharedMatcher;
-use crate::geometry::{Bearing, OrientedBox, Vec3, ViewExtent, complete_box, fit_box, iou_3d};
+use crate::geometry::{
+    Bearing, OrientedBox, Vec3, ViewExtent, complete_box, fit_box_trimmed, iou_3d,
+};
 use crate::handle::{Handle, HandleError, HandleKind, Registry};
 
 /// Where a record's evidence came from.
@@ -49,6 +51,13 @@ pub struct FusionParams {
     pub max_completed_depth_m: f64,
     /// Floor height for completion (m; map frame z of the floor).
     pub floor_z_m: f64,
+    /// A record's box runs between these quantiles of its support along each axis, not its
+    /// extremes (`geometry::fit_box_trimmed`): range noise (VLP-16: +-3 cm) and the odd return
+    /// off a neighbour or the wall behind lie in the tails, and min/max fits stretched the boxes
+    /// of the CI draw by half a metre (issue #5, graph quality).
+    pub trim_fraction: f64,
+    /// Supports with fewer points than this are fitted by their extremes (too few to trim).
+    pub min_trim_points: usize,
 }
 
 impl Default for FusionParams {
@@ -61,6 +70,8 @@ impl Default for FusionParams {
             min_depth_m: 0.15,
             max_completed_depth_m: 1.0,
             floor_z_m: 0.0,
+            trim_fraction: 0.02,
+            min_trim_points: 50,
         }
     }
 }
@@ -276,7 +287,11 @@ impl ObjectGraph {
 
     /// The box of a support set, completed with what the views saw.
     fn fit(&self, support: &[Vec3], view: Option<&ViewExtent>) -> OrientedBox {
-        let b = fit_box(support);
+        let b = fit_box_trimmed(
+            support,
+            self.params.trim_fraction,
+            self.params.min_trim_points,
+        );
         match view {
             Some(v) => complete_box(
                 &b,
