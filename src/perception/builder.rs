@@ -21,7 +21,7 @@ use crate::world::graph::{Observation, Provenance};
 use crate::world::state::{StampedImage, WorldState};
 
 use super::faces::{FaceParams, faces};
-use super::lift::{frustum_points, view_extent};
+use super::lift::{frustum_points, view_extent_between};
 use super::size_prior::SizePriors;
 use super::vocab::{Placement, Vocabulary, prior_classes};
 
@@ -267,7 +267,12 @@ pub fn mask_lift(
         azimuth_rad: axis.y.atan2(axis.x),
         elevation_rad: axis.z.clamp(-1.0, 1.0).asin(),
     };
-    let view = view_extent(face, origin, det.bbox_px, range_m, bearing.elevation_rad);
+    // The visible surfaces' horizontal spread from the camera (5th to 95th percentile: a stray
+    // return must not set it) cuts the box's edge rays where they meet the object.
+    let mut horizontal: Vec<f64> = support.iter().map(|p| p.xy().distance(origin.xy())).collect();
+    horizontal.sort_by(f64::total_cmp);
+    let at = |q: f64| horizontal[((horizontal.len() - 1) as f64 * q).round() as usize];
+    let view = view_extent_between(face, origin, det.bbox_px, at(0.05), at(0.95));
     Ok(MaskLift {
         support,
         range_m,

@@ -341,6 +341,33 @@ pub fn view_extent(
     }
 }
 
+/// What the image saw of an object's height when the lidar put its visible surfaces between
+/// `near_m` and `far_m` of horizontal distance from the camera: each box edge's ray is cut at both
+/// distances and the tighter height kept. A descending ray (the top edge of a table seen from
+/// above) meets the object's far side, not its front, so cutting it at the front's range alone
+/// lifted a 0.42 m coffee table's top to 0.7 m; an ascending ray (a tall bookshelf's top) meets
+/// the front.
+pub fn view_extent_between(
+    face: &Gnomonic,
+    origin: Vec3,
+    bbox_px: [f64; 4],
+    near_m: f64,
+    far_m: f64,
+) -> ViewExtent {
+    let [x0, y0, x1, y1] = bbox_px;
+    let cx = (x0 + x1) / 2.0;
+    let z_at = |y: f64, horizontal_m: f64| {
+        let d = face.direction_of(cx, y).normalized();
+        origin.z + horizontal_m * d.z / d.x.hypot(d.y).max(1e-9)
+    };
+    let (near_m, far_m) = (near_m.min(far_m), far_m.max(near_m));
+    ViewExtent {
+        viewer: origin.xy(),
+        z_min: z_at(y1, near_m).max(z_at(y1, far_m)),
+        z_max: z_at(y0, near_m).min(z_at(y0, far_m)),
+    }
+}
+
 /// The nearest run of sorted ranges with no gap over `gap_m` that has at least `min_len` returns.
 fn nearest_surface(sorted: &[f64], gap_m: f64, min_len: usize) -> Option<&[f64]> {
     let mut start = 0;
