@@ -21,7 +21,7 @@ use crate::world::graph::{Observation, Provenance};
 use crate::world::state::{StampedImage, WorldState};
 
 use super::faces::{FaceParams, faces};
-use super::lift::{frustum_points, view_extent_between};
+use super::lift::{FrustumPoint, frustum_points, view_extent_between};
 use super::size_prior::SizePriors;
 use super::vocab::{Placement, Vocabulary, prior_classes};
 
@@ -203,6 +203,27 @@ pub fn dedup_masks(mut dets: Vec<Detection>, max_iou: f64, erode: f64) -> Vec<De
     keep.into_iter().map(|i| dets[i].clone()).collect()
 }
 
+/// The points the camera can see: bucketed in cells of `cell_px` pixels, only those within
+/// `depth_m` of their cell's nearest return. The lidar sits below the camera (0.235 m on the
+/// challenge robot), so it sees past an object's lower edge what the camera sees as the object:
+/// the desk top behind a monitor, the desk behind a chair. `cell_px` 0 keeps every point.
+pub fn visible_from_camera(
+    points: &[FrustumPoint],
+    cell_px: u32,
+    depth_m: f64,
+) -> impl Iterator<Item = &FrustumPoint> {
+    let cell = cell_px.max(1) as f64;
+    let key = move |f: &FrustumPoint| ((f.px.0 / cell).floor() as i64, (f.px.1 / cell).floor() as i64);
+    let mut nearest: std::collections::HashMap<(i64, i64), f64> = std::collections::HashMap::new();
+    for f in points {
+        let e = nearest.entry(key(f)).or_insert(f64::INFINITY);
+        *e = e.min(f.range_m);
+    }
+    points.iter().filter(move |f| {
+        cell_px == 0 || nearest.get(&key(f)).is_none_or(|n| f.range_m - n <= depth_m)
+    })
+}
+
 /// Lift one detection: the accumulated scan's points projecting into its mask (the face seen from
 /// the sensor `pose` at the image's stamp), off the floor, split into surfaces along the range; the
 /// nearest surface with at least `min_surface_returns` is the object.
@@ -218,10 +239,13 @@ pub fn mask_lift(
     let origin = pose.position() + Vec3::new(0.0, 0.0, camera_offset_z_m);
     let mask = mask_of(det, params.box_erode_fraction);
     let floor_z = pose.z - params.sensor_height_m + params.floor_clearance_m;
-    let mut pts: Vec<(f64, Vec3)> =
+    let in_mask: Vec<FrustumPoint> =
         frustum_points(map, face, pose, origin, det.bbox_px, params.max_range_m)
             .into_iter()
             .filter(|f| f.point.z >= floor_z && mask.contains(f.px.0 as i64, f.px.1 as i64))
+            .collect();
+    let mut pts: Vec<(f64, Vec3)> =
+        visible_from_camera(&in_mask, params.visible_cell_px, params.visible_depth_m)
             .map(|f| (f.range_m, f.point))
             .collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -494,6 +518,7 @@ impl Perception {
                         );
                         obs.bearing = Some(l.bearing);
                         obs.view = Some(l.view);
+                        obs.max_depth_m = priors.range_for(&d.label).depth_max_m;
                         let h = world.graph.observe(obs);
                         if world.graph.len() > before {
                             self.stats.minted += 1;

@@ -10,6 +10,10 @@ use serde::Deserialize;
 pub struct SizeRange {
     pub min_m: f64,
     pub max_m: f64,
+    /// Thin classes (a monitor, a picture): the most depth the object has, metres. A face seen
+    /// head-on is completed to at most this, not to its width (`geometry::complete_box`).
+    #[serde(default)]
+    pub depth_max_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -44,6 +48,7 @@ impl SizePriors {
             default: SizeRange {
                 min_m: 0.05,
                 max_m: 3.0,
+                depth_max_m: None,
             },
             classes: BTreeMap::new(),
         })
@@ -78,5 +83,7 @@ mod tests {
         assert_eq!(p.range_for("dining table").min_m, 0.5);
         assert_eq!(p.range_for("chairs").min_m, 0.7);
         assert_eq!(p.range_for("spaceship").max_m, 3.0);
+        assert_eq!(p.range_for("monitor").depth_max_m, Some(0.25));
+        assert_eq!(p.range_for("chair").depth_max_m, None);
     }
 }

@@ -89,6 +89,9 @@ pub struct Observation {
     pub provenance: Provenance,
     /// What the image saw of the object's height, and from where (completes one-sided boxes).
     pub view: Option<ViewExtent>,
+    /// The most depth the class has (its size prior, for thin classes): a face seen head-on is
+    /// completed to at most this (m).
+    pub max_depth_m: Option<f64>,
 }
 
 impl Observation {
@@ -107,6 +110,7 @@ impl Observation {
             stamp_ns,
             provenance,
             view: None,
+            max_depth_m: None,
         }
     }
     pub fn unmeasured(
@@ -124,6 +128,7 @@ impl Observation {
             stamp_ns,
             provenance,
             view: None,
+            max_depth_m: None,
         }
     }
 }
@@ -146,6 +151,8 @@ pub struct ObjectRecord {
     pub provenance: BTreeSet<Provenance>,
     /// The union of the views' vertical extents and the latest viewer, for completion.
     pub view: Option<ViewExtent>,
+    /// The class's depth cap for completion (see [`Observation::max_depth_m`]).
+    pub max_depth_m: Option<f64>,
 }
 
 impl ObjectRecord {
@@ -286,7 +293,12 @@ impl ObjectGraph {
     }
 
     /// The box of a support set, completed with what the views saw.
-    fn fit(&self, support: &[Vec3], view: Option<&ViewExtent>) -> OrientedBox {
+    fn fit(
+        &self,
+        support: &[Vec3],
+        view: Option<&ViewExtent>,
+        max_depth_m: Option<f64>,
+    ) -> OrientedBox {
         let b = fit_box_trimmed(
             support,
             self.params.trim_fraction,
@@ -297,7 +309,9 @@ impl ObjectGraph {
                 &b,
                 v,
                 self.params.min_depth_m,
-                self.params.max_completed_depth_m,
+                max_depth_m.map_or(self.params.max_completed_depth_m, |d| {
+                    d.min(self.params.max_completed_depth_m)
+                }),
                 self.params.floor_z_m,
             ),
             None => b,
@@ -312,15 +326,15 @@ impl ObjectGraph {
         extra: Vec<Vec3>,
         view: Option<ViewExtent>,
     ) -> (Vec<Vec3>, Option<ViewExtent>, Option<OrientedBox>) {
-        let (mut pool, old_view) = self
+        let (mut pool, old_view, depth) = self
             .records
             .get(&h)
-            .map(|r| (r.support.clone(), r.view))
+            .map(|r| (r.support.clone(), r.view, r.max_depth_m))
             .unwrap_or_default();
         pool.extend(extra);
         self.downsample(&mut pool);
         let view = union_view(old_view, view);
-        let fitted = (pool.len() >= 4).then(|| self.fit(&pool, view.as_ref()));
+        let fitted = (pool.len() >= 4).then(|| self.fit(&pool, view.as_ref(), depth));
         (pool, view, fitted)
     }
 
@@ -328,7 +342,8 @@ impl ObjectGraph {
     pub fn observe(&mut self, obs: Observation) -> Handle {
         let mut support = obs.support.clone();
         self.downsample(&mut support);
-        let bbox = (support.len() >= 4).then(|| self.fit(&support, obs.view.as_ref()));
+        let bbox = (support.len() >= 4)
+            .then(|| self.fit(&support, obs.view.as_ref(), obs.max_depth_m));
         if let Some(b) = &bbox {
             if let Some(h) = self.match_record(&obs.label, b) {
                 let (merged, view, fitted) = self.pooled(h, support, obs.view);
@@ -363,6 +378,7 @@ impl ObjectGraph {
                 last_seen_ns: obs.stamp_ns,
                 provenance: BTreeSet::from([obs.provenance]),
                 view: obs.view,
+                max_depth_m: obs.max_depth_m,
             },
         );
         handle
