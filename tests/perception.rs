@@ -303,12 +303,13 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
         "too few eligible objects to judge: {}",
         total.eligible
     );
-    // The issue's targets: 90% exactly one, < 5% duplicates, median IoU > 0.5. This build measures
-    // 84% / 3.8% / 0.27 with MiniLM, 85% / 0% / 0.28 with the lexical matcher (the issue note); the floors
-    // below guard regressions while the boxes are tightened.
+    // The issue's targets: 90% exactly one, < 5% duplicates, median IoU > 0.5. With boxes fitted
+    // between trimmed quantiles of the support (yaw by edge closeness), the camera-visibility
+    // filter and prior-capped completion, this build measures 85.5% / 3.8% / 0.580 with MiniLM
+    // (was 83.9% / 3.8% / 0.270); the exactly-one floor guards that figure until the target is met.
     assert!(
-        one >= 0.8,
-        "exactly one record for {:.1}% (target 90%, floor 80%)",
+        one >= 0.85,
+        "exactly one record for {:.1}% (target 90%, floor 85%)",
         100.0 * one
     );
     assert!(
@@ -316,7 +317,10 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
         "duplicates {:.1}% of records (target < 5%)",
         100.0 * dup
     );
-    assert!(iou > 0.25, "median IoU {iou:.3} (target > 0.5, floor 0.25)");
+    assert!(
+        iou > 0.55,
+        "median IoU {iou:.3} (target > 0.5; measured 0.58, floor 0.55)"
+    );
 }
 
 /// The out-of-prior classes of a scene: labels no prior class matches.

@@ -213,14 +213,22 @@ pub fn visible_from_camera(
     depth_m: f64,
 ) -> impl Iterator<Item = &FrustumPoint> {
     let cell = cell_px.max(1) as f64;
-    let key = move |f: &FrustumPoint| ((f.px.0 / cell).floor() as i64, (f.px.1 / cell).floor() as i64);
+    let key = move |f: &FrustumPoint| {
+        (
+            (f.px.0 / cell).floor() as i64,
+            (f.px.1 / cell).floor() as i64,
+        )
+    };
     let mut nearest: std::collections::HashMap<(i64, i64), f64> = std::collections::HashMap::new();
     for f in points {
         let e = nearest.entry(key(f)).or_insert(f64::INFINITY);
         *e = e.min(f.range_m);
     }
     points.iter().filter(move |f| {
-        cell_px == 0 || nearest.get(&key(f)).is_none_or(|n| f.range_m - n <= depth_m)
+        cell_px == 0
+            || nearest
+                .get(&key(f))
+                .is_none_or(|n| f.range_m - n <= depth_m)
     })
 }
 
@@ -293,7 +301,10 @@ pub fn mask_lift(
     };
     // The visible surfaces' horizontal spread from the camera (5th to 95th percentile: a stray
     // return must not set it) cuts the box's edge rays where they meet the object.
-    let mut horizontal: Vec<f64> = support.iter().map(|p| p.xy().distance(origin.xy())).collect();
+    let mut horizontal: Vec<f64> = support
+        .iter()
+        .map(|p| p.xy().distance(origin.xy()))
+        .collect();
     horizontal.sort_by(f64::total_cmp);
     let at = |q: f64| horizontal[((horizontal.len() - 1) as f64 * q).round() as usize];
     let view = view_extent_between(face, origin, det.bbox_px, at(0.05), at(0.95));
@@ -518,7 +529,9 @@ impl Perception {
                         );
                         obs.bearing = Some(l.bearing);
                         obs.view = Some(l.view);
-                        obs.max_depth_m = priors.range_for(&d.label).depth_max_m;
+                        let prior = priors.range_for(&d.label);
+                        obs.max_depth_m = prior.depth_max_m;
+                        obs.max_size_m = Some(prior.max_m);
                         let h = world.graph.observe(obs);
                         if world.graph.len() > before {
                             self.stats.minted += 1;

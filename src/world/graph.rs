@@ -18,7 +18,7 @@ use std::collections::{BTreeMap, BTreeSet, HashSet};
 
 use crate::contract::SharedMatcher;
 use crate::geometry::{
-    Bearing, OrientedBox, Vec3, ViewExtent, complete_box, fit_box_trimmed, iou_3d,
+    Bearing, OrientedBox, Vec3, ViewExtent, complete_box, fit_box, fit_box_trimmed, iou_3d,
 };
 use crate::handle::{Handle, HandleError, HandleKind, Registry};
 
@@ -58,6 +58,11 @@ pub struct FusionParams {
     pub trim_fraction: f64,
     /// Supports with fewer points than this are fitted by their extremes (too few to trim).
     pub min_trim_points: usize,
+    /// The merge pass also joins two records of one label whose footprints lie within this of
+    /// each other (m) when the box around both is no larger than the class can be
+    /// ([`ObjectRecord::max_size_m`]): one object seen in parts from views that never overlap
+    /// (a long sideboard's two ends), which trimmed boxes no longer make touch.
+    pub merge_gap_m: f64,
 }
 
 impl Default for FusionParams {
@@ -72,6 +77,7 @@ impl Default for FusionParams {
             floor_z_m: 0.0,
             trim_fraction: 0.02,
             min_trim_points: 50,
+            merge_gap_m: 0.1,
         }
     }
 }
@@ -92,6 +98,8 @@ pub struct Observation {
     /// The most depth the class has (its size prior, for thin classes): a face seen head-on is
     /// completed to at most this (m).
     pub max_depth_m: Option<f64>,
+    /// The class's largest plausible dimension (its size prior, m): a merge may not make more.
+    pub max_size_m: Option<f64>,
 }
 
 impl Observation {
@@ -111,6 +119,7 @@ impl Observation {
             provenance,
             view: None,
             max_depth_m: None,
+            max_size_m: None,
         }
     }
     pub fn unmeasured(
@@ -129,6 +138,7 @@ impl Observation {
             provenance,
             view: None,
             max_depth_m: None,
+            max_size_m: None,
         }
     }
 }
@@ -153,6 +163,8 @@ pub struct ObjectRecord {
     pub view: Option<ViewExtent>,
     /// The class's depth cap for completion (see [`Observation::max_depth_m`]).
     pub max_depth_m: Option<f64>,
+    /// The class's largest plausible dimension (see [`Observation::max_size_m`]).
+    pub max_size_m: Option<f64>,
 }
 
 impl ObjectRecord {
@@ -342,8 +354,8 @@ impl ObjectGraph {
     pub fn observe(&mut self, obs: Observation) -> Handle {
         let mut support = obs.support.clone();
         self.downsample(&mut support);
-        let bbox = (support.len() >= 4)
-            .then(|| self.fit(&support, obs.view.as_ref(), obs.max_depth_m));
+        let bbox =
+            (support.len() >= 4).then(|| self.fit(&support, obs.view.as_ref(), obs.max_depth_m));
         if let Some(b) = &bbox {
             if let Some(h) = self.match_record(&obs.label, b) {
                 let (merged, view, fitted) = self.pooled(h, support, obs.view);
@@ -379,6 +391,7 @@ impl ObjectGraph {
                 provenance: BTreeSet::from([obs.provenance]),
                 view: obs.view,
                 max_depth_m: obs.max_depth_m,
+                max_size_m: obs.max_size_m,
             },
         );
         handle
@@ -420,12 +433,12 @@ impl ObjectGraph {
     pub fn merge_pass(&mut self) -> Vec<(Handle, Handle)> {
         let mut merged = Vec::new();
         loop {
-            let measured: Vec<(Handle, String, OrientedBox, u32)> = self
+            let measured: Vec<(Handle, String, OrientedBox, u32, Option<f64>)> = self
                 .records
                 .values()
                 .filter_map(|r| {
                     r.bbox
-                        .map(|b| (r.handle, r.label.clone(), b, r.observations))
+                        .map(|b| (r.handle, r.label.clone(), b, r.observations, r.max_size_m))
                 })
                 .collect();
             let mut pair = None;
@@ -436,7 +449,8 @@ impl ObjectGraph {
                     }
                     let overlap = iou_3d(&a.2, &b.2) >= self.params.min_iou
                         || a.2.contains(b.2.centre)
-                        || b.2.contains(a.2.centre);
+                        || b.2.contains(a.2.centre)
+                        || self.parts_of_one(&a.2, &b.2, a.4.or(b.4));
                     if overlap {
                         pair = Some(if b.3 > a.3 { (a.0, b.0) } else { (b.0, a.0) });
                         break 'outer;
@@ -451,6 +465,37 @@ impl ObjectGraph {
             }
             merged.push((loser, survivor));
         }
+    }
+}
+
+impl ObjectGraph {
+    /// Whether two boxes of one label are parts of one object: footprints within
+    /// `merge_gap_m`, heights overlapping, and the box around both no larger than `max_size_m`.
+    fn parts_of_one(&self, a: &OrientedBox, b: &OrientedBox, max_size_m: Option<f64>) -> bool {
+        let Some(max_size_m) = max_size_m else {
+            return false;
+        };
+        if a.z_max().min(b.z_max()) <= a.z_min().max(b.z_min()) {
+            return false;
+        }
+        // Convex footprints: their distance is a corner of one to the other.
+        let gap = a
+            .corners_xy()
+            .iter()
+            .map(|c| b.distance_xy(*c))
+            .chain(b.corners_xy().iter().map(|c| a.distance_xy(*c)))
+            .fold(f64::INFINITY, f64::min);
+        if gap > self.params.merge_gap_m {
+            return false;
+        }
+        let corners: Vec<Vec3> = a
+            .corners_xy()
+            .iter()
+            .chain(b.corners_xy().iter())
+            .map(|c| Vec3::new(c.x, c.y, 0.0))
+            .collect();
+        let both = fit_box(&corners);
+        both.size.x.max(both.size.y) <= max_size_m
     }
 }
 
