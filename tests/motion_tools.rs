@@ -203,118 +203,128 @@ fn motion_refuses_after_the_navigation_cutoff_and_think_time_is_charged() {
 }
 
 /// `orbit` over objects first seen from one side only: the median box IoU against the ground truth
-/// rises to at least 0.5. Interim path: the perception loop is not in `sync()` yet, so `orbit`
-/// grounds the record's label from each viewpoint (which fuses into the same record).
-///
-/// Not yet met, so ignored: on living_room the median IoU goes 0.302 -> 0.279 (6 objects). The
-/// objects the draw picks stand against walls (most viewpoints rightly skipped as unreachable), and
-/// the interim per-viewpoint `ground` often gates or mints instead of folding. Needs the 2 Hz
-/// perception loop in `sync()` and a draw of free-standing objects.
-/// Run: `cargo test --test motion_tools orbit -- --ignored --nocapture`.
+/// rises to at least 0.5 (issue #6). On the perception process: a session `with_perception` (the
+/// palette detector with its seeded imperfections, the 2 Hz loop in `sync()`), so every view the
+/// orbit passes through folds into the record. The draw: free-standing obstacles of the default
+/// vocabulary (no other object within 0.5 m of the footprint), at least 0.3 m across, in
+/// living_room and office; the robot spawns 1.8 m off one side facing the object and stands for
+/// 1.5 s, so the record starts from one view.
+/// Run: `cargo test --test motion_tools orbit -- --nocapture`.
 #[test]
-#[ignore = "issue #6 orbit criterion not met yet: needs the perception loop (see the doc comment)"]
 fn orbit_refines_boxes_seen_from_one_side() {
     use embodied_nav_mcp::geometry::iou_3d;
-    use embodied_nav_mcp::perception::vlm_client::VlmClient;
-    use embodied_nav_mcp::sim::vlm::{SimVlm, VlmParams};
+    use embodied_nav_mcp::perception::builder::Perception;
+    use embodied_nav_mcp::perception::matcher::matcher_from_env;
+    use embodied_nav_mcp::perception::vocab::prior_classes;
+    use embodied_nav_mcp::sim::detector::{PaletteDetector, PaletteDetectorParams};
+    use embodied_nav_mcp::sim::scene::footprints_overlap;
 
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .expect("runtime");
-    let scene = scene("living_room.json");
     let mut config = Config::default();
     config.output.attach_images = false;
-    let vlm = SimVlm::start(
-        scene.clone(),
-        VlmParams {
-            face_fov_rad: config.faces.fov_deg.to_radians(),
-            ..VlmParams::default()
-        },
-    )
-    .expect("sim VLM");
-    let client = VlmClient::new(config.vlm.client_config(&vlm.base_url())).expect("client");
-    let area = {
-        let w = SimWorld::new(scene.clone(), WorldParams::default());
-        points_xy(w.traversable())
-    };
-    let near_traversable = |p: Vec2| area.iter().any(|q| q.distance(p) < 0.1);
-    let mut objects: Vec<_> = scene
-        .objects
-        .iter()
-        .filter(|o| o.is_obstacle() && o.size[0].min(o.size[1]) >= 0.3)
-        .collect();
-    objects.sort_by_key(|o| o.id);
+    let matcher = matcher_from_env(&config.matcher.settings());
+    let prior = prior_classes();
     let mut pairs: Vec<(f64, f64)> = Vec::new();
-    for o in objects {
-        if pairs.len() >= 6 {
-            break;
-        }
-        let b = o.bbox();
-        let c = b.centre.xy();
-        // A spawn on one side, facing the object.
-        let half = b.size.x.max(b.size.y) / 2.0;
-        let Some(spawn) = (0..8)
-            .map(|k| {
-                let a = k as f64 * std::f64::consts::FRAC_PI_4;
-                c + Vec2::new(a.cos(), a.sin()) * (half + 1.8)
-            })
-            .find(|p| near_traversable(*p))
-        else {
-            continue;
+    for name in ["living_room.json", "office.json"] {
+        let scene = scene(name);
+        let area = {
+            let w = SimWorld::new(scene.clone(), WorldParams::default());
+            points_xy(w.traversable())
         };
-        let mut sc = scene.clone();
-        sc.spawn.x = spawn.x;
-        sc.spawn.y = spawn.y;
-        sc.spawn.yaw_rad = (c - spawn).angle();
-        let (mut s, _sim) = session(sc, config.clone());
-        let Ok(g) = runtime.block_on(s.ground(&o.label, &client)) else {
-            continue;
-        };
-        let Some(cand) = g
-            .result
-            .candidates
+        let near_traversable = |p: Vec2| area.iter().any(|q| q.distance(p) < 0.1);
+        let mut objects: Vec<_> = scene
+            .objects
             .iter()
-            .filter(|k| k.measured)
-            .filter_map(|k| {
-                let bb = k.bbox.as_ref()?;
-                let d = Vec2::new(bb.centre[0], bb.centre[1]).distance(c);
-                (d < 1.0).then_some((d, k.handle.clone()))
+            .filter(|o| o.is_obstacle() && o.size[0].min(o.size[1]) >= 0.3)
+            .filter(|o| matcher.best_match(&o.label, &prior).is_some())
+            .filter(|o| {
+                let grown = o.bbox().grown_xy(0.5);
+                scene
+                    .objects
+                    .iter()
+                    .filter(|q| q.id != o.id && q.is_obstacle())
+                    .all(|q| !footprints_overlap(&grown, &q.bbox()))
             })
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-        else {
-            continue;
-        };
-        let before = s
-            .world
-            .graph
-            .resolve(&cand.1)
-            .ok()
-            .and_then(|r| r.bbox)
-            .expect("measured");
-        let r = runtime
-            .block_on(s.orbit(&cand.1, Some(&client), &mut NoControl))
-            .expect("orbit");
-        let after = s
-            .world
-            .graph
-            .resolve(&cand.1)
-            .ok()
-            .and_then(|r| r.bbox)
-            .expect("measured");
-        let (i0, i1) = (iou_3d(&before, &b), iou_3d(&after, &b));
-        eprintln!(
-            "{} {}: IoU {i0:.3} -> {i1:.3}; {}",
-            o.id,
-            o.label,
-            r.viewpoints
-                .iter()
-                .map(|v| v.outcome.as_str())
-                .collect::<Vec<_>>()
-                .join(",")
-        );
-        pairs.push((i0, i1));
+            .collect();
+        objects.sort_by_key(|o| o.id);
+        for o in objects {
+            if pairs.len() >= 6 {
+                break;
+            }
+            let b = o.bbox();
+            let c = b.centre.xy();
+            let half = b.size.x.max(b.size.y) / 2.0;
+            let Some(spawn) = (0..8)
+                .map(|k| {
+                    let a = k as f64 * std::f64::consts::FRAC_PI_4;
+                    c + Vec2::new(a.cos(), a.sin()) * (half + 1.8)
+                })
+                .find(|p| near_traversable(*p))
+            else {
+                continue;
+            };
+            let mut sc = scene.clone();
+            sc.spawn.x = spawn.x;
+            sc.spawn.y = spawn.y;
+            sc.spawn.yaw_rad = (c - spawn).angle();
+            let detector = PaletteDetector::new(
+                &sc,
+                matcher.clone(),
+                PaletteDetectorParams::default(),
+                o.id as u64,
+            );
+            let perception =
+                Perception::new(Box::new(detector), config.perception.params(&config.lift))
+                    .expect("perception starts");
+            let (s, _sim) = session(sc, config.clone());
+            let mut s = s.with_perception(Some(perception), matcher.clone());
+            for _ in 0..15 {
+                s.platform.advance(100_000_000);
+                s.sync();
+            }
+            let Some((handle, before)) = s
+                .world
+                .graph
+                .records()
+                .filter(|r| s.world.graph.labels_agree(&r.label, &o.label))
+                .filter_map(|r| {
+                    let bb = r.bbox?;
+                    let d = bb.centre.xy().distance(c);
+                    (d < half.max(0.5)).then_some((d, r.handle, bb))
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|t| (t.1, t.2))
+            else {
+                eprintln!("{} {}: no record from the spawn", o.id, o.label);
+                continue;
+            };
+            let r = runtime
+                .block_on(s.orbit(&handle.to_string(), None, &mut NoControl))
+                .expect("orbit");
+            let after = s
+                .world
+                .graph
+                .get(handle)
+                .and_then(|r| r.bbox)
+                .expect("measured");
+            let (i0, i1) = (iou_3d(&before, &b), iou_3d(&after, &b));
+            eprintln!(
+                "{name} {} {}: IoU {i0:.3} -> {i1:.3}, {} views added; {}",
+                o.id,
+                o.label,
+                r.views_added,
+                r.viewpoints
+                    .iter()
+                    .map(|v| v.outcome.as_str())
+                    .collect::<Vec<_>>()
+                    .join(",")
+            );
+            pairs.push((i0, i1));
+        }
     }
     assert!(pairs.len() >= 5, "only {} objects measured", pairs.len());
     let median = |mut v: Vec<f64>| {
