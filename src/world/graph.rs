@@ -165,6 +165,28 @@ pub struct ObjectRecord {
     pub max_depth_m: Option<f64>,
     /// The class's largest plausible dimension (see [`Observation::max_size_m`]).
     pub max_size_m: Option<f64>,
+    /// Confidence summed per label over the observations folded in; `label` is the leader, so
+    /// an object first seen under a confused class ("chair" for an armchair) takes the class its
+    /// views mostly report.
+    pub label_votes: BTreeMap<String, f64>,
+}
+
+impl ObjectRecord {
+    /// Count `confidence` for `label` and make the leader the record's label (ties keep it).
+    fn vote(&mut self, label: &str, confidence: f64) {
+        *self.label_votes.entry(label.to_string()).or_insert(0.0) += confidence.max(0.0);
+        let current = self.label_votes.get(&self.label).copied().unwrap_or(0.0);
+        if let Some((leader, v)) = self
+            .label_votes
+            .iter()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(l, v)| (l.clone(), *v))
+        {
+            if v > current {
+                self.label = leader;
+            }
+        }
+    }
 }
 
 impl ObjectRecord {
@@ -269,7 +291,12 @@ impl ObjectGraph {
     }
 
     /// The record a measured observation belongs to: same label, and overlapping or near.
-    fn match_record(&self, label: &str, bbox: &OrientedBox) -> Option<Handle> {
+    fn match_record(
+        &self,
+        label: &str,
+        bbox: &OrientedBox,
+        max_size_m: Option<f64>,
+    ) -> Option<Handle> {
         self.records
             .values()
             .filter(|r| self.agreement.agree(&r.label, label))
@@ -282,6 +309,23 @@ impl ObjectGraph {
                     .then_some((r.handle, iou, d))
             })
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.2.total_cmp(&a.2)))
+            .map(|t| t.0)
+            .or_else(|| self.part_of(label, bbox, max_size_m))
+    }
+
+    /// The nearest record of the label that a new observation is a part of ([`Self::parts_of_one`]):
+    /// a fragment (an armrest, one end of a sideboard) joins its object at once rather than waiting
+    /// for the merge pass, which a tour's last frames never see.
+    fn part_of(&self, label: &str, bbox: &OrientedBox, max_size_m: Option<f64>) -> Option<Handle> {
+        self.records
+            .values()
+            .filter(|r| self.agreement.agree(&r.label, label))
+            .filter_map(|r| {
+                let b = r.bbox.as_ref()?;
+                self.parts_of_one(b, bbox, max_size_m.or(r.max_size_m))
+                    .then(|| (r.handle, (b.centre - bbox.centre).norm()))
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|t| t.0)
     }
 
@@ -357,7 +401,7 @@ impl ObjectGraph {
         let bbox =
             (support.len() >= 4).then(|| self.fit(&support, obs.view.as_ref(), obs.max_depth_m));
         if let Some(b) = &bbox {
-            if let Some(h) = self.match_record(&obs.label, b) {
+            if let Some(h) = self.match_record(&obs.label, b, obs.max_size_m) {
                 let (merged, view, fitted) = self.pooled(h, support, obs.view);
                 if let Some(r) = self.records.get_mut(&h) {
                     r.view = view;
@@ -368,6 +412,7 @@ impl ObjectGraph {
                     r.last_seen_ns = r.last_seen_ns.max(obs.stamp_ns);
                     r.first_seen_ns = r.first_seen_ns.min(obs.stamp_ns);
                     r.provenance.insert(obs.provenance);
+                    r.vote(&obs.label, obs.confidence);
                     if obs.bearing.is_some() {
                         r.bearing = obs.bearing;
                     }
@@ -376,10 +421,12 @@ impl ObjectGraph {
             }
         }
         let handle = self.registry.mint(HandleKind::Object);
+        let label_votes = BTreeMap::from([(obs.label.clone(), obs.confidence.max(0.0))]);
         self.records.insert(
             handle,
             ObjectRecord {
                 handle,
+                label_votes,
                 label: obs.label,
                 confidence: obs.confidence,
                 bbox,
@@ -421,6 +468,9 @@ impl ObjectGraph {
             r.last_seen_ns = r.last_seen_ns.max(l.last_seen_ns);
             r.provenance.extend(l.provenance);
             r.view = view;
+            for (label, v) in &l.label_votes {
+                r.vote(label, *v);
+            }
         }
         Ok(survivor)
     }
