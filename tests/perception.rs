@@ -305,8 +305,11 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
     );
     // The targets: 90% exactly one, < 5% duplicates, median IoU > 0.5. With boxes fitted
     // between trimmed quantiles of the support (yaw by edge closeness), the camera-visibility
-    // filter and prior-capped completion, this build measures 85.5% / 3.8% / 0.580 with MiniLM
-    // (was 83.9% / 3.8% / 0.270); the exactly-one floor guards that figure until the target is met.
+    // filter, prior-capped completion, label votes and fragments joined, this build measures
+    // 85.5% / 3.9% / 0.589 with MiniLM (was 83.9% / 3.8% / 0.270); the exactly-one floor guards
+    // that figure until the target is met (the misses: a rug and a remote the lidar cannot
+    // separate from the floor or table, a ceiling light above the lidar's rings, a TV on a
+    // cabinet, and a block of four desks pushed together).
     assert!(
         one >= 0.85,
         "exactly one record for {:.1}% (target 90%, floor 85%)",
@@ -319,7 +322,7 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
     );
     assert!(
         iou > 0.55,
-        "median IoU {iou:.3} (target > 0.5; measured 0.58, floor 0.55)"
+        "median IoU {iou:.3} (target > 0.5; measured 0.589, floor 0.55)"
     );
 }
 

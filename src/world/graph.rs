@@ -3,6 +3,10 @@
 //! centroid proximity, and label agreement); otherwise it mints a new record and handle. A merged
 //! record's handle resolves to the survivor through the registry.
 //!
+//! A record's box is refitted to its accumulated, voxel-downsampled support between trimmed
+//! quantiles (`geometry::fit_box_trimmed`: stray returns cannot stretch it), completed where one
+//! face alone was seen; its label is the one its views mostly report (confidence votes).
+//!
 //! ```
 //! use embodied_nav_mcp::geometry::Vec3;
 //! use embodied_nav_mcp::world::graph::{FusionParams, ObjectGraph, Observation, Provenance};
