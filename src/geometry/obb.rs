@@ -395,6 +395,7 @@ pub fn iou_3d(a: &OrientedBox, b: &OrientedBox) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::vec::wrap_angle;
     use super::*;
 
     fn unit(x: f64, y: f64, yaw: f64) -> OrientedBox {
@@ -448,6 +449,44 @@ mod tests {
         // A box with real depth keeps it.
         let c2 = complete_box(&chair, &view, 0.15, 1.0, 0.0);
         assert!((c2.size.x - 0.5).abs() < 1e-9 && (c2.size.y - 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_trimmed_fit_ignores_stray_points_and_squares_up_on_a_partly_seen_l() {
+        // Two faces of a 0.6 x 0.6 m chair rotated 20 degrees, seen from one corner: an L of
+        // returns, 2 cm apart, plus three strays half a metre off (a neighbour, the wall behind).
+        let chair = OrientedBox::new(Vec3::new(2.0, 1.0, 0.5), Vec3::new(0.6, 0.6, 1.0), 0.35);
+        let mut pts = Vec::new();
+        for i in 0..=30 {
+            for k in 0..=10 {
+                let t = -0.3 + i as f64 * 0.02;
+                let z = k as f64 * 0.1;
+                for local in [Vec2::new(t, -0.3), Vec2::new(-0.3, t)] {
+                    let p = chair.centre.xy() + local.rotated(chair.yaw_rad);
+                    pts.push(Vec3::new(p.x, p.y, z));
+                }
+            }
+        }
+        pts.extend([
+            Vec3::new(2.9, 1.0, 0.5),
+            Vec3::new(2.0, 1.7, 0.4),
+            Vec3::new(1.3, 0.4, 0.6),
+        ]);
+        let plain = fit_box(&pts);
+        let trimmed = fit_box_trimmed(&pts, 0.02, 50);
+        assert!(
+            plain.size.x > 0.9,
+            "min/max stretched by the strays: {plain:?}"
+        );
+        assert!(
+            (trimmed.size.x - 0.6).abs() < 0.05 && (trimmed.size.y - 0.6).abs() < 0.05,
+            "{trimmed:?}"
+        );
+        // Square with the faces (modulo a quarter turn), not on the L's diagonal.
+        let off = wrap_angle((trimmed.yaw_rad - chair.yaw_rad) * 4.0) / 4.0;
+        assert!(off.abs() < 2f64.to_radians(), "yaw off by {off}");
+        // A support this small is left to the plain fit.
+        assert_eq!(fit_box_trimmed(&pts[..20], 0.02, 50), fit_box(&pts[..20]));
     }
 
     #[test]
