@@ -3,6 +3,10 @@
 //! centroid proximity, and label agreement); otherwise it mints a new record and handle. A merged
 //! record's handle resolves to the survivor through the registry.
 //!
+//! A record's box is refitted to its accumulated, voxel-downsampled support between trimmed
+//! quantiles (`geometry::fit_box_trimmed`: stray returns cannot stretch it), completed where one
+//! face alone was seen; its label is the one its views mostly report (confidence votes).
+//!
 //! ```
 //! use embodied_nav_mcp::geometry::Vec3;
 //! use embodied_nav_mcp::world::graph::{FusionParams, ObjectGraph, Observation, Provenance};
@@ -17,7 +21,9 @@
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 
 use crate::contract::SharedMatcher;
-use crate::geometry::{Bearing, OrientedBox, Vec3, ViewExtent, complete_box, fit_box, iou_3d};
+use crate::geometry::{
+    Bearing, OrientedBox, Vec3, ViewExtent, complete_box, fit_box, fit_box_trimmed, iou_3d,
+};
 use crate::handle::{Handle, HandleError, HandleKind, Registry};
 
 /// Where a record's evidence came from.
@@ -49,6 +55,18 @@ pub struct FusionParams {
     pub max_completed_depth_m: f64,
     /// Floor height for completion (m; map frame z of the floor).
     pub floor_z_m: f64,
+    /// A record's box runs between these quantiles of its support along each axis, not its
+    /// extremes (`geometry::fit_box_trimmed`): range noise (VLP-16: +-3 cm) and the odd return
+    /// off a neighbour or the wall behind lie in the tails, and min/max fits stretched the boxes
+    /// of the CI draw by half a metre (issue #5, graph quality).
+    pub trim_fraction: f64,
+    /// Supports with fewer points than this are fitted by their extremes (too few to trim).
+    pub min_trim_points: usize,
+    /// The merge pass also joins two records of one label whose footprints lie within this of
+    /// each other (m) when the box around both is no larger than the class can be
+    /// ([`ObjectRecord::max_size_m`]): one object seen in parts from views that never overlap
+    /// (a long sideboard's two ends), which trimmed boxes no longer make touch.
+    pub merge_gap_m: f64,
 }
 
 impl Default for FusionParams {
@@ -61,6 +79,9 @@ impl Default for FusionParams {
             min_depth_m: 0.15,
             max_completed_depth_m: 1.0,
             floor_z_m: 0.0,
+            trim_fraction: 0.02,
+            min_trim_points: 50,
+            merge_gap_m: 0.1,
         }
     }
 }
@@ -78,6 +99,11 @@ pub struct Observation {
     pub provenance: Provenance,
     /// What the image saw of the object's height, and from where (completes one-sided boxes).
     pub view: Option<ViewExtent>,
+    /// The most depth the class has (its size prior, for thin classes): a face seen head-on is
+    /// completed to at most this (m).
+    pub max_depth_m: Option<f64>,
+    /// The class's largest plausible dimension (its size prior, m): a merge may not make more.
+    pub max_size_m: Option<f64>,
 }
 
 impl Observation {
@@ -96,6 +122,8 @@ impl Observation {
             stamp_ns,
             provenance,
             view: None,
+            max_depth_m: None,
+            max_size_m: None,
         }
     }
     pub fn unmeasured(
@@ -113,6 +141,8 @@ impl Observation {
             stamp_ns,
             provenance,
             view: None,
+            max_depth_m: None,
+            max_size_m: None,
         }
     }
 }
@@ -135,6 +165,32 @@ pub struct ObjectRecord {
     pub provenance: BTreeSet<Provenance>,
     /// The union of the views' vertical extents and the latest viewer, for completion.
     pub view: Option<ViewExtent>,
+    /// The class's depth cap for completion (see [`Observation::max_depth_m`]).
+    pub max_depth_m: Option<f64>,
+    /// The class's largest plausible dimension (see [`Observation::max_size_m`]).
+    pub max_size_m: Option<f64>,
+    /// Confidence summed per label over the observations folded in; `label` is the leader, so
+    /// an object first seen under a confused class ("chair" for an armchair) takes the class its
+    /// views mostly report.
+    pub label_votes: BTreeMap<String, f64>,
+}
+
+impl ObjectRecord {
+    /// Count `confidence` for `label` and make the leader the record's label (ties keep it).
+    fn vote(&mut self, label: &str, confidence: f64) {
+        *self.label_votes.entry(label.to_string()).or_insert(0.0) += confidence.max(0.0);
+        let current = self.label_votes.get(&self.label).copied().unwrap_or(0.0);
+        if let Some((leader, v)) = self
+            .label_votes
+            .iter()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(l, v)| (l.clone(), *v))
+        {
+            if v > current {
+                self.label = leader;
+            }
+        }
+    }
 }
 
 impl ObjectRecord {
@@ -239,7 +295,12 @@ impl ObjectGraph {
     }
 
     /// The record a measured observation belongs to: same label, and overlapping or near.
-    fn match_record(&self, label: &str, bbox: &OrientedBox) -> Option<Handle> {
+    fn match_record(
+        &self,
+        label: &str,
+        bbox: &OrientedBox,
+        max_size_m: Option<f64>,
+    ) -> Option<Handle> {
         self.records
             .values()
             .filter(|r| self.agreement.agree(&r.label, label))
@@ -252,6 +313,23 @@ impl ObjectGraph {
                     .then_some((r.handle, iou, d))
             })
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.2.total_cmp(&a.2)))
+            .map(|t| t.0)
+            .or_else(|| self.part_of(label, bbox, max_size_m))
+    }
+
+    /// The nearest record of the label that a new observation is a part of ([`Self::parts_of_one`]):
+    /// a fragment (an armrest, one end of a sideboard) joins its object at once rather than waiting
+    /// for the merge pass, which a tour's last frames never see.
+    fn part_of(&self, label: &str, bbox: &OrientedBox, max_size_m: Option<f64>) -> Option<Handle> {
+        self.records
+            .values()
+            .filter(|r| self.agreement.agree(&r.label, label))
+            .filter_map(|r| {
+                let b = r.bbox.as_ref()?;
+                self.parts_of_one(b, bbox, max_size_m.or(r.max_size_m))
+                    .then(|| (r.handle, (b.centre - bbox.centre).norm()))
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|t| t.0)
     }
 
@@ -275,14 +353,25 @@ impl ObjectGraph {
     }
 
     /// The box of a support set, completed with what the views saw.
-    fn fit(&self, support: &[Vec3], view: Option<&ViewExtent>) -> OrientedBox {
-        let b = fit_box(support);
+    fn fit(
+        &self,
+        support: &[Vec3],
+        view: Option<&ViewExtent>,
+        max_depth_m: Option<f64>,
+    ) -> OrientedBox {
+        let b = fit_box_trimmed(
+            support,
+            self.params.trim_fraction,
+            self.params.min_trim_points,
+        );
         match view {
             Some(v) => complete_box(
                 &b,
                 v,
                 self.params.min_depth_m,
-                self.params.max_completed_depth_m,
+                max_depth_m.map_or(self.params.max_completed_depth_m, |d| {
+                    d.min(self.params.max_completed_depth_m)
+                }),
                 self.params.floor_z_m,
             ),
             None => b,
@@ -297,15 +386,15 @@ impl ObjectGraph {
         extra: Vec<Vec3>,
         view: Option<ViewExtent>,
     ) -> (Vec<Vec3>, Option<ViewExtent>, Option<OrientedBox>) {
-        let (mut pool, old_view) = self
+        let (mut pool, old_view, depth) = self
             .records
             .get(&h)
-            .map(|r| (r.support.clone(), r.view))
+            .map(|r| (r.support.clone(), r.view, r.max_depth_m))
             .unwrap_or_default();
         pool.extend(extra);
         self.downsample(&mut pool);
         let view = union_view(old_view, view);
-        let fitted = (pool.len() >= 4).then(|| self.fit(&pool, view.as_ref()));
+        let fitted = (pool.len() >= 4).then(|| self.fit(&pool, view.as_ref(), depth));
         (pool, view, fitted)
     }
 
@@ -313,9 +402,10 @@ impl ObjectGraph {
     pub fn observe(&mut self, obs: Observation) -> Handle {
         let mut support = obs.support.clone();
         self.downsample(&mut support);
-        let bbox = (support.len() >= 4).then(|| self.fit(&support, obs.view.as_ref()));
+        let bbox =
+            (support.len() >= 4).then(|| self.fit(&support, obs.view.as_ref(), obs.max_depth_m));
         if let Some(b) = &bbox {
-            if let Some(h) = self.match_record(&obs.label, b) {
+            if let Some(h) = self.match_record(&obs.label, b, obs.max_size_m) {
                 let (merged, view, fitted) = self.pooled(h, support, obs.view);
                 if let Some(r) = self.records.get_mut(&h) {
                     r.view = view;
@@ -326,6 +416,7 @@ impl ObjectGraph {
                     r.last_seen_ns = r.last_seen_ns.max(obs.stamp_ns);
                     r.first_seen_ns = r.first_seen_ns.min(obs.stamp_ns);
                     r.provenance.insert(obs.provenance);
+                    r.vote(&obs.label, obs.confidence);
                     if obs.bearing.is_some() {
                         r.bearing = obs.bearing;
                     }
@@ -334,10 +425,12 @@ impl ObjectGraph {
             }
         }
         let handle = self.registry.mint(HandleKind::Object);
+        let label_votes = BTreeMap::from([(obs.label.clone(), obs.confidence.max(0.0))]);
         self.records.insert(
             handle,
             ObjectRecord {
                 handle,
+                label_votes,
                 label: obs.label,
                 confidence: obs.confidence,
                 bbox,
@@ -348,6 +441,8 @@ impl ObjectGraph {
                 last_seen_ns: obs.stamp_ns,
                 provenance: BTreeSet::from([obs.provenance]),
                 view: obs.view,
+                max_depth_m: obs.max_depth_m,
+                max_size_m: obs.max_size_m,
             },
         );
         handle
@@ -377,6 +472,9 @@ impl ObjectGraph {
             r.last_seen_ns = r.last_seen_ns.max(l.last_seen_ns);
             r.provenance.extend(l.provenance);
             r.view = view;
+            for (label, v) in &l.label_votes {
+                r.vote(label, *v);
+            }
         }
         Ok(survivor)
     }
@@ -389,12 +487,12 @@ impl ObjectGraph {
     pub fn merge_pass(&mut self) -> Vec<(Handle, Handle)> {
         let mut merged = Vec::new();
         loop {
-            let measured: Vec<(Handle, String, OrientedBox, u32)> = self
+            let measured: Vec<(Handle, String, OrientedBox, u32, Option<f64>)> = self
                 .records
                 .values()
                 .filter_map(|r| {
                     r.bbox
-                        .map(|b| (r.handle, r.label.clone(), b, r.observations))
+                        .map(|b| (r.handle, r.label.clone(), b, r.observations, r.max_size_m))
                 })
                 .collect();
             let mut pair = None;
@@ -405,7 +503,8 @@ impl ObjectGraph {
                     }
                     let overlap = iou_3d(&a.2, &b.2) >= self.params.min_iou
                         || a.2.contains(b.2.centre)
-                        || b.2.contains(a.2.centre);
+                        || b.2.contains(a.2.centre)
+                        || self.parts_of_one(&a.2, &b.2, a.4.or(b.4));
                     if overlap {
                         pair = Some(if b.3 > a.3 { (a.0, b.0) } else { (b.0, a.0) });
                         break 'outer;
@@ -420,6 +519,37 @@ impl ObjectGraph {
             }
             merged.push((loser, survivor));
         }
+    }
+}
+
+impl ObjectGraph {
+    /// Whether two boxes of one label are parts of one object: footprints within
+    /// `merge_gap_m`, heights overlapping, and the box around both no larger than `max_size_m`.
+    fn parts_of_one(&self, a: &OrientedBox, b: &OrientedBox, max_size_m: Option<f64>) -> bool {
+        let Some(max_size_m) = max_size_m else {
+            return false;
+        };
+        if a.z_max().min(b.z_max()) <= a.z_min().max(b.z_min()) {
+            return false;
+        }
+        // Convex footprints: their distance is a corner of one to the other.
+        let gap = a
+            .corners_xy()
+            .iter()
+            .map(|c| b.distance_xy(*c))
+            .chain(b.corners_xy().iter().map(|c| a.distance_xy(*c)))
+            .fold(f64::INFINITY, f64::min);
+        if gap > self.params.merge_gap_m {
+            return false;
+        }
+        let corners: Vec<Vec3> = a
+            .corners_xy()
+            .iter()
+            .chain(b.corners_xy().iter())
+            .map(|c| Vec3::new(c.x, c.y, 0.0))
+            .collect();
+        let both = fit_box(&corners);
+        both.size.x.max(both.size.y) <= max_size_m
     }
 }
 
