@@ -154,11 +154,11 @@ pub fn fit_box(points: &[Vec3]) -> OrientedBox {
     )
 }
 
-/// The `k`-th smallest and `k`-th largest of `v` (reorders `v`); `v` must not be empty.
 /// Closeness below this counts as on the edge (m): about the lidar's range noise (Zhang et al.'s
 /// d0 is 1 cm).
 const CLOSENESS_FLOOR_M: f64 = 0.02;
 
+/// The `k`-th smallest and `k`-th largest of `v` (reorders `v`); `v` must not be empty.
 fn trimmed_range(v: &mut [f64], k: usize) -> (f64, f64) {
     let n = v.len();
     let k = k.min((n - 1) / 2);
