@@ -171,10 +171,19 @@ impl LiftSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GraphSection {
+    /// An observation joins a record it overlaps by this 3D IoU (ConceptGraphs-style, 0.1) ...
     pub min_iou: f64,
+    /// ... or whose centroid lies within this (m).
     pub max_centroid_m: f64,
+    /// Supporting points: voxel edge (m) and cap.
     pub support_voxel_m: f64,
     pub max_support_points: usize,
+    /// A record's box spans these quantiles of its support, not its extremes (0.02).
+    pub trim_fraction: f64,
+    /// Supports smaller than this are fitted by their extremes.
+    pub min_trim_points: usize,
+    /// Same-label parts this close (m) join when the joined box fits the class's size prior.
+    pub merge_gap_m: f64,
 }
 
 impl Default for GraphSection {
@@ -185,6 +194,9 @@ impl Default for GraphSection {
             max_centroid_m: p.max_centroid_m,
             support_voxel_m: p.support_voxel_m,
             max_support_points: p.max_support_points,
+            trim_fraction: p.trim_fraction,
+            min_trim_points: p.min_trim_points,
+            merge_gap_m: p.merge_gap_m,
         }
     }
 }
@@ -196,6 +208,9 @@ impl GraphSection {
             max_centroid_m: self.max_centroid_m,
             support_voxel_m: self.support_voxel_m,
             max_support_points: self.max_support_points,
+            trim_fraction: self.trim_fraction,
+            min_trim_points: self.min_trim_points,
+            merge_gap_m: self.merge_gap_m,
             ..FusionParams::default()
         }
     }
