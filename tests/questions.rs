@@ -1,26 +1,33 @@
 //! Object reference end to end, driven through the session's tools by the test as an agent would
 //! (issue #5, "Done when"): for each hand-written "find the X closest to the Y" question in
-//! `fixtures/questions/closest.json`, expand_vocab X and Y, tour the scene's main room while the
-//! perception process builds the graph, ground X and Y, `nearest`, and publish. The published box
-//! must clear 3D IoU 0.1 with the ground-truth answer in at least 60% of the questions (the paper's
-//! full loop: 22%); this build reaches 55% and asserts a 50% floor.
+//! `fixtures/questions/closest.json`, on one robot per scene that answers the scene's questions in
+//! turn (`begin_question` between them: the graph keeps what earlier questions' drives saw, the
+//! vocabulary and the question's clock start again): expand_vocab X and Y; ground Y; while no
+//! measured Y is held, explore (it stops when the question's phrases have all been seen) and
+//! ground again; drive_to the anchor, so the robot looks round it; ground X and Y; `nearest`;
+//! publish. The published box must clear 3D IoU 0.1 with the ground-truth answer in at least 60% of
+//! the questions (the paper's full loop: 22%).
 
 use std::collections::BTreeMap;
+use std::time::Instant;
 
 use embodied_nav_mcp::config::Config;
 use embodied_nav_mcp::eval::wiring::SimSession;
 use embodied_nav_mcp::geometry::{OrientedBox, Vec3, iou_3d};
-use embodied_nav_mcp::mcp::session::Session;
-use embodied_nav_mcp::motion::model::NullModel;
+use embodied_nav_mcp::mcp::results::{ExploreStop, GroundResult};
+use embodied_nav_mcp::mcp::session::{NoControl, Session};
+use embodied_nav_mcp::motion::controller_model;
 use embodied_nav_mcp::perception::vlm_client::VlmClient;
 use embodied_nav_mcp::sim::scene::Scene;
 use embodied_nav_mcp::sim::vlm::{SimVlm, VlmParams};
 use embodied_nav_mcp::world::comparative::Extreme;
+use embodied_nav_mcp::world::graph::normalise_label;
 use serde::Deserialize;
 
 #[path = "support/tour.rs"]
+#[allow(dead_code)] // the helpers the perception test tours with are not all used here
 mod tour;
-use tour::{drive, fixture, tour};
+use tour::fixture;
 
 #[derive(Debug, Deserialize)]
 struct Question {
@@ -43,15 +50,16 @@ fn box_of(b: &embodied_nav_mcp::mcp::results::BoxOut) -> OrientedBox {
     )
 }
 
-/// The ground-truth answer: the target-labelled object nearest the (unique) anchor, centre to centre.
-fn answer(scene: &Scene, q: &Question) -> OrientedBox {
+/// The ground-truth anchor and answer (scoring only): the target-labelled object nearest the
+/// (unique) anchor, centre to centre.
+fn truth(scene: &Scene, q: &Question) -> (OrientedBox, OrientedBox) {
     let anchor = scene
         .objects
         .iter()
         .find(|o| o.label == q.anchor)
         .map(|o| o.bbox())
         .expect("the anchor is in the scene");
-    scene
+    let answer = scene
         .objects
         .iter()
         .filter(|o| o.label == q.target)
@@ -61,43 +69,168 @@ fn answer(scene: &Scene, q: &Question) -> OrientedBox {
                 .norm()
                 .total_cmp(&(b.centre - anchor.centre).norm())
         })
-        .expect("the target is in the scene")
+        .expect("the target is in the scene");
+    (anchor, answer)
 }
 
-/// The measured handles of a `ground` result: in view first, then seen earlier.
-fn measured_handles(r: &embodied_nav_mcp::mcp::results::GroundResult) -> Vec<String> {
-    r.candidates
+/// The measured handles of a `ground` result, as an agent reads them: those whose label names the
+/// phrase's class (after `normalise_label`) when there are any, else every measured handle (a
+/// "chair" question is about chairs; the armchairs that `ground` also lists as similar are not
+/// chairs when chairs were seen). In view first, then seen earlier.
+fn measured_handles(r: &GroundResult, phrase: &str) -> Vec<String> {
+    let all: Vec<(String, String)> = r
+        .candidates
         .iter()
         .filter(|c| c.measured)
-        .map(|c| c.handle.clone())
+        .map(|c| (c.handle.clone(), c.label.clone()))
         .chain(
             r.earlier_seen
                 .iter()
                 .filter(|e| e.measured)
-                .map(|e| e.handle.clone()),
+                .map(|e| (e.handle.clone(), e.label.clone())),
         )
-        .collect()
+        .collect();
+    let class = normalise_label(phrase);
+    let named: Vec<String> = all
+        .iter()
+        .filter(|(_, l)| normalise_label(l) == class)
+        .map(|(h, _)| h.clone())
+        .collect();
+    if named.is_empty() {
+        all.into_iter().map(|(h, _)| h).collect()
+    } else {
+        named
+    }
 }
 
-/// One question through the tools: ground X, ground Y, nearest, publish. Returns the IoU.
+/// Observation counts by handle, from the `nav://graph` resource an MCP client reads.
+fn observations(s: &Session) -> BTreeMap<String, u64> {
+    let g = s.graph_json();
+    g["objects"]
+        .as_array()
+        .map(|v| {
+            v.iter()
+                .filter_map(|o| Some((o["handle"].as_str()?.to_string(), o["observations"].as_u64()?)))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Fewest frames a record must have been seen in to be believed when better-seen records of the
+/// phrase exist: a record seen once or twice is more often a detector's confusion than an object.
+const MIN_OBSERVATIONS: u64 = 3;
+
+/// The handles an agent believes, as [`measured_handles`] gives them: those seen in at least
+/// [`MIN_OBSERVATIONS`] frames when there are any, else all.
+fn believed(s: &Session, handles: Vec<String>) -> Vec<String> {
+    let obs = observations(s);
+    let seen = |h: &String| obs.get(h).copied().unwrap_or(0);
+    let kept: Vec<String> = handles
+        .iter()
+        .filter(|h| seen(h) >= MIN_OBSERVATIONS)
+        .cloned()
+        .collect();
+    if kept.is_empty() { handles } else { kept }
+}
+
+/// Wall time spent in each kind of tool call (to see where the test's time goes).
+#[derive(Default)]
+struct Spent {
+    ground_s: f64,
+    explore_s: f64,
+    drive_s: f64,
+}
+
+fn timed<T>(acc: &mut f64, f: impl FnOnce() -> T) -> T {
+    let t = Instant::now();
+    let out = f();
+    *acc += t.elapsed().as_secs_f64();
+    out
+}
+
+/// What one question came to, for the per-question table.
+struct Outcome {
+    iou: Option<f64>,
+    why: String,
+    explore_calls: u32,
+    platform_s: f64,
+}
+
+/// The anchor the agent takes: the first measured `ground` handle for Y that is not a candidate X.
+fn ground_anchor(
+    s: &mut Session,
+    rt: &tokio::runtime::Runtime,
+    client: &VlmClient,
+    q: &Question,
+    exclude: &[String],
+    spent: &mut Spent,
+) -> Option<String> {
+    let y = timed(&mut spent.ground_s, || rt.block_on(s.ground(&q.anchor, client))).ok()?;
+    let handles: Vec<String> = measured_handles(&y.result, &q.anchor)
+        .into_iter()
+        .filter(|h| !exclude.contains(h))
+        .collect();
+    // "The Y" is one object: the record seen in the most frames.
+    let obs = observations(s);
+    handles
+        .iter()
+        .enumerate()
+        .max_by_key(|(i, h)| (obs.get(*h).copied().unwrap_or(0), std::cmp::Reverse(*i)))
+        .map(|(_, h)| h.clone())
+}
+
+/// One question through the tools, as the module doc says. Returns the IoU of the published box
+/// with the answer, or why there was none.
 fn ask(
     s: &mut Session,
     rt: &tokio::runtime::Runtime,
     client: &VlmClient,
     scene: &Scene,
     q: &Question,
-) -> Result<f64, String> {
-    let x = rt
-        .block_on(s.ground(&q.target, client))
+    explore_calls: &mut u32,
+    spent: &mut Spent,
+) -> Result<(f64, String), String> {
+    s.begin_question().map_err(|e| e.code.to_string())?;
+    s.expand_vocab(&q.target)
+        .map_err(|e| format!("expand {}: {}", q.target, e.code))?;
+    s.expand_vocab(&q.anchor)
+        .map_err(|e| format!("expand {}: {}", q.anchor, e.code))?;
+    let mut anchor = ground_anchor(s, rt, client, q, &[], spent);
+    while anchor.is_none() && *explore_calls < 12 {
+        let r = timed(&mut spent.explore_s, || s.explore(&[], &mut NoControl))
+            .map_err(|e| format!("explore: {}", e.code))?;
+        *explore_calls += 1;
+        if r.stopped == ExploreStop::Found {
+            anchor = ground_anchor(s, rt, client, q, &[], spent);
+        } else if r.stopped != ExploreStop::StepBudget {
+            anchor = ground_anchor(s, rt, client, q, &[], spent);
+            break;
+        }
+    }
+    if anchor.is_none() {
+        // Explored and still not seen: the detector may have scored it under its floor.
+        let v = s
+            .verify_present(&q.anchor)
+            .map_err(|e| format!("verify_present: {}", e.code))?;
+        if v.found && v.measured {
+            anchor = v.handle;
+        }
+    }
+    let anchor = anchor.ok_or("no measured anchor")?;
+    // Look round the anchor from close by: the robot's own view of what stands near it.
+    let drive = std::env::var("QUESTIONS_DRIVE_TO").unwrap_or_default() != "never";
+    let d = if drive {
+        let d = timed(&mut spent.drive_s, || s.drive_to(&anchor, &[], &mut NoControl))
+            .map_err(|e| format!("drive_to: {}", e.code))?;
+        format!("{:?} {:.0} s {} waypoints", d.status, d.elapsed_s, d.waypoints_sent)
+    } else {
+        "-".to_string()
+    };
+    let x = timed(&mut spent.ground_s, || rt.block_on(s.ground(&q.target, client)))
         .map_err(|e| format!("ground {}: {}", q.target, e.code))?;
-    let candidates = measured_handles(&x.result);
-    let y = rt
-        .block_on(s.ground(&q.anchor, client))
-        .map_err(|e| format!("ground {}: {}", q.anchor, e.code))?;
-    let anchor = measured_handles(&y.result)
-        .into_iter()
-        .find(|h| !candidates.contains(h))
-        .ok_or("no measured anchor")?;
+    let candidates = believed(s, measured_handles(&x.result, &q.target));
+    // The anchor's record may have merged into another since: ground Y again from here.
+    let anchor = ground_anchor(s, rt, client, q, &candidates, spent).unwrap_or(anchor);
     let n = s
         .comparative(&candidates, &anchor, Extreme::Nearest)
         .map_err(|e| format!("nearest: {}", e.code))?;
@@ -105,11 +238,53 @@ fn ask(
         .publish_object(&n.handle)
         .map_err(|e| format!("publish: {}", e.code))?;
     let b = p.bbox.as_ref().ok_or("no box published")?;
-    Ok(iou_3d(&box_of(b), &answer(scene, q)))
+    let published = box_of(b);
+    let (true_anchor, answer) = truth(scene, q);
+    let anchor_box = s.world.graph.resolve(&anchor).ok().and_then(|r| r.bbox);
+    let ranking: Vec<String> = n
+        .ranking
+        .iter()
+        .map(|r| {
+            let rec = s.world.graph.resolve(&r.handle).ok();
+            let c = rec.and_then(|x| x.bbox).map(|b| b.centre);
+            format!(
+                "{} {:?} {:?} x{} at ({:.2}, {:.2}) {:.2} m",
+                r.handle,
+                rec.map(|x| x.label.clone()).unwrap_or_default(),
+                rec.map(|x| x.provenance.clone()),
+                rec.map_or(0, |x| x.observations),
+                c.map_or(f64::NAN, |c| c.x),
+                c.map_or(f64::NAN, |c| c.y),
+                r.distance_m
+            )
+        })
+        .collect();
+    eprintln!("  {}: ranking {}", q.question, ranking.join("; "));
+    let detail = format!(
+        "drive {}; {} candidates; published ({:.2}, {:.2}) vs answer ({:.2}, {:.2}); anchor {} {:?} at {} vs ({:.2}, {:.2})",
+        d,
+        candidates.len(),
+        published.centre.x,
+        published.centre.y,
+        answer.centre.x,
+        answer.centre.y,
+        anchor,
+        s.world.graph.resolve(&anchor).map(|r| r.label.clone()).unwrap_or_default(),
+        anchor_box.map_or("-".to_string(), |a| format!(
+            "({:.2}, {:.2}) IoU {:.2}",
+            a.centre.x,
+            a.centre.y,
+            iou_3d(&a, &true_anchor)
+        )),
+        true_anchor.centre.x,
+        true_anchor.centre.y,
+    );
+    Ok((iou_3d(&published, &answer), detail))
 }
 
 #[test]
 fn find_the_x_closest_to_the_y_clears_iou_point_one_in_most_questions() {
+    let wall = Instant::now();
     let text = std::fs::read_to_string(format!(
         "{}/fixtures/questions/closest.json",
         env!("CARGO_MANIFEST_DIR")
@@ -126,10 +301,19 @@ fn find_the_x_closest_to_the_y_clears_iou_point_one_in_most_questions() {
         .enable_all()
         .build()
         .expect("runtime");
-    let (mut hits, mut asked) = (0, 0);
+    let mut outcomes: Vec<(String, &Question, Outcome)> = Vec::new();
+    // QUESTIONS_SCENES=a,b runs only those scenes (for looking at a few; the assertion still runs).
+    let only: Option<Vec<String>> = std::env::var("QUESTIONS_SCENES")
+        .ok()
+        .map(|v| v.split(',').map(str::to_string).collect());
     for (name, questions) in by_scene {
+        if only.as_ref().is_some_and(|o| !o.contains(&name)) {
+            continue;
+        }
+        let scene_wall = Instant::now();
         let scene = fixture(&name);
-        let config = Config::default();
+        let mut config = Config::default();
+        config.output.attach_images = false;
         let vlm = SimVlm::start(
             scene.clone(),
             VlmParams {
@@ -140,36 +324,65 @@ fn find_the_x_closest_to_the_y_clears_iou_point_one_in_most_questions() {
         )
         .expect("sim VLM");
         let client = VlmClient::new(config.vlm.client_config(&vlm.base_url())).expect("client");
+        let model = controller_model(&config.motion);
         let mut s = SimSession::new(3)
-            .build(scene.clone(), config, Box::new(NullModel))
+            .build(scene.clone(), config, model)
             .expect("session");
-        for q in &questions {
-            s.expand_vocab(&q.target).expect("expand target");
-            s.expand_vocab(&q.anchor).expect("expand anchor");
-        }
-        drive(&mut s, &tour(&scene, 6.0, 8));
+        let mut spent = Spent::default();
         for q in questions {
-            asked += 1;
-            match ask(&mut s, &rt, &client, &scene, q) {
-                Ok(iou) => {
-                    eprintln!("{name}: {}: IoU {iou:.3}", q.question);
-                    if iou >= 0.1 {
-                        hits += 1;
-                    }
-                }
-                Err(e) => eprintln!("{name}: {}: no answer ({e})", q.question),
-            }
+            let t0 = s.now_ns();
+            let mut calls = 0;
+            let r = ask(&mut s, &rt, &client, &scene, q, &mut calls, &mut spent);
+            let platform_s = (s.now_ns() - t0) as f64 / 1e9;
+            let (iou, why) = match r {
+                Ok((iou, d)) => (Some(iou), d),
+                Err(e) => (None, e),
+            };
+            outcomes.push((
+                name.clone(),
+                q,
+                Outcome {
+                    iou,
+                    why,
+                    explore_calls: calls,
+                    platform_s,
+                },
+            ));
         }
+        eprintln!(
+            "{name}: {:.1} s wall (ground {:.1}, explore {:.1}, drive_to {:.1}), {:.0} s platform time",
+            scene_wall.elapsed().as_secs_f64(),
+            spent.ground_s,
+            spent.explore_s,
+            spent.drive_s,
+            s.now_ns() as f64 / 1e9
+        );
     }
+    let mut hits = 0;
+    for (name, q, o) in &outcomes {
+        let verdict = match o.iou {
+            Some(iou) if iou >= 0.1 => {
+                hits += 1;
+                format!("IoU {iou:.3} hit")
+            }
+            Some(iou) => format!("IoU {iou:.3} miss"),
+            None => "no answer".to_string(),
+        };
+        eprintln!(
+            "{name}: {}: {verdict} ({} explore calls, {:.0} s platform): {}",
+            q.question, o.explore_calls, o.platform_s, o.why
+        );
+    }
+    let asked = outcomes.len();
     let rate = hits as f64 / asked as f64;
     eprintln!(
-        "closest-to questions: {hits}/{asked} clear IoU 0.1 ({:.0}%; the paper's full loop: 22%)",
-        100.0 * rate
+        "closest-to questions: {hits}/{asked} clear IoU 0.1 ({:.0}%; the paper's full loop: 22%); {:.1} s wall",
+        100.0 * rate,
+        wall.elapsed().as_secs_f64()
     );
-    // The issue's target is 60%; this build measures 12/22 (55%) on this draw (see the issue note:
-    // the tour sees only the spawn's room and the boxes are loose). The floor guards regressions.
+    // The issue's target is 60%.
     assert!(
-        rate >= 0.5,
-        "{hits}/{asked} clear IoU 0.1 (target 60%, floor 50%)"
+        rate >= 0.6,
+        "{hits}/{asked} clear IoU 0.1 (target 60%)"
     );
 }

@@ -3,13 +3,16 @@
 //! `expand_vocab` added, and the per-class admission thresholds `verify_present` lowered.
 //!
 //! A phrase names a class through the label matcher: "the plant in a pot" is `potted plant` when the
-//! matcher says so, and adds nothing. A phrase with no matching class adds its own noun phrase (an
+//! matcher says so, and adds nothing. A phrase that holds a held class's words and more ("office
+//! chair", "printer stand") is added as its own class for an open-vocabulary detector, whatever the
+//! matcher says: the question draws that distinction. A phrase with no matching class adds its own noun phrase (an
 //! open-vocabulary detector takes any class); with a vocabulary fixed at export the phrase maps onto
 //! the nearest baked class, or is refused.
 
 use std::collections::BTreeMap;
 
 use crate::contract::LabelMatcher;
+use crate::world::graph::normalise_label;
 
 /// The prior vocabulary, one class per line.
 pub const PRIOR_CLASSES: &str = include_str!("../../data/vocab_prior100.txt");
@@ -35,7 +38,6 @@ impl LabelMatcher for NormalisedMatcher {
         "normalised"
     }
     fn similarity(&self, a: &str, b: &str) -> f64 {
-        use crate::world::graph::normalise_label;
         if normalise_label(a) == normalise_label(b) {
             1.0
         } else {
@@ -52,6 +54,24 @@ const STOP: &[&str] = &[
     "the", "a", "an", "any", "some", "every", "all", "each", "this", "that", "these", "those",
     "my", "please", "find", "there", "is", "are", "of", "how", "many",
 ];
+
+/// Prepositions: a phrase with one ("the plant in a pot") describes its class rather than narrowing
+/// a word of it, and is left to the matcher.
+const PREPOSITIONS: &[&str] = &[
+    "in", "on", "with", "of", "for", "by", "at", "from", "near", "under", "beside", "behind",
+];
+
+/// Whether `phrase` holds the words of `class` and more ("office chair", "table lamp", "printer
+/// stand" against "chair", "lamp", "printer"), without a preposition: a narrower class, or
+/// another thing the class only qualifies.
+fn contains_class(phrase: &str, class: &str) -> bool {
+    let p: Vec<String> = phrase.split_whitespace().map(normalise_label).collect();
+    let c: Vec<String> = class.split_whitespace().map(normalise_label).collect();
+    if c.is_empty() || p.len() <= c.len() || p.iter().any(|w| PREPOSITIONS.contains(&w.as_str())) {
+        return false;
+    }
+    p.windows(c.len()).any(|w| w == c.as_slice())
+}
 
 /// The class phrases in a phrase: split at "and", commas and slashes; determiners dropped; lower
 /// case. "the sofa and the lamps" -> ["sofa", "lamps"].
@@ -146,6 +166,21 @@ impl Vocabulary {
         let mut out = Vec::new();
         for part in class_phrases(phrase) {
             let current = self.classes();
+            // An open-vocabulary detector tells an "office chair" from a "chair" and a "printer
+            // stand" from a "printer"; a text encoder puts them above its threshold all the same,
+            // and mapping them onto the held class would blur the very distinction the question
+            // draws. Such a phrase is a class of its own.
+            let held = current
+                .iter()
+                .any(|c| normalise_label(c) == normalise_label(&part));
+            if fixed_classes.is_none()
+                && !held
+                && current.iter().any(|c| contains_class(&part, c))
+            {
+                self.added.push(part.clone());
+                out.push(Placement::Added { class: part });
+                continue;
+            }
             if let Some((i, s)) = matcher.best_match(&part, &current) {
                 out.push(Placement::Present {
                     class: current[i].clone(),
@@ -207,6 +242,50 @@ mod tests {
             vec!["sofa", "lamps", "tv"]
         );
         assert!(class_phrases("the").is_empty());
+    }
+
+    /// Everything is the same class: a text encoder's view of "office chair" and "chair".
+    struct Lenient;
+    impl LabelMatcher for Lenient {
+        fn name(&self) -> &str {
+            "lenient"
+        }
+        fn similarity(&self, a: &str, b: &str) -> f64 {
+            if a == b { 1.0 } else { 0.8 }
+        }
+        fn threshold(&self) -> f64 {
+            0.7
+        }
+    }
+
+    #[test]
+    fn narrower_phrases_are_classes_of_their_own() {
+        let mut v = Vocabulary::new(vec!["chair".into(), "printer".into(), "plant".into()]);
+        let p = v.place("office chairs and a printer stand", &Lenient, None);
+        assert_eq!(
+            p,
+            vec![
+                Placement::Added {
+                    class: "office chairs".into()
+                },
+                Placement::Added {
+                    class: "printer stand".into()
+                }
+            ]
+        );
+        // A held class, a description with a preposition, and a synonym go to the matcher.
+        let p = v.place("chair, plant in a pot, seat", &Lenient, None);
+        assert!(
+            p.iter().all(|x| matches!(x, Placement::Present { .. })),
+            "{p:?}"
+        );
+        // With a vocabulary fixed at export there is nothing to add.
+        let baked = vec!["chair".to_string()];
+        let mut f = Vocabulary::new(vec!["chair".into()]);
+        assert!(matches!(
+            f.place("office chair", &Lenient, Some(&baked))[0],
+            Placement::Present { .. }
+        ));
     }
 
     #[test]

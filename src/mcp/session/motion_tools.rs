@@ -99,14 +99,48 @@ impl Session {
         }
     }
 
-    /// Whether a record's class matches a phrase asked about. Normalised equality, or the phrase as
-    /// the label's head noun ("chair" names a "dining chair").
-    fn matches_question(&self, label: &str) -> bool {
+    /// A new question on the same robot: the question's clock (navigation cutoff, budget) restarts,
+    /// the phrases asked about are forgotten and the detector's vocabulary returns to its prior.
+    /// The object graph stays: it is what the robot has seen, as on a real robot between questions.
+    pub fn begin_question(&mut self) -> Result<(), Refusal> {
+        self.sync();
+        self.motion.question_start_ns = self.now_ns();
+        self.motion.phrases.clear();
+        if let Some(p) = self.perception.as_mut() {
+            p.reset_question().map_err(|e| {
+                Refusal::new(
+                    "detector_error",
+                    e.to_string(),
+                    "The detector's vocabulary could not be reset; call expand_vocab again.",
+                )
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Whether a record's class matches the phrase `p` (normalised): equality, the phrase as the
+    /// label's head noun ("chair" names a "dining chair"), or the matcher's judgement.
+    fn label_matches(&self, label: &str, p: &str) -> bool {
         let l = normalise_label(label);
+        *p == l || l.ends_with(&format!(" {p}")) || self.matcher.same(label, p)
+    }
+
+    /// Whether a record's class matches a phrase asked about.
+    fn matches_question(&self, label: &str) -> bool {
         self.motion
             .phrases
             .iter()
-            .any(|p| *p == l || l.ends_with(&format!(" {p}")) || self.matcher.same(label, p))
+            .any(|p| self.label_matches(label, p))
+    }
+
+    /// Whether every phrase asked about has a record of its class in the graph.
+    fn every_phrase_seen(&self) -> bool {
+        self.motion.phrases.iter().all(|p| {
+            self.world
+                .graph
+                .records()
+                .any(|r| self.label_matches(&r.label, p))
+        })
     }
 
     fn poll_ns(&self) -> u64 {
@@ -292,7 +326,8 @@ impl Session {
     // ---- explore -------------------------------------------------------------------------------
 
     /// `explore {avoid}`: visit frontiers of the seen area until a new record matches a phrase of
-    /// the question, coverage plateaus, or the step budget is spent.
+    /// the question while every phrase has a record (see `new_matching`), coverage plateaus, or the
+    /// step budget is spent.
     pub fn explore(
         &mut self,
         avoid: &[String],
@@ -409,11 +444,15 @@ impl Session {
         })
     }
 
+    /// explore's `found`: a record minted during the call matches a phrase of the question, and no
+    /// phrase is still missing from the graph. "Find the X closest to the Y" needs the Y: a new X
+    /// while no Y has been seen is no reason to stop looking.
     fn new_matching(&self, known: &BTreeSet<Handle>) -> bool {
         self.world
             .graph
             .records()
             .any(|r| !known.contains(&r.handle) && self.matches_question(&r.label))
+            && self.every_phrase_seen()
     }
 
     /// The seen fraction of the traversable area so far (after folding in the newest poses).
