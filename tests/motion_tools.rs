@@ -1,6 +1,7 @@
 //! Issue #6 motion tools on the simulator, in process: `explore` covers the apartment from a spawn
 //! that sees little within the navigation cutoff (judged against the scene's ground truth: a scene
-//! ray cast at sensor height), and the question's clock refuses motion after the cutoff.
+//! ray cast at sensor height) and finds an object of a named class that the spawn cannot see; the
+//! question's clock refuses motion after the cutoff.
 
 use std::sync::{Arc, Mutex};
 
@@ -177,6 +178,122 @@ fn explore_covers_the_apartment_within_the_navigation_cutoff() {
     );
     assert!(at_spawn < 0.5, "the spawn already sees {at_spawn}");
     assert!(covered >= 0.8, "covered {covered}: stops {stops:?}");
+}
+
+/// Whether the segment from `a` to `b` (at `z_m`, from the sensor's 0.75 m) passes no wall or other
+/// structure: the test's own scene ray cast, which the server never sees.
+fn in_sight(scene: &Scene, a: Vec2, b: Vec3) -> bool {
+    let o = Vec3::new(a.x, a.y, 0.75);
+    let d = b - o;
+    let len = d.norm();
+    if len < 1e-6 {
+        return true;
+    }
+    let dir = d * (1.0 / len);
+    scene
+        .structures
+        .iter()
+        .filter(|s| s.is_obstacle())
+        .all(|s| s.bbox().ray_hit(o, dir).is_none_or(|t| t > len))
+}
+
+/// Issue #6, the explore criterion's second half: from the apartment's spawn, a class none of
+/// whose objects the spawn can see (the test decides with a scene ray cast to each object's centre
+/// and footprint corners) is named with `expand_vocab`; `explore` ends `found` with a record of that
+/// class, on one of those objects, among the handles it newly saw.
+#[test]
+fn explore_finds_an_object_not_visible_from_spawn() {
+    use embodied_nav_mcp::eval::wiring::SimSession;
+    use embodied_nav_mcp::world::graph::normalise_label;
+
+    let scene = scene("apartment.json");
+    let spawn = Vec2::new(scene.spawn.x, scene.spawn.y);
+    let visible = |o: &embodied_nav_mcp::sim::scene::SceneObject| {
+        let b = o.bbox();
+        let z = b.centre.z.min(0.75);
+        let corners = [(-0.4, -0.4), (-0.4, 0.4), (0.4, -0.4), (0.4, 0.4), (0.0, 0.0)];
+        corners.iter().any(|&(u, v)| {
+            let q = b.centre.xy() + Vec2::new(u * b.size.x, v * b.size.y).rotated(b.yaw_rad);
+            in_sight(&scene, spawn, Vec3::new(q.x, q.y, z))
+        })
+    };
+    // Classes of furniture large enough for the detector's default floor from a room away.
+    let mut classes: std::collections::BTreeMap<String, Vec<&embodied_nav_mcp::sim::scene::SceneObject>> =
+        std::collections::BTreeMap::new();
+    for o in scene.objects.iter().filter(|o| {
+        o.is_obstacle() && o.size[0].max(o.size[1]) >= 0.5 && o.size[2] >= 0.5
+    }) {
+        classes.entry(normalise_label(&o.label)).or_default().push(o);
+    }
+    let hidden: Vec<(f64, String)> = classes
+        .iter()
+        .filter(|(_, objs)| objs.iter().all(|o| !visible(o)))
+        .map(|(c, objs)| {
+            let d = objs
+                .iter()
+                .map(|o| o.bbox().centre.xy().distance(spawn))
+                .fold(f64::INFINITY, f64::min);
+            (d, c.clone())
+        })
+        .collect();
+    let (_, class) = hidden
+        .iter()
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        .cloned()
+        .expect("a class the spawn cannot see");
+    let objects = &classes[&class];
+    let mut config = Config::default();
+    config.budget.think_time_s = Some(SIM_THINK_TIME_S);
+    let mut s = SimSession::new(5)
+        .build(scene.clone(), config, Box::new(NullModel))
+        .expect("session");
+    let known_at_start: Vec<String> = s
+        .world
+        .graph
+        .records()
+        .filter(|r| normalise_label(&r.label) == class)
+        .map(|r| r.handle.to_string())
+        .collect();
+    assert!(
+        known_at_start.is_empty(),
+        "{class} seen from the spawn: {known_at_start:?}"
+    );
+    s.expand_vocab(&class).expect("expand_vocab");
+    let mut found = None;
+    for call in 0..6 {
+        s.charge_think_time();
+        let r = s.explore(&[], &mut NoControl).expect("explore");
+        eprintln!(
+            "explore {call} for {class}: {:?}, {} new ({:?}), {:.0} s",
+            r.stopped,
+            r.new.len(),
+            r.new.iter().filter(|n| n.matches_question).map(|n| &n.label).collect::<Vec<_>>(),
+            r.elapsed_s
+        );
+        if r.stopped != ExploreStop::StepBudget {
+            found = Some(r);
+            break;
+        }
+    }
+    let r = found.expect("explore ended");
+    assert_eq!(r.stopped, ExploreStop::Found, "{class}: {}", r.note);
+    let hit = r.new.iter().filter(|n| n.matches_question).find(|n| {
+        s.world
+            .graph
+            .resolve(&n.handle)
+            .ok()
+            .and_then(|rec| rec.bbox)
+            .is_some_and(|b| {
+                objects
+                    .iter()
+                    .any(|o| o.bbox().centre.xy().distance(b.centre.xy()) < 1.0)
+            })
+    });
+    assert!(
+        hit.is_some(),
+        "{class}: no new record on a hidden {class}: {:?}",
+        r.new
+    );
 }
 
 #[test]

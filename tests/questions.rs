@@ -73,33 +73,49 @@ fn truth(scene: &Scene, q: &Question) -> (OrientedBox, OrientedBox) {
     (anchor, answer)
 }
 
+/// A measured handle of a `ground` result: in view now (the VLM just named it), or seen earlier.
+struct Seen {
+    handle: String,
+    in_view: bool,
+}
+
+/// Whether a record's label names the phrase's class: the phrase itself, or its head noun when the
+/// record was labelled by a coarser class (a "counter" seen before "kitchen counter" was added to
+/// the vocabulary). An "armchair" does not name "chair", nor a "table" "table lamp".
+fn names(label: &str, phrase: &str) -> bool {
+    let (l, p) = (normalise_label(label), normalise_label(phrase));
+    l == p || p.ends_with(&format!(" {l}"))
+}
+
 /// The measured handles of a `ground` result, as an agent reads them: those whose label names the
-/// phrase's class (after `normalise_label`) when there are any, else every measured handle (a
-/// "chair" question is about chairs; the armchairs that `ground` also lists as similar are not
-/// chairs when chairs were seen). In view first, then seen earlier.
-fn measured_handles(r: &GroundResult, phrase: &str) -> Vec<String> {
-    let all: Vec<(String, String)> = r
+/// phrase's class when there are any, else every measured handle. In view first.
+fn measured_handles(r: &GroundResult, phrase: &str) -> Vec<Seen> {
+    let all: Vec<(Seen, String)> = r
         .candidates
         .iter()
         .filter(|c| c.measured)
-        .map(|c| (c.handle.clone(), c.label.clone()))
-        .chain(
-            r.earlier_seen
-                .iter()
-                .filter(|e| e.measured)
-                .map(|e| (e.handle.clone(), e.label.clone())),
-        )
+        .map(|c| {
+            let seen = Seen {
+                handle: c.handle.clone(),
+                in_view: true,
+            };
+            (seen, c.label.clone())
+        })
+        .chain(r.earlier_seen.iter().filter(|e| e.measured).map(|e| {
+            let seen = Seen {
+                handle: e.handle.clone(),
+                in_view: false,
+            };
+            (seen, e.label.clone())
+        }))
         .collect();
-    let class = normalise_label(phrase);
-    let named: Vec<String> = all
-        .iter()
-        .filter(|(_, l)| normalise_label(l) == class)
-        .map(|(h, _)| h.clone())
-        .collect();
-    if named.is_empty() {
-        all.into_iter().map(|(h, _)| h).collect()
+    if all.iter().any(|(_, l)| names(l, phrase)) {
+        all.into_iter()
+            .filter(|(_, l)| names(l, phrase))
+            .map(|(s, _)| s)
+            .collect()
     } else {
-        named
+        all.into_iter().map(|(s, _)| s).collect()
     }
 }
 
@@ -116,22 +132,30 @@ fn observations(s: &Session) -> BTreeMap<String, u64> {
         .unwrap_or_default()
 }
 
-/// Fewest frames a record must have been seen in to be believed when better-seen records of the
-/// phrase exist: a record seen once or twice is more often a detector's confusion than an object.
+/// Fewest frames a record seen earlier must have been seen in to be believed when better-seen
+/// records of the phrase exist: a record seen once or twice is more often a detector's confusion
+/// than an object. What the VLM names in view now is believed.
 const MIN_OBSERVATIONS: u64 = 3;
 
-/// The handles an agent believes, as [`measured_handles`] gives them: those seen in at least
-/// [`MIN_OBSERVATIONS`] frames when there are any, else all.
-fn believed(s: &Session, handles: Vec<String>) -> Vec<String> {
+/// The handles an agent believes, from [`measured_handles`].
+fn believed(s: &Session, seen: Vec<Seen>) -> Vec<String> {
     let obs = observations(s);
-    let seen = |h: &String| obs.get(h).copied().unwrap_or(0);
-    let kept: Vec<String> = handles
+    let count = |h: &String| obs.get(h).copied().unwrap_or(0);
+    let kept: Vec<String> = seen
         .iter()
-        .filter(|h| seen(h) >= MIN_OBSERVATIONS)
-        .cloned()
+        .filter(|x| x.in_view || count(&x.handle) >= MIN_OBSERVATIONS)
+        .map(|x| x.handle.clone())
         .collect();
-    if kept.is_empty() { handles } else { kept }
+    if kept.is_empty() {
+        seen.into_iter().map(|x| x.handle).collect()
+    } else {
+        kept
+    }
 }
+
+/// The agent drives to the anchor only when it stands farther than this from it (m): from closer,
+/// the panorama already shows what is round it.
+const LOOK_FROM_M: f64 = 2.5;
 
 /// Wall time spent in each kind of tool call (to see where the test's time goes).
 #[derive(Default)]
@@ -168,6 +192,7 @@ fn ground_anchor(
     let y = timed(&mut spent.ground_s, || rt.block_on(s.ground(&q.anchor, client))).ok()?;
     let handles: Vec<String> = measured_handles(&y.result, &q.anchor)
         .into_iter()
+        .map(|x| x.handle)
         .filter(|h| !exclude.contains(h))
         .collect();
     // "The Y" is one object: the record seen in the most frames.
@@ -218,7 +243,11 @@ fn ask(
     }
     let anchor = anchor.ok_or("no measured anchor")?;
     // Look round the anchor from close by: the robot's own view of what stands near it.
-    let drive = std::env::var("QUESTIONS_DRIVE_TO").unwrap_or_default() != "never";
+    let far = match (s.world.graph.resolve(&anchor).ok().and_then(|r| r.bbox), s.world.pose()) {
+        (Some(b), Some((_, p))) => b.distance_xy(p.xy()) > LOOK_FROM_M,
+        _ => true,
+    };
+    let drive = far && std::env::var("QUESTIONS_DRIVE_TO").unwrap_or_default() != "never";
     let d = if drive {
         let d = timed(&mut spent.drive_s, || s.drive_to(&anchor, &[], &mut NoControl))
             .map_err(|e| format!("drive_to: {}", e.code))?;

@@ -52,37 +52,89 @@ impl Detector for Replay {
     }
 }
 
-/// Median milliseconds of one perception frame on `scene` from its spawn, with the number of
-/// detections per frame and of sweep points it lifted against.
+/// Fewest detections and sweep points the timed frame should carry (issue #5: "30 detections on a
+/// full panorama and a 30k-point scan").
+pub const TARGET_DETECTIONS: usize = 30;
+pub const TARGET_SWEEP_POINTS: usize = 30_000;
+/// Viewpoints tried for the busiest panorama (evenly strided over the traversable area).
+const VIEWPOINTS: usize = 24;
+
+/// Median milliseconds of one perception frame on `scene`, at the viewpoint (of [`VIEWPOINTS`]
+/// tried) whose panorama holds the most detections with every scene class in the vocabulary, after
+/// 2 s of platform time standing there. Reports the detections, the points of the newest sweep
+/// (against [`TARGET_SWEEP_POINTS`]) and of the voxel map the lift uses (the sweep window's).
 pub fn perception_tick(scene: &Scene, reps: usize) -> anyhow::Result<serde_json::Value> {
     let config = Config::default();
-    let mut world = SimWorld::new(scene.clone(), WorldParams::default());
-    world.step(1_000_000_000);
-    let mut state = WorldState::new(StateParams::default());
-    let mut scan_points = 0usize;
-    for f in world.drain_frames() {
-        if let SensorPayload::Scan(s) = &f.payload {
-            scan_points = s.points.len();
-        }
-        state.ingest(f);
-    }
-    state.ingest(world.render_camera());
-    let Some(img): Option<StampedImage> = state.image.clone() else {
-        anyhow::bail!("no camera frame");
-    };
     let fp = FaceParams {
         count: config.faces.count,
         fov_rad: config.faces.fov_deg.to_radians(),
         size_px: config.faces.size_px,
     };
-    // Record the palette detector's answers (exact: every visible object in the vocabulary).
+    // The traversable area once, so each viewpoint's world starts at once.
+    let mut scene = scene.clone();
+    let base = SimWorld::new(scene.clone(), WorldParams::default());
+    let area = crate::sim::traversable::points_xy(base.traversable());
+    scene.traversable = Some(area.iter().map(|p| [p.x, p.y]).collect());
+    // Every class of the scene, as if expand_vocab had named them: the busiest panorama.
+    let mut vocabulary = crate::perception::vocab::prior_classes();
+    for o in &scene.objects {
+        if !vocabulary.contains(&o.label) {
+            vocabulary.push(o.label.clone());
+        }
+    }
     let mut palette = PaletteDetector::new(
-        scene,
+        &scene,
         std::sync::Arc::new(NormalisedMatcher),
         PaletteDetectorParams::exact(),
         0,
     );
-    palette.set_vocabulary(&crate::perception::vocab::prior_classes())?;
+    palette.set_vocabulary(&vocabulary)?;
+    let stride = (area.len() / VIEWPOINTS).max(1);
+    let mut best: Option<(usize, crate::geometry::Vec2)> = None;
+    for p in area.iter().step_by(stride) {
+        let mut sc = scene.clone();
+        sc.spawn.x = p.x;
+        sc.spawn.y = p.y;
+        let world = SimWorld::new(sc, WorldParams::default());
+        let crate::contract::SensorPayload::Image(pano) = world.render_camera().payload else {
+            continue;
+        };
+        let mut n = 0;
+        for face in crate::perception::faces::faces(&pano, &fp)? {
+            let image = Image {
+                width: face.width(),
+                height: face.height(),
+                rgb: face.rgb.clone(),
+            };
+            n += palette.detect(&image, 0, 0.0)?.len();
+        }
+        if best.is_none_or(|(m, _)| n > m) {
+            best = Some((n, *p));
+        }
+    }
+    let Some((_, at)) = best else {
+        anyhow::bail!("no viewpoint rendered");
+    };
+    scene.spawn.x = at.x;
+    scene.spawn.y = at.y;
+    let mut world = SimWorld::new(scene.clone(), WorldParams::default());
+    let mut state = WorldState::new(StateParams::default());
+    let window_ns = (config.perception.sweep_window_s * 1e9) as u64;
+    // Two seconds of platform time: the window's sweeps are all in (the robot stands still).
+    world.step(2_000_000_000);
+    let mut sweep_points = 0usize;
+    for f in world.drain_frames() {
+        if let SensorPayload::Scan(s) = &f.payload {
+            sweep_points = s.points.len();
+        }
+        state.ingest(f);
+    }
+    let now = world.now_ns();
+    let window_points = state.sweeps_map(now.saturating_sub(window_ns), now).len();
+    state.ingest(world.render_camera());
+    let Some(img): Option<StampedImage> = state.image.clone() else {
+        anyhow::bail!("no camera frame");
+    };
     let mut recorded = Vec::new();
     for face in crate::perception::faces::faces(&img.image, &fp)? {
         let image = Image {
@@ -112,7 +164,11 @@ pub fn perception_tick(scene: &Scene, reps: usize) -> anyhow::Result<serde_json:
     Ok(json!({
         "perception_tick_ms": times[times.len() / 2],
         "detections": detections,
-        "sweep_points": scan_points,
+        "target_detections": TARGET_DETECTIONS,
+        "sweep_points": sweep_points,
+        "target_sweep_points": TARGET_SWEEP_POINTS,
+        "window_points": window_points,
+        "viewpoint": [at.x, at.y],
         "records": state.graph.len(),
     }))
 }

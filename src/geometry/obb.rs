@@ -107,13 +107,16 @@ impl OrientedBox {
 /// Oriented box of a point set: yaw from the footprint's minimum-area rectangle (searched over
 /// 0..90 degrees in 1 degree steps, then refined to 0.1 degree), height from the points.
 pub fn fit_box(points: &[Vec3]) -> OrientedBox {
+    // The rectangle's extents at any yaw are those of the footprint's convex hull: search over
+    // its few vertices, not every point (the search runs 111 yaws on every observation).
+    let hull = convex_hull_xy(points);
     let extents = |yaw: f64| {
         let (mut lo, mut hi) = (
             Vec2::new(f64::INFINITY, f64::INFINITY),
             Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
         );
-        for p in points {
-            let q = p.xy().rotated(-yaw);
+        for p in &hull {
+            let q = p.rotated(-yaw);
             lo = Vec2::new(lo.x.min(q.x), lo.y.min(q.y));
             hi = Vec2::new(hi.x.max(q.x), hi.y.max(q.y));
         }
@@ -125,12 +128,14 @@ pub fn fit_box(points: &[Vec3]) -> OrientedBox {
     };
     let coarse = (0..90)
         .map(|d| (d as f64).to_radians())
-        .min_by(|a, b| area(*a).total_cmp(&area(*b)))
-        .unwrap_or(0.0);
+        .map(|y| (y, area(y)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(0.0, |t| t.0);
     let yaw = (-10..=10)
         .map(|k| coarse + (k as f64 * 0.1).to_radians())
-        .min_by(|a, b| area(*a).total_cmp(&area(*b)))
-        .unwrap_or(coarse);
+        .map(|y| (y, area(y)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(coarse, |t| t.0);
     let (lo, hi) = extents(yaw);
     let (zlo, zhi) = points
         .iter()
@@ -152,6 +157,40 @@ pub fn fit_box(points: &[Vec3]) -> OrientedBox {
         Vec3::new(l, w, (zhi - zlo).max(min_extent)),
         super::vec::wrap_angle(yaw),
     )
+}
+
+/// The convex hull of the points' horizontal positions (Andrew's monotone chain; collinear points
+/// dropped), as the points themselves so extents computed over it equal those over all points.
+fn convex_hull_xy(points: &[Vec3]) -> Vec<Vec2> {
+    let mut p: Vec<Vec2> = points.iter().map(|q| q.xy()).collect();
+    if p.len() < 4 {
+        return p;
+    }
+    p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    p.dedup();
+    let cross = |o: Vec2, a: Vec2, b: Vec2| (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
+    let mut hull: Vec<Vec2> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let pts: Box<dyn Iterator<Item = &Vec2>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for &q in pts {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    if hull.is_empty() {
+        return p;
+    }
+    hull
 }
 
 /// What one view saw of an object, for completing a box fitted to the visible surfaces alone.
@@ -309,6 +348,36 @@ mod tests {
 
     fn unit(x: f64, y: f64, yaw: f64) -> OrientedBox {
         OrientedBox::new(Vec3::new(x, y, 0.5), Vec3::new(1.0, 1.0, 1.0), yaw)
+    }
+
+    #[test]
+    fn the_hull_holds_the_extreme_points_and_interior_points_change_no_fit() {
+        // A rotated 2 m x 1 m rectangle's outline, then the same with points inside it.
+        let outline: Vec<Vec3> = (0..40)
+            .flat_map(|i| {
+                let t = i as f64 / 40.0;
+                [
+                    Vec2::new(-1.0 + 2.0 * t, -0.5),
+                    Vec2::new(-1.0 + 2.0 * t, 0.5),
+                    Vec2::new(-1.0, -0.5 + t),
+                    Vec2::new(1.0, -0.5 + t),
+                ]
+            })
+            .map(|p| {
+                let q = p.rotated(0.4);
+                Vec3::new(q.x + 3.0, q.y - 1.0, 0.2)
+            })
+            .collect();
+        let hull = convex_hull_xy(&outline);
+        assert!(hull.len() >= 4 && hull.len() < 12, "{}", hull.len());
+        let mut filled = outline.clone();
+        filled.extend((0..200).map(|i| {
+            let q = Vec2::new((i % 20) as f64 / 12.0 - 0.8, (i / 20) as f64 / 12.0 - 0.4).rotated(0.4);
+            Vec3::new(q.x + 3.0, q.y - 1.0, 0.9)
+        }));
+        let (a, b) = (fit_box(&outline), fit_box(&filled));
+        assert!((a.yaw_rad - b.yaw_rad).abs() < 1e-12 && (a.size.x - b.size.x).abs() < 1e-12);
+        assert!((a.size.x - 2.0).abs() < 0.06 && (a.size.y - 1.0).abs() < 0.06, "{a:?}");
     }
 
     #[test]
