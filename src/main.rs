@@ -176,7 +176,8 @@ fn bench(args: sim::cli::BenchArgs) -> anyhow::Result<()> {
     let scene = sim::scene_io::load_scene(&flat)?;
     let v = eval::bench::run(&scene, &flat, 20)?;
     let motion = eval::motion_bench::bench_motion(&scene, 20);
-    // The perception frame on the apartment's spawn (many objects in view), detector answers replayed.
+    // The perception frame at the apartment's busiest viewpoint (issue #5: 30 detections), detector
+    // answers replayed.
     let apt =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes/apartment.json");
     let perception =

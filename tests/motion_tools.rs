@@ -211,19 +211,32 @@ fn explore_finds_an_object_not_visible_from_spawn() {
     let visible = |o: &embodied_nav_mcp::sim::scene::SceneObject| {
         let b = o.bbox();
         let z = b.centre.z.min(0.75);
-        let corners = [(-0.4, -0.4), (-0.4, 0.4), (0.4, -0.4), (0.4, 0.4), (0.0, 0.0)];
+        let corners = [
+            (-0.4, -0.4),
+            (-0.4, 0.4),
+            (0.4, -0.4),
+            (0.4, 0.4),
+            (0.0, 0.0),
+        ];
         corners.iter().any(|&(u, v)| {
             let q = b.centre.xy() + Vec2::new(u * b.size.x, v * b.size.y).rotated(b.yaw_rad);
             in_sight(&scene, spawn, Vec3::new(q.x, q.y, z))
         })
     };
     // Classes of furniture large enough for the detector's default floor from a room away.
-    let mut classes: std::collections::BTreeMap<String, Vec<&embodied_nav_mcp::sim::scene::SceneObject>> =
-        std::collections::BTreeMap::new();
-    for o in scene.objects.iter().filter(|o| {
-        o.is_obstacle() && o.size[0].max(o.size[1]) >= 0.5 && o.size[2] >= 0.5
-    }) {
-        classes.entry(normalise_label(&o.label)).or_default().push(o);
+    let mut classes: std::collections::BTreeMap<
+        String,
+        Vec<&embodied_nav_mcp::sim::scene::SceneObject>,
+    > = std::collections::BTreeMap::new();
+    for o in scene
+        .objects
+        .iter()
+        .filter(|o| o.is_obstacle() && o.size[0].max(o.size[1]) >= 0.5 && o.size[2] >= 0.5)
+    {
+        classes
+            .entry(normalise_label(&o.label))
+            .or_default()
+            .push(o);
     }
     let hidden: Vec<(f64, String)> = classes
         .iter()
@@ -267,7 +280,11 @@ fn explore_finds_an_object_not_visible_from_spawn() {
             "explore {call} for {class}: {:?}, {} new ({:?}), {:.0} s",
             r.stopped,
             r.new.len(),
-            r.new.iter().filter(|n| n.matches_question).map(|n| &n.label).collect::<Vec<_>>(),
+            r.new
+                .iter()
+                .filter(|n| n.matches_question)
+                .map(|n| &n.label)
+                .collect::<Vec<_>>(),
             r.elapsed_s
         );
         if r.stopped != ExploreStop::StepBudget {

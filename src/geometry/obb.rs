@@ -372,12 +372,16 @@ mod tests {
         assert!(hull.len() >= 4 && hull.len() < 12, "{}", hull.len());
         let mut filled = outline.clone();
         filled.extend((0..200).map(|i| {
-            let q = Vec2::new((i % 20) as f64 / 12.0 - 0.8, (i / 20) as f64 / 12.0 - 0.4).rotated(0.4);
+            let q =
+                Vec2::new((i % 20) as f64 / 12.0 - 0.8, (i / 20) as f64 / 12.0 - 0.4).rotated(0.4);
             Vec3::new(q.x + 3.0, q.y - 1.0, 0.9)
         }));
         let (a, b) = (fit_box(&outline), fit_box(&filled));
         assert!((a.yaw_rad - b.yaw_rad).abs() < 1e-12 && (a.size.x - b.size.x).abs() < 1e-12);
-        assert!((a.size.x - 2.0).abs() < 0.06 && (a.size.y - 1.0).abs() < 0.06, "{a:?}");
+        assert!(
+            (a.size.x - 2.0).abs() < 0.06 && (a.size.y - 1.0).abs() < 0.06,
+            "{a:?}"
+        );
     }
 
     #[test]

@@ -173,9 +173,7 @@ impl Vocabulary {
             let held = current
                 .iter()
                 .any(|c| normalise_label(c) == normalise_label(&part));
-            if fixed_classes.is_none()
-                && !held
-                && current.iter().any(|c| contains_class(&part, c))
+            if fixed_classes.is_none() && !held && current.iter().any(|c| contains_class(&part, c))
             {
                 self.added.push(part.clone());
                 out.push(Placement::Added { class: part });
