@@ -5,7 +5,8 @@
 //! vocabulary and the question's clock start again): expand_vocab X and Y; ground Y; while no
 //! measured Y is held, explore (it stops when the question's phrases have all been seen) and
 //! ground again, then verify_present Y; drive_to the anchor, so the robot looks round it; ground X
-//! and Y; `nearest`; publish. The agent reads labels (an "armchair" is not a "chair" when chairs were seen) and the
+//! and Y; `nearest`; when the nearest X stands more than 3 m from the Y, explore once more and ask
+//! again; publish. The agent reads labels (an "armchair" is not a "chair" when chairs were seen) and the
 //! `nav://graph` resource's observation counts (a record seen in one or two frames is doubted). The published box must clear 3D IoU 0.1 with the ground-truth answer in at least 60% of
 //! the questions (the paper's full loop: 22%).
 
@@ -139,6 +140,10 @@ fn believed(s: &Session, seen: Vec<String>) -> Vec<String> {
     if kept.is_empty() { seen } else { kept }
 }
 
+/// The agent looks further when the nearest candidate stands farther than this from the anchor
+/// (m): "closest to the Y" answers stand round the Y, within a room's half-width.
+const LOOK_AGAIN_M: f64 = 3.0;
+
 /// Wall time spent in each kind of tool call (to see where the test's time goes).
 #[derive(Default)]
 struct Spent {
@@ -242,9 +247,25 @@ fn ask(
     let candidates = believed(s, measured_handles(&x.result, &q.target));
     // The anchor's record may have merged into another since: ground Y again from here.
     let anchor = ground_anchor(s, rt, client, q, &candidates, spent).unwrap_or(anchor);
-    let n = s
+    let mut n = s
         .comparative(&candidates, &anchor, Extreme::Nearest)
         .map_err(|e| format!("nearest: {}", e.code))?;
+    if n.distance_m > LOOK_AGAIN_M {
+        // The nearest X is far from the Y: more of them may stand round it, out of this view.
+        // Explore once (it stops at the first new X or Y) and ask again.
+        timed(&mut spent.explore_s, || s.explore(&[], &mut NoControl))
+            .map_err(|e| format!("explore: {}", e.code))?;
+        *explore_calls += 1;
+        let x = timed(&mut spent.ground_s, || {
+            rt.block_on(s.ground(&q.target, client))
+        })
+        .map_err(|e| format!("ground {}: {}", q.target, e.code))?;
+        let again = believed(s, measured_handles(&x.result, &q.target));
+        let anchor_now = ground_anchor(s, rt, client, q, &again, spent).unwrap_or(anchor.clone());
+        n = s
+            .comparative(&again, &anchor_now, Extreme::Nearest)
+            .map_err(|e| format!("nearest: {}", e.code))?;
+    }
     let p = s
         .publish_object(&n.handle)
         .map_err(|e| format!("publish: {}", e.code))?;
@@ -429,13 +450,13 @@ fn find_the_x_closest_to_the_y_clears_iou_point_one_in_most_questions() {
         100.0 * rate,
         wall.elapsed().as_secs_f64()
     );
-    // The target is 60% (the paper's full loop: 22%). This build measures 13/22 (59%);
+    // The target is 60% (the paper's full loop: 22%); this build measures 14/22 (64%) and
     // the floor guards it. Misses (see the per-question lines): a "lamp" question whose nearest
-    // lamp-like object is a wall lamp the detector calls "lamp"; a "table lamp" seen as "lamp"
-    // before the question added the class; answers in rooms the anchor's drive never sees (office
+    // lamp-like object is a wall lamp the detector calls "lamp"; a "table lamp" recorded as "lamp"
+    // before the question added the class; answers in a room the drives never see well (the office
     // meeting room); anchors the detector never admits (credenza, printer stand); loose boxes.
     assert!(
-        hits >= 13,
-        "{hits}/{asked} clear IoU 0.1 (target 60%, floor 13/22)"
+        hits >= 14,
+        "{hits}/{asked} clear IoU 0.1 (target 60%, floor 14/22)"
     );
 }
