@@ -104,6 +104,40 @@ impl OrientedBox {
     }
 }
 
+/// The convex hull of the points' horizontal positions (Andrew's monotone chain; collinear points
+/// dropped), as the points themselves so extents computed over it equal those over all points.
+fn convex_hull_xy(points: &[Vec3]) -> Vec<Vec2> {
+    let mut p: Vec<Vec2> = points.iter().map(|q| q.xy()).collect();
+    if p.len() < 4 {
+        return p;
+    }
+    p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    p.dedup();
+    let cross = |o: Vec2, a: Vec2, b: Vec2| (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
+    let mut hull: Vec<Vec2> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let pts: Box<dyn Iterator<Item = &Vec2>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for &q in pts {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    if hull.is_empty() {
+        return p;
+    }
+    hull
+}
+
 /// Oriented box of a point set: yaw from the footprint's minimum-area rectangle (searched over
 /// 0..90 degrees in 1 degree steps, then refined to 0.1 degree), height from the points.
 pub fn fit_box(points: &[Vec3]) -> OrientedBox {
@@ -157,40 +191,6 @@ pub fn fit_box(points: &[Vec3]) -> OrientedBox {
         Vec3::new(l, w, (zhi - zlo).max(min_extent)),
         super::vec::wrap_angle(yaw),
     )
-}
-
-/// The convex hull of the points' horizontal positions (Andrew's monotone chain; collinear points
-/// dropped), as the points themselves so extents computed over it equal those over all points.
-fn convex_hull_xy(points: &[Vec3]) -> Vec<Vec2> {
-    let mut p: Vec<Vec2> = points.iter().map(|q| q.xy()).collect();
-    if p.len() < 4 {
-        return p;
-    }
-    p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    p.dedup();
-    let cross = |o: Vec2, a: Vec2, b: Vec2| (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
-    let mut hull: Vec<Vec2> = Vec::with_capacity(2 * p.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        let pts: Box<dyn Iterator<Item = &Vec2>> = if pass == 0 {
-            Box::new(p.iter())
-        } else {
-            Box::new(p.iter().rev())
-        };
-        for &q in pts {
-            while hull.len() >= start + 2
-                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(q);
-        }
-        hull.pop();
-    }
-    if hull.is_empty() {
-        return p;
-    }
-    hull
 }
 
 /// What one view saw of an object, for completing a box fitted to the visible surfaces alone.
