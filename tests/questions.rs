@@ -6,9 +6,12 @@
 //! measured Y is held, explore (it stops when the question's phrases have all been seen) and
 //! ground again, then verify_present Y; drive_to the anchor, so the robot looks round it; ground X
 //! and Y; `nearest`; when the nearest X stands more than 3 m from the Y, explore once more and ask
-//! again; publish. The agent reads labels (an "armchair" is not a "chair" when chairs were seen) and the
-//! `nav://graph` resource's observation counts (a record seen in one or two frames is doubted). The published box must clear 3D IoU 0.1 with the ground-truth answer in at least 60% of
-//! the questions (the paper's full loop: 22%).
+//! again, and if it still does, verify_present X (a small one under the detector's floor) and
+//! drive to what it finds, to measure it from close by; publish.
+//! The agent reads labels (an "armchair" is not a "chair" when chairs were seen) and the
+//! `nav://graph` resource's observation counts (a record seen in one or two frames is doubted).
+//! The published box must clear 3D IoU 0.1 with the ground-truth answer in at least 60% of the
+//! questions (the paper's full loop: 22%).
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -260,11 +263,35 @@ fn ask(
             rt.block_on(s.ground(&q.target, client))
         })
         .map_err(|e| format!("ground {}: {}", q.target, e.code))?;
-        let again = believed(s, measured_handles(&x.result, &q.target));
+        let mut again = believed(s, measured_handles(&x.result, &q.target));
         let anchor_now = ground_anchor(s, rt, client, q, &again, spent).unwrap_or(anchor.clone());
         n = s
             .comparative(&again, &anchor_now, Extreme::Nearest)
             .map_err(|e| format!("nearest: {}", e.code))?;
+        if n.distance_m > LOOK_AGAIN_M {
+            // Still none near it: one small enough to sit under the detector's floor may stand
+            // in view. verify_present re-checks the recent frames at a lowered floor.
+            let v = s
+                .verify_present(&q.target)
+                .map_err(|e| format!("verify_present: {}", e.code))?;
+            if let (true, true, Some(h)) = (v.found, v.measured, v.handle) {
+                // A re-check's box comes from one far view; from close by the perception process
+                // measures it again at the lowered floor.
+                timed(&mut spent.drive_s, || s.drive_to(&h, &[], &mut NoControl))
+                    .map_err(|e| format!("drive_to: {}", e.code))?;
+                let x = timed(&mut spent.ground_s, || {
+                    rt.block_on(s.ground(&q.target, client))
+                })
+                .map_err(|e| format!("ground {}: {}", q.target, e.code))?;
+                again = believed(s, measured_handles(&x.result, &q.target));
+                if !again.contains(&h) {
+                    again.push(h);
+                }
+                n = s
+                    .comparative(&again, &anchor_now, Extreme::Nearest)
+                    .map_err(|e| format!("nearest: {}", e.code))?;
+            }
+        }
     }
     let p = s
         .publish_object(&n.handle)
