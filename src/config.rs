@@ -607,8 +607,11 @@ pub struct MotionSection {
     pub dir_weight: f64,
     /// Rollout: how far a library path's end turns from its start segment (the start segments
     /// fan out about 27 deg each side of the path group's end direction).
+    /// Unused since the rollout evaluates the planner's path set (`motion::pathset`); kept so
+    /// existing configuration files still parse.
     pub path_bend_deg: f64,
     /// Rollout: heading step of the probes (the library's rotations are 10 deg apart).
+    /// Unused since the rollout evaluates the planner's path set; kept so configs still parse.
     pub heading_step_deg: f64,
     /// Rollout: distance moved per converter cycle (1.0 m/s at 5 Hz).
     pub rollout_step_m: f64,
@@ -645,6 +648,9 @@ pub struct MotionSection {
     pub route_obstacle_cost: f64,
     /// drive_to: at most this many plans (a replan follows a leg that stalled or fell short).
     pub max_replans: usize,
+    /// Rollout: the follower steers for the point this far along the chosen path
+    /// (`lookAheadDis 0.5`).
+    pub look_ahead_m: f64,
 }
 
 impl Default for MotionSection {
@@ -683,6 +689,7 @@ impl Default for MotionSection {
             keep_out_margin_m: 0.4,
             route_obstacle_cost: 2.0,
             max_replans: 4,
+            look_ahead_m: 0.5,
         }
     }
 }

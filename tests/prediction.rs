@@ -45,8 +45,9 @@ fn sync(sim: &mut SimWorld, server: &mut WorldState) {
 
 /// Run the sim until the robot rests (commanded speed and yaw rate ~0 for 1 s after it moved or
 /// was reached) or 60 s pass, draining frames into the server's view every 0.1 s.
-fn run_to_rest(sim: &mut SimWorld, server: &mut WorldState) -> Vec2 {
+fn run_to_rest(sim: &mut SimWorld, server: &mut WorldState) -> (Vec2, Vec<Vec2>) {
     let start = sim.now_ns();
+    let mut track = vec![sim.pose().xy()];
     let mut still_since: Option<u64> = None;
     let mut moved = false;
     while sim.now_ns() - start < 60_000_000_000 {
@@ -54,6 +55,7 @@ fn run_to_rest(sim: &mut SimWorld, server: &mut WorldState) -> Vec2 {
             sim.step(10_000_000);
         }
         sync(sim, server);
+        track.push(sim.pose().xy());
         let c = sim.command();
         let still = c.speed_mps.abs() < 1e-3 && c.yaw_rate_rps.abs() < 1e-2;
         moved |= !still;
@@ -67,7 +69,20 @@ fn run_to_rest(sim: &mut SimWorld, server: &mut WorldState) -> Vec2 {
             still_since = None;
         }
     }
-    sim.pose().xy()
+    (sim.pose().xy(), track)
+}
+
+/// How far a track strays from the straight segment between its ends (m): a curved drive round
+/// an obstacle strays, a straight one does not.
+fn stray_m(track: &[Vec2]) -> f64 {
+    let (Some(&a), Some(&b)) = (track.first(), track.last()) else {
+        return 0.0;
+    };
+    let seg = Segment2::new(a, b);
+    track
+        .iter()
+        .map(|q| seg.distance_to(*q))
+        .fold(0.0, f64::max)
 }
 
 /// Draw one waypoint of `kind` from the robot at `p`, or `None` when the scene offers none.
@@ -169,7 +184,15 @@ fn prediction_draw(per_scene: usize, required: f64) {
     let mut errors: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
     let mut worst: Vec<(f64, String)> = Vec::new();
     let (mut predict_s, mut sim_s, mut setup_s) = (0.0, 0.0, 0.0);
+    let only = std::env::var("PREDICTION_SCENES").ok();
+    let classify = std::env::var("PREDICTION_CLASSIFY").is_ok();
     for (si, path) in scenes().iter().enumerate() {
+        if let Some(only) = &only {
+            let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+            if !only.split(',').any(|o| o == stem) {
+                continue;
+            }
+        }
         let t_setup = std::time::Instant::now();
         let scene = load_scene(path).expect("fixture loads");
         let mut sim = SimWorld::new(
@@ -202,9 +225,32 @@ fn prediction_draw(per_scene: usize, required: f64) {
                 y: w.y,
                 theta: 0.0,
             });
-            let rest = run_to_rest(&mut sim, &mut server);
+            let scan_points_at_send = server.scan_map.len();
+            let (rest, track) = run_to_rest(&mut sim, &mut server);
             sim_s += t1.elapsed().as_secs_f64();
             let e = pred.rest.distance(rest);
+            if classify {
+                // One line per waypoint: kind, predicted vs actual rest and ending, how far each path
+                // strays from a straight line, and how much map the server had when it was sent.
+                let st = sim.controller().status();
+                eprintln!(
+                    "WP {} #{k} {} err {:.2} pred {:?} ({:.2},{:.2}) stray {:.2} | sim reached {} ({:.2},{:.2}) stray {:.2} | start->w {:.2} start->sim {:.2} | map {} pts",
+                    scene.name,
+                    KINDS[kind],
+                    e,
+                    pred.kind,
+                    pred.rest.x,
+                    pred.rest.y,
+                    stray_m(&pred.path),
+                    st.reached,
+                    rest.x,
+                    rest.y,
+                    stray_m(&track),
+                    pose.xy().distance(w),
+                    pose.xy().distance(rest),
+                    scan_points_at_send
+                );
+            }
             if e > 0.3 && std::env::var("PREDICTION_DUMP").is_ok() {
                 let grid = model.grid(&server, &pose);
                 let near: Vec<String> = (0..grid.side() * grid.side())

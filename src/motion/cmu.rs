@@ -31,12 +31,16 @@ use super::model::{
     ControllerModel, DrivePlan, Leg, Plan, Prediction, RestKind, Target, segment_enters,
 };
 use super::occupancy::{GridParams, ObstacleGrid};
+use super::pathset::{PathSet, PathSetParams};
+use std::sync::{Arc, OnceLock};
 use super::search::{CandidateParams, candidates, rest_cost};
 
 /// The challenge stack's controller model.
 #[derive(Debug, Clone, Default)]
 pub struct CmuWaypointModel {
     pub params: MotionSection,
+    /// The planner's path set, built on first use for non-default parameters.
+    path_set: OnceLock<Arc<PathSet>>,
 }
 
 /// A candidate waypoint scored by the screen.
@@ -49,7 +53,10 @@ struct Scored {
 
 impl CmuWaypointModel {
     pub fn new(params: MotionSection) -> Self {
-        Self { params }
+        Self {
+            params,
+            path_set: OnceLock::new(),
+        }
     }
 
     fn grid_params(&self) -> GridParams {
@@ -114,18 +121,6 @@ impl CmuWaypointModel {
         Some(self.push(q, w))
     }
 
-    /// Whether the straight probe from `p` along `dir` for `len_m` keeps `clear_m` from the
-    /// obstacle cells `obs`: only cells ahead of the robot count (the planner's path library lies
-    /// in front of the vehicle, so a wall beside or behind a parked robot blocks nothing).
-    fn probe_free(obs: &[Vec2], p: Vec2, dir: Vec2, len_m: f64, clear_m: f64) -> bool {
-        let side = dir.perp();
-        !obs.iter().any(|&o| {
-            let rel = o - p;
-            let along = rel.dot(dir);
-            along > 0.0 && along <= len_m && rel.dot(side).abs() < clear_m
-        })
-    }
-
     /// The obstacle cells the planner considers from `p`: within its range (`adjacentRange`).
     fn obstacles_near(&self, grid: &ObstacleGrid, p: Vec2) -> Vec<Vec2> {
         let r = self.params.path_range_m;
@@ -148,65 +143,34 @@ impl CmuWaypointModel {
         out
     }
 
-    /// The direction the local planner takes from `p` towards `goal` with the vehicle's axis at
-    /// `axis_rad`: among the free probes within `dirThre` of the goal bearing, the best by the
-    /// planner's score `(1 - (dirWeight * dev_deg)^(1/4)) * w^4`, where `w` runs from 10 along the
-    /// vehicle's fore-aft axis (it drives both ways) down to 1 sideways, one per 10 deg rotation of
-    /// the library. That weight is the planner's inertia: it keeps the way it is going round an
-    /// obstacle instead of turning back. Full clearance and range first, then squeezed with
-    /// shrinking ranges, as the planner shrinks its scale and range.
-    fn free_heading(
-        &self,
-        grid: &ObstacleGrid,
-        p: Vec2,
-        goal: Vec2,
-        axis_rad: f64,
-    ) -> Option<Vec2> {
-        let m = &self.params;
-        let d = p.distance(goal);
-        let bearing = (goal - p).angle();
-        let obs = self.obstacles_near(grid, p);
-        let attempts = [
-            (m.clearance_m, m.path_range_m),
-            (m.squeezed_clearance_m, m.path_range_m * 2.0 / 3.0),
-            (
-                m.squeezed_clearance_m,
-                (m.path_range_m / 2.0).max(m.min_path_range_m),
-            ),
-            (m.squeezed_clearance_m, m.min_path_range_m),
-        ];
-        let steps = (m.max_heading_deviation_deg / m.heading_step_deg.max(0.5)).floor() as i32;
-        for (clear, range) in attempts {
-            // pathCropByGoal: nothing beyond the goal counts.
-            let len = range.min(d);
-            let mut best: Option<(f64, Vec2)> = None;
-            for k in -steps..=steps {
-                // The library's paths bend back towards the goal after their start segment, so
-                // a start heading `path_bend_deg` off still ends on the goal bearing.
-                let dev_deg = ((k as f64 * m.heading_step_deg).abs() - m.path_bend_deg).max(0.0);
-                let score_dir = 1.0 - (m.dir_weight * dev_deg).sqrt().sqrt();
-                if score_dir <= 0.0 {
-                    continue;
-                }
-                let a = bearing + (k as f64 * m.heading_step_deg).to_radians();
-                let rot = crate::geometry::wrap_angle(a - axis_rad).abs().to_degrees();
-                let axis_dev = rot.min(180.0 - rot);
-                // 10 deg: the library's rotation step (36 rotations).
-                let w = 1.0 + (90.0 - axis_dev) / 10.0;
-                let score = score_dir * w.powi(4);
-                if best.is_some_and(|(b, _)| b >= score) {
-                    continue;
-                }
-                let dir = Vec2::new(a.cos(), a.sin());
-                if Self::probe_free(&obs, p, dir, len, clear) {
-                    best = Some((score, dir));
-                }
-            }
-            if let Some((_, dir)) = best {
-                return Some(dir);
-            }
+    /// The planner's path set for these parameters (the default one is built once per process).
+    fn path_set(&self) -> Arc<PathSet> {
+        let p = self.path_set_params();
+        if p == PathSetParams::default() {
+            static DEFAULT: OnceLock<Arc<PathSet>> = OnceLock::new();
+            return DEFAULT
+                .get_or_init(|| Arc::new(PathSet::new(&PathSetParams::default())))
+                .clone();
         }
-        None
+        self.path_set
+            .get_or_init(|| Arc::new(PathSet::new(&p)))
+            .clone()
+    }
+
+    /// The path set's parameters from `[motion]`: the scales are the clearances over the search
+    /// radius (0.3375 / 0.45 = `pathScale` 0.75, 0.225 / 0.45 = `minPathScale` 0.5).
+    fn path_set_params(&self) -> PathSetParams {
+        let m = &self.params;
+        let d = PathSetParams::default();
+        PathSetParams {
+            path_scale: m.clearance_m / d.search_radius_m,
+            min_path_scale: m.squeezed_clearance_m / d.search_radius_m,
+            path_range_m: m.path_range_m,
+            min_path_range_m: m.min_path_range_m,
+            dir_weight: m.dir_weight,
+            dir_thre_deg: m.max_heading_deviation_deg,
+            ..d
+        }
     }
 
     /// The cheap screen: the converter's target, reached along the straight line from `from` unless
@@ -279,20 +243,19 @@ impl CmuWaypointModel {
                 path: vec![from],
             };
         };
+        let set = self.path_set();
         let mut p = from;
         let mut path = vec![p];
         let mut target = w;
         let mut adjusting = false;
-        let mut axis = from_yaw_rad;
+        let mut yaw = from_yaw_rad;
         let window = 25usize;
         for _ in 0..m.rollout_max_steps {
             if !adjusting && p.distance(target) < m.adj_dis_thre_m {
                 adjusting = true;
             }
-            if adjusting {
-                if let Some(t) = self.sub_goal(world, p, w, nearest_w) {
-                    target = t;
-                }
+            if adjusting && let Some(t) = self.sub_goal(world, p, w, nearest_w) {
+                target = t;
             }
             let d = p.distance(target);
             if d < m.reach_m {
@@ -303,7 +266,8 @@ impl CmuWaypointModel {
                     path,
                 };
             }
-            let Some(dir) = self.free_heading(grid, p, target, axis) else {
+            let obs = self.obstacles_near(grid, p);
+            let Some(choice) = set.choose(&obs, p, yaw, target) else {
                 return Prediction {
                     rest: p,
                     kind: RestKind::StoppedShort,
@@ -322,8 +286,17 @@ impl CmuWaypointModel {
                     path,
                 };
             }
-            p = p + dir * m.rollout_step_m.min(d);
-            axis = dir.angle();
+            // The follower turns to its look-ahead point on the chosen start path (or drives
+            // backwards when that lies behind: twoWayDrive), then moves one cycle along it.
+            let ahead = choice.point_along(p, m.look_ahead_m);
+            let heading = (ahead - p).angle();
+            yaw = if crate::geometry::wrap_angle(heading - yaw).abs() > std::f64::consts::FRAC_PI_2
+            {
+                heading + std::f64::consts::PI
+            } else {
+                heading
+            };
+            p = choice.point_along(p, m.rollout_step_m.min(d));
             path.push(p);
             if path.len() > window && p.distance(path[path.len() - 1 - window]) < 0.3 {
                 // Dithering in front of clutter: the planner never commits, the robot stays about.

@@ -12,6 +12,7 @@ pub mod legs;
 pub mod model;
 pub mod occupancy;
 pub mod orbit;
+pub mod pathset;
 pub mod search;
 pub mod watch;
 
