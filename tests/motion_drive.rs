@@ -83,8 +83,10 @@ struct Drive {
     spawns: Vec<(Vec2, bool)>,
 }
 
-/// Spawns drawn per object: the first whose sensing measures the target is driven from.
-const SPAWNS_PER_OBJECT: usize = 4;
+/// Spawns drawn per object: the first whose sensing measures the target is driven from. Four left
+/// objects behind furniture or walls from every spawn unmeasured (36 drives of 107 objects); a
+/// spawn is cheap to try (a second of sensing), so more are drawn.
+const SPAWNS_PER_OBJECT: usize = 16;
 
 fn obstacle_boxes_except(scene: &Scene, skip: usize) -> Vec<OrientedBox> {
     scene
@@ -103,8 +105,10 @@ fn obstacle_boxes_except(scene: &Scene, skip: usize) -> Vec<OrientedBox> {
         .collect()
 }
 
-fn draw() -> Vec<Drive> {
+/// The seeded draw, and how many objects of 0.3 m or more had no traversable point 3-8 m away.
+fn draw() -> (Vec<Drive>, usize) {
     let mut out = Vec::new();
+    let mut no_spawn = 0;
     let mut rng = ChaCha8Rng::seed_from_u64(SEED);
     for name in ["apartment.json", "hotel_room.json"] {
         let scene = fixture(name);
@@ -126,6 +130,7 @@ fn draw() -> Vec<Drive> {
                 .filter(|p| (3.0..8.0).contains(&b.distance_xy(*p)))
                 .collect();
             if near.is_empty() {
+                no_spawn += 1;
                 continue;
             }
             let spawns = (0..SPAWNS_PER_OBJECT)
@@ -149,13 +154,22 @@ fn draw() -> Vec<Drive> {
             });
         }
     }
-    out
+    (out, no_spawn)
+}
+
+/// Why a drawn object was not driven.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Skip {
+    /// No spawn's second of sensing gave the target enough lidar returns.
+    Unmeasured,
+    /// `drive_to` refused.
+    Refused,
 }
 
 /// Run one drive with `arm` from the first spawn whose second of sensing measures the target
 /// (sensing before the drive does not depend on the arm, so both arms pick the same spawn):
-/// (arrived, prediction error, crosses an obstacle); `None` when no spawn measured it.
-fn run(d: &Drive, arm: ControllerArm) -> Option<(bool, f64, bool)> {
+/// (arrived, prediction error, crosses an obstacle), or why it was not driven.
+fn run(d: &Drive, arm: ControllerArm) -> Result<(bool, f64, bool), Skip> {
     for &(spawn, crosses) in &d.spawns {
         let mut scene = d.scene.clone();
         let o = &scene.objects[d.object];
@@ -170,13 +184,15 @@ fn run(d: &Drive, arm: ControllerArm) -> Option<(bool, f64, bool)> {
         let Some(h) = measure(&mut s, &label, &b) else {
             continue;
         };
-        let r = s.drive_to(&h, &[], &mut NoControl).ok()?;
-        let end = s.world.pose()?.1.xy();
+        let r = s
+            .drive_to(&h, &[], &mut NoControl)
+            .map_err(|_| Skip::Refused)?;
+        let end = s.world.pose().ok_or(Skip::Refused)?.1.xy();
         // Arrival is judged against the scene's box here: the test's own ground truth.
         let dist = b.distance_xy(end);
-        return Some((dist <= 1.25, r.prediction_error_m, crosses));
+        return Ok((dist <= 1.25, r.prediction_error_m, crosses));
     }
-    None
+    Err(Skip::Unmeasured)
 }
 
 /// Two-sided sign test p-value for `wins` against `losses` (ties dropped).
@@ -199,16 +215,23 @@ fn sign_test_p(wins: usize, losses: usize) -> f64 {
 
 /// `full`: the issue's whole "Done when", including +20 points on the crossing drives.
 fn ablation(stride: usize, full: bool) {
-    let drives = draw();
+    let (drives, no_spawn) = draw();
     assert!(drives.len() >= 40, "the draw has {} drives", drives.len());
     let (mut n, mut cmu, mut null, mut wins, mut losses) = (0, 0, 0, 0, 0);
-    let (mut nx, mut cmux, mut nullx) = (0, 0, 0);
+    let (mut nx, mut cmux, mut nullx, mut winsx, mut lossesx) = (0, 0, 0, 0, 0);
+    let (mut unmeasured, mut refused) = (0, 0);
     let mut pred_err = Vec::new();
     for d in drives.iter().step_by(stride.max(1)) {
-        let (Some((c, e, crosses)), Some((z, _, _))) =
-            (run(d, ControllerArm::Cmu), run(d, ControllerArm::Null))
-        else {
-            continue;
+        let (c, e, crosses, z) = match (run(d, ControllerArm::Cmu), run(d, ControllerArm::Null)) {
+            (Ok((c, e, crosses)), Ok((z, _, _))) => (c, e, crosses, z),
+            (Err(Skip::Unmeasured), _) | (_, Err(Skip::Unmeasured)) => {
+                unmeasured += 1;
+                continue;
+            }
+            _ => {
+                refused += 1;
+                continue;
+            }
         };
         pred_err.push(e);
         n += 1;
@@ -220,8 +243,15 @@ fn ablation(stride: usize, full: bool) {
             nx += 1;
             cmux += c as usize;
             nullx += z as usize;
+            winsx += (c && !z) as usize;
+            lossesx += (z && !c) as usize;
         }
     }
+    eprintln!(
+        "ablation draw: {} objects drawn ({no_spawn} of 0.3 m or more had no traversable point 3-8 m away), {} run at stride {stride}: {unmeasured} unmeasured from all {SPAWNS_PER_OBJECT} spawns, {refused} refused",
+        drives.len(),
+        drives.len().div_ceil(stride.max(1)),
+    );
     let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
     pred_err.sort_by(f64::total_cmp);
     eprintln!(
@@ -231,9 +261,10 @@ fn ablation(stride: usize, full: bool) {
         sign_test_p(wins, losses)
     );
     eprintln!(
-        "  crossing an obstacle: {nx} drives; cmu {:.1}%, null {:.1}%; median prediction error (cmu) {:.2} m",
+        "  crossing an obstacle: {nx} drives; cmu {:.1}%, null {:.1}%; cmu-only {winsx}, null-only {lossesx}, sign test p = {:.4}; median prediction error (cmu) {:.2} m",
         pct(cmux, nx),
         pct(nullx, nx),
+        sign_test_p(winsx, lossesx),
         pred_err
             .get(pred_err.len() / 2)
             .copied()
@@ -241,6 +272,9 @@ fn ablation(stride: usize, full: bool) {
     );
     assert!(n >= 5, "too few measured drives: {n}");
     assert!(cmu >= null, "cmu {cmu} < null {null} of {n}");
+    if full {
+        assert!(n >= 40, "the issue asks for at least 40 drives: {n} measured");
+    }
     if full && nx >= 5 {
         assert!(
             pct(cmux, nx) >= pct(nullx, nx) + 20.0,
