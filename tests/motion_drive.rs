@@ -273,7 +273,10 @@ fn ablation(stride: usize, full: bool) {
     assert!(n >= 5, "too few measured drives: {n}");
     assert!(cmu >= null, "cmu {cmu} < null {null} of {n}");
     if full {
-        assert!(n >= 40, "the issue asks for at least 40 drives: {n} measured");
+        assert!(
+            n >= 40,
+            "the issue asks for at least 40 drives: {n} measured"
+        );
     }
     if full && nx >= 5 {
         assert!(

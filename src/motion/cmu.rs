@@ -32,8 +32,8 @@ use super::model::{
 };
 use super::occupancy::{GridParams, ObstacleGrid};
 use super::pathset::{PathSet, PathSetParams};
-use std::sync::{Arc, OnceLock};
 use super::search::{CandidateParams, candidates, rest_cost};
+use std::sync::{Arc, OnceLock};
 
 /// The challenge stack's controller model.
 #[derive(Debug, Clone, Default)]
@@ -68,6 +68,7 @@ impl CmuWaypointModel {
             max_obstacle_height_m: m.max_obstacle_height_m,
             sensor_height_m: m.sensor_height_m,
             min_points: m.grid_min_points,
+            voxel_m: GridParams::default().voxel_m,
         }
     }
 
@@ -119,28 +120,6 @@ impl CmuWaypointModel {
                 .then(a.y.total_cmp(&b.y))
         })?;
         Some(self.push(q, w))
-    }
-
-    /// The obstacle cells the planner considers from `p`: within its range (`adjacentRange`).
-    fn obstacles_near(&self, grid: &ObstacleGrid, p: Vec2) -> Vec<Vec2> {
-        let r = self.params.path_range_m;
-        let step = grid.step_m();
-        let mut out = Vec::new();
-        let k = (r / step).ceil() as i64;
-        for dj in -k..=k {
-            for di in -k..=k {
-                let q = p + Vec2::new(di as f64 * step, dj as f64 * step);
-                if q.distance(p) > r {
-                    continue;
-                }
-                if let Some(i) = grid.index(q)
-                    && grid.clearance_at(i) < 1e-6
-                {
-                    out.push(grid.centre(i));
-                }
-            }
-        }
-        out
     }
 
     /// The planner's path set for these parameters (the default one is built once per process).
@@ -266,7 +245,7 @@ impl CmuWaypointModel {
                     path,
                 };
             }
-            let obs = self.obstacles_near(grid, p);
+            let obs = grid.obstacle_points(p, m.path_range_m);
             let Some(choice) = set.choose(&obs, p, yaw, target) else {
                 return Prediction {
                     rest: p,

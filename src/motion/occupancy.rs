@@ -34,6 +34,9 @@ pub struct GridParams {
     pub sensor_height_m: f64,
     /// Returns a cell needs to be an obstacle.
     pub min_points: u32,
+    /// The local planner's voxel edge (`terrainVoxelSize 0.2`): obstacle returns are layered in
+    /// height by this, and [`ObstacleGrid::obstacle_points`] merges cells into voxels of it.
+    pub voxel_m: f64,
 }
 
 impl Default for GridParams {
@@ -45,6 +48,7 @@ impl Default for GridParams {
             max_obstacle_height_m: 1.25,
             sensor_height_m: 0.75,
             min_points: 2,
+            voxel_m: 0.2,
         }
     }
 }
@@ -58,6 +62,9 @@ pub struct ObstacleGrid {
     n: usize,
     clearance_m: Vec<f32>,
     traversable: Vec<bool>,
+    /// Per cell, a bit per `voxel_m` height layer holding obstacle returns (occupied cells only).
+    layers: Vec<u8>,
+    voxel_m: f64,
 }
 
 impl ObstacleGrid {
@@ -105,6 +112,8 @@ impl ObstacleGrid {
             n,
             clearance_m: Vec::new(),
             traversable: vec![false; n * n],
+            layers: vec![0; n * n],
+            voxel_m: params.voxel_m.max(0.01),
         };
         for p in points {
             let height = p[2] as f64 - ground_z_m;
@@ -113,9 +122,16 @@ impl ObstacleGrid {
             }
             if let Some(i) = g.index(Vec2::new(p[0] as f64, p[1] as f64)) {
                 counts[i] = counts[i].saturating_add(1);
+                let layer = ((height / g.voxel_m).floor() as i64).clamp(0, 7);
+                g.layers[i] |= 1u8 << layer;
             }
         }
         let occupied: Vec<bool> = counts.iter().map(|&c| c >= params.min_points).collect();
+        for (l, &o) in g.layers.iter_mut().zip(&occupied) {
+            if !o {
+                *l = 0;
+            }
+        }
         g.clearance_m = distance_transform(&occupied, n, step);
         for p in traversable {
             if let Some(i) = g.index(p) {
@@ -178,6 +194,51 @@ impl ObstacleGrid {
     /// Clearance of cell `index`.
     pub fn clearance_at(&self, index: usize) -> f64 {
         self.clearance_m[index] as f64
+    }
+
+    /// The obstacles as the local planner sees them within `radius_m` of `p`: the occupied cells
+    /// merged into `voxel_m` voxels (map-aligned), one point per voxel at the mean of its cells'
+    /// centres, with the number of height layers holding returns (the planner down-samples in 3-D,
+    /// so a tall thin leg is several points and a low edge one).
+    pub fn obstacle_points(&self, p: Vec2, radius_m: f64) -> Vec<(Vec2, u32)> {
+        let v = self.voxel_m;
+        let k = (radius_m / v).ceil() as i64 + 1;
+        let (vx0, vy0) = ((p.x / v).floor() as i64 - k, (p.y / v).floor() as i64 - k);
+        let side = (2 * k + 1) as usize;
+        // Per voxel: sum of cell centres, cell count, layer mask.
+        let mut acc: Vec<(Vec2, u32, u8)> = vec![(Vec2::default(), 0, 0); side * side];
+        let kc = (radius_m / self.step_m).ceil() as i64 + 1;
+        // The cell of `p`, possibly outside the window (the loops clamp to it).
+        let ci = ((p.x - self.x0_m) / self.step_m).floor() as i64;
+        let cj = ((p.y - self.y0_m) / self.step_m).floor() as i64;
+        for j in (cj - kc).max(0)..=(cj + kc).min(self.n as i64 - 1) {
+            for i in (ci - kc).max(0)..=(ci + kc).min(self.n as i64 - 1) {
+                let idx = j as usize * self.n + i as usize;
+                if self.layers[idx] == 0 {
+                    continue;
+                }
+                let c = self.centre(idx);
+                if c.distance(p) > radius_m + v {
+                    continue;
+                }
+                let (vx, vy) = (
+                    (c.x / v).floor() as i64 - vx0,
+                    (c.y / v).floor() as i64 - vy0,
+                );
+                if vx < 0 || vy < 0 || vx >= side as i64 || vy >= side as i64 {
+                    continue;
+                }
+                let a = &mut acc[vy as usize * side + vx as usize];
+                a.0 = a.0 + c;
+                a.1 += 1;
+                a.2 |= self.layers[idx];
+            }
+        }
+        acc.into_iter()
+            .filter(|a| a.1 > 0)
+            .map(|(sum, n, mask)| (sum * (1.0 / n as f64), mask.count_ones()))
+            .filter(|(c, _)| c.distance(p) <= radius_m)
+            .collect()
     }
 
     /// Whether cell `index` holds traversable points.

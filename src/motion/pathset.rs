@@ -241,8 +241,15 @@ impl PathSet {
     }
 
     /// The planner's choice from `p` with the vehicle's yaw `yaw_rad` towards `goal`, given the
-    /// obstacle cells `obstacles` (map frame); `None` when no path is free at any scale and range.
-    pub fn choose(&self, obstacles: &[Vec2], p: Vec2, yaw_rad: f64, goal: Vec2) -> Option<Choice> {
+    /// obstacle points `obstacles` (map frame, each with how many points it stands for: the
+    /// planner's voxels stacked in height); `None` when no path is free at any scale and range.
+    pub fn choose(
+        &self,
+        obstacles: &[(Vec2, u32)],
+        p: Vec2,
+        yaw_rad: f64,
+        goal: Vec2,
+    ) -> Option<Choice> {
         let s = &self.params;
         let goal_dis = p.distance(goal);
         let bearing_deg = wrap_angle((goal - p).angle() - yaw_rad).to_degrees();
@@ -257,9 +264,9 @@ impl PathSet {
             })
             .collect();
         // Obstacles in the vehicle frame (yaw only), with their distance.
-        let local: Vec<(Vec2, f64)> = obstacles
+        let local: Vec<(Vec2, f64, u32)> = obstacles
             .iter()
-            .map(|&o| ((o - p).rotated(-yaw_rad), o.distance(p)))
+            .map(|&(o, k)| ((o - p).rotated(-yaw_rad), o.distance(p), k))
             .collect();
         let groups = self.group_bends_rad.len();
         let words = self.words;
@@ -267,10 +274,10 @@ impl PathSet {
         let mut once = vec![0u64; words];
         let mut twice = vec![0u64; words];
         while scale >= s.min_path_scale - 1e-6 && range >= s.min_path_range_m - 1e-6 {
-            let near: Vec<Vec2> = local
+            let near: Vec<(Vec2, u32)> = local
                 .iter()
-                .filter(|(_, d)| *d < range && *d <= goal_dis)
-                .map(|(q, _)| *q * (1.0 / scale))
+                .filter(|(_, d, _)| *d < range && *d <= goal_dis)
+                .map(|(q, _, k)| (*q * (1.0 / scale), *k))
                 .collect();
             let mut best: Option<(f64, usize, usize)> = None;
             for &r in &considered {
@@ -278,13 +285,13 @@ impl PathSet {
                 once.iter_mut().for_each(|w| *w = 0);
                 twice.iter_mut().for_each(|w| *w = 0);
                 let (c, sn) = ((-rot).to_radians().cos(), (-rot).to_radians().sin());
-                for q in &near {
+                for (q, k) in &near {
                     let lq = Vec2::new(q.x * c - q.y * sn, q.x * sn + q.y * c);
                     let Some(b) = self.paths_near(lq) else {
                         continue;
                     };
                     for w in 0..words {
-                        twice[w] |= once[w] & b[w];
+                        twice[w] |= if *k >= 2 { b[w] } else { once[w] & b[w] };
                         once[w] |= b[w];
                     }
                 }
@@ -348,7 +355,9 @@ mod tests {
     #[test]
     fn an_obstacle_beyond_the_goal_blocks_nothing() {
         let set = PathSet::new(&PathSetParams::default());
-        let wall: Vec<Vec2> = (-20..=20).map(|k| Vec2::new(1.5, k as f64 * 0.1)).collect();
+        let wall: Vec<(Vec2, u32)> = (-20..=20)
+            .map(|k| (Vec2::new(1.5, k as f64 * 0.1), 3))
+            .collect();
         let c = set.choose(&wall, Vec2::new(0.0, 0.0), 0.0, Vec2::new(1.2, 0.0));
         assert!(c.is_some_and(|c| c.heading_rad.abs() < 0.2));
     }
@@ -356,8 +365,10 @@ mod tests {
     #[test]
     fn a_post_ahead_is_passed_to_one_side() {
         let set = PathSet::new(&PathSetParams::default());
-        let post: Vec<Vec2> = (-2..=2)
-            .flat_map(|i| (-2..=2).map(move |j| Vec2::new(1.2 + i as f64 * 0.1, j as f64 * 0.1)))
+        let post: Vec<(Vec2, u32)> = (-2..=2)
+            .flat_map(|i| {
+                (-2..=2).map(move |j| (Vec2::new(1.2 + i as f64 * 0.1, j as f64 * 0.1), 3))
+            })
             .collect();
         let c = set
             .choose(&post, Vec2::new(0.0, 0.0), 0.0, Vec2::new(4.0, 0.0))
