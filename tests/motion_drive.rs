@@ -9,10 +9,12 @@
 //! lidar has not seen from a spawn gets another spawn; the scene's boxes only choose the points.
 //!
 //! The ablation's draw is seeded and committed (`SEED`): every object of 0.3 m or more in the
-//! apartment and hotel_room fixtures, a spawn for each drawn from the traversable area 3-8 m from
-//! it (up to 4 spawns an object, the first that measures it is driven from). CI runs every
-//! `ABLATION_STRIDE`-th (default 4) of them and requires cmu never worse than null; the full draw
-//! also requires +20 points on the drives crossing an obstacle:
+//! apartment and hotel_room fixtures (107), up to 16 spawns an object drawn from the traversable
+//! area 3-8 m from it, the first whose second of sensing measures the target driven from (70
+//! drives; the rest are unseen by the lidar from every spawn). CI runs every `ABLATION_STRIDE`-th
+//! object (default 12: the file stays under 60 s in debug) and requires cmu never worse than null;
+//! the full draw also requires 40 drives and +20 points on the drives crossing an obstacle, and
+//! prints both paired sign tests:
 //! `cargo test --release --test motion_drive -- --ignored --nocapture ablation_full_draw`.
 
 use std::collections::BTreeMap;
@@ -222,13 +224,16 @@ fn ablation(stride: usize, full: bool) {
     let (mut unmeasured, mut refused) = (0, 0);
     let mut pred_err = Vec::new();
     for d in drives.iter().step_by(stride.max(1)) {
-        let (c, e, crosses, z) = match (run(d, ControllerArm::Cmu), run(d, ControllerArm::Null)) {
-            (Ok((c, e, crosses)), Ok((z, _, _))) => (c, e, crosses, z),
-            (Err(Skip::Unmeasured), _) | (_, Err(Skip::Unmeasured)) => {
+        // The null arm runs only where the cmu arm measured the target (both sense the same).
+        let outcome =
+            run(d, ControllerArm::Cmu).and_then(|c| run(d, ControllerArm::Null).map(|z| (c, z)));
+        let ((c, e, crosses), (z, _, _)) = match outcome {
+            Ok(pair) => pair,
+            Err(Skip::Unmeasured) => {
                 unmeasured += 1;
                 continue;
             }
-            _ => {
+            Err(Skip::Refused) => {
                 refused += 1;
                 continue;
             }
@@ -291,7 +296,7 @@ fn ablation_cmu_arrives_at_least_as_often_as_null() {
     let stride = std::env::var("ABLATION_STRIDE")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(4);
+        .unwrap_or(12);
     ablation(stride, false);
 }
 

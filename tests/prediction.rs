@@ -158,7 +158,7 @@ const TARGET: f64 = 0.9;
 /// The CI-sized draw's regression floor: the model meets 79.7% on the full draw (699 waypoints)
 /// and 82-86% on CI-sized ones, below the target; this catches a regression without pretending
 /// the target is met.
-const CI_FLOOR: f64 = 0.7;
+const CI_FLOOR: f64 = 0.85;
 
 fn per_scene(default: usize) -> usize {
     std::env::var("PREDICTION_PER_SCENE")

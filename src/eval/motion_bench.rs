@@ -13,6 +13,7 @@ use crate::config::MotionSection;
 use crate::geometry::Vec2;
 use crate::motion::cmu::CmuWaypointModel;
 use crate::motion::model::Target;
+use crate::motion::pathset::{PathSet, PathSetParams};
 use crate::sim::scene::Scene;
 use crate::sim::world::{SimWorld, WorldParams};
 use crate::world::state::{StateParams, WorldState};
@@ -50,6 +51,10 @@ pub fn bench_motion(scene: &Scene, reps: usize) -> serde_json::Value {
         }
         screen.push(t.elapsed().as_secs_f64() * 1e3 / chunk.len() as f64);
     }
+    // The planner's path set and correspondence grid: built once per process, on first use.
+    let t = Instant::now();
+    std::hint::black_box(PathSet::new(&PathSetParams::default()));
+    let path_set_ms = t.elapsed().as_secs_f64() * 1e3;
     // The finer rollout (what `predict` answers), on the first 20 of the same waypoints.
     let mut rollout = Vec::new();
     for w in waypoints.iter().take(20) {
@@ -81,6 +86,7 @@ pub fn bench_motion(scene: &Scene, reps: usize) -> serde_json::Value {
     }
     json!({
         "grid_build_ms": grid_ms,
+        "path_set_build_ms": path_set_ms,
         "prediction_screen_ms": median(screen),
         "prediction_rollout_ms": median(rollout),
         "drive_to_search_ms": median(search),
