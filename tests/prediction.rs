@@ -8,7 +8,10 @@
 //! CI size: 3 waypoints a scene (`PREDICTION_PER_SCENE` overrides), held to a regression floor.
 //! The full draw (100 a scene, held to the 90% target):
 //! `cargo test --release --test prediction -- --ignored --nocapture`.
-//! `PREDICTION_DUMP=1` prints each failure's start clearance, nearby obstacle cells and rollout.
+//! `PREDICTION_DUMP=1` prints each failure's start clearance, nearby obstacle cells and rollout;
+//! `PREDICTION_CLASSIFY=1` one line per waypoint (kind, predicted and actual rest and ending, how
+//! far each path strays from a straight line, map size at send); `PREDICTION_SCENES=a,b` keeps
+//! only those fixtures (file stems).
 
 use std::path::PathBuf;
 
@@ -155,9 +158,9 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
 
 /// The target: within 0.3 m in 90% of waypoints (asserted on the full draw).
 const TARGET: f64 = 0.9;
-/// The CI-sized draw's regression floor: the model meets 79.7% on the full draw (699 waypoints)
-/// and 82-86% on CI-sized ones, below the target; this catches a regression without pretending
-/// the target is met.
+/// The CI-sized draw's regression floor, at what this build reaches (18 of 21, 85.7%). The full
+/// draw (699 waypoints) reaches 88.6%, below the 90% target (was 79.7% with straight
+/// probes); this catches a regression without pretending the target is met.
 const CI_FLOOR: f64 = 0.85;
 
 fn per_scene(default: usize) -> usize {
@@ -173,7 +176,7 @@ fn predicted_resting_place_ci_draw_holds_the_regression_floor() {
 }
 
 #[test]
-#[ignore = "full draw (100 a scene, minutes); the model is below the 90% target (see the report)"]
+#[ignore = "full draw (100 a scene, ~30 min release under load); 88.6%, below the 90% target"]
 fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
     prediction_draw(per_scene(100), TARGET);
 }
