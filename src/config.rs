@@ -705,14 +705,6 @@ pub struct MotionSection {
     /// Rollout: the planner's direction weight in its path score (`dirWeight 0.02`): paths
     /// ending 50 deg or more off the goal score nothing.
     pub dir_weight: f64,
-    /// Rollout: how far a library path's end turns from its start segment (the start segments
-    /// fan out about 27 deg each side of the path group's end direction).
-    /// Unused since the rollout evaluates the planner's path set (`motion::pathset`); kept so
-    /// existing configuration files still parse.
-    pub path_bend_deg: f64,
-    /// Rollout: heading step of the probes (the library's rotations are 10 deg apart).
-    /// Unused since the rollout evaluates the planner's path set; kept so configs still parse.
-    pub heading_step_deg: f64,
     /// Rollout: distance moved per converter cycle (1.0 m/s at 5 Hz).
     pub rollout_step_m: f64,
     /// Rollout: at most this many cycles (a prediction that long says `unfinished`).
@@ -771,8 +763,6 @@ impl Default for MotionSection {
             min_path_range_m: 1.0,
             max_heading_deviation_deg: 90.0,
             dir_weight: 0.02,
-            path_bend_deg: 27.0,
-            heading_step_deg: 5.0,
             rollout_step_m: 0.2,
             rollout_max_steps: 400,
             grid_step_m: 0.1,
