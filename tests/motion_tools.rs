@@ -18,6 +18,11 @@ use embodied_nav_mcp::sim::scene_io::load_scene;
 use embodied_nav_mcp::sim::traversable::points_xy;
 use embodied_nav_mcp::sim::world::{SimWorld, TrajectorySample, WorldParams};
 
+#[path = "support/tour.rs"]
+#[allow(dead_code)] // this file uses the sight line only
+mod tour;
+use tour::sight_line;
+
 /// The simulator behind a shared handle, so the test can read the ground truth after the session
 /// has driven it.
 struct Shared(Arc<Mutex<SimPlatform>>);
@@ -180,23 +185,6 @@ fn explore_covers_the_apartment_within_the_navigation_cutoff() {
     assert!(covered >= 0.8, "covered {covered}: stops {stops:?}");
 }
 
-/// Whether the segment from `a` to `b` (at `z_m`, from the sensor's 0.75 m) passes no wall or other
-/// structure: the test's own scene ray cast, which the server never sees.
-fn in_sight(scene: &Scene, a: Vec2, b: Vec3) -> bool {
-    let o = Vec3::new(a.x, a.y, 0.75);
-    let d = b - o;
-    let len = d.norm();
-    if len < 1e-6 {
-        return true;
-    }
-    let dir = d * (1.0 / len);
-    scene
-        .structures
-        .iter()
-        .filter(|s| s.is_obstacle())
-        .all(|s| s.bbox().ray_hit(o, dir).is_none_or(|t| t > len))
-}
-
 /// Issue #6, the explore criterion's second half: from the apartment's spawn, a class none of
 /// whose objects the spawn can see (the test decides with a scene ray cast to each object's centre
 /// and footprint corners) is named with `expand_vocab`; `explore` ends `found` with a record of that
@@ -220,7 +208,7 @@ fn explore_finds_an_object_not_visible_from_spawn() {
         ];
         corners.iter().any(|&(u, v)| {
             let q = b.centre.xy() + Vec2::new(u * b.size.x, v * b.size.y).rotated(b.yaw_rad);
-            in_sight(&scene, spawn, Vec3::new(q.x, q.y, z))
+            sight_line(&scene, spawn, Vec3::new(q.x, q.y, z))
         })
     };
     // Classes of furniture large enough for the detector's default floor from a room away.

@@ -138,6 +138,32 @@ fn convex_hull_xy(points: &[Vec3]) -> Vec<Vec2> {
     hull
 }
 
+/// Which end of a yaw search's key wins.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Best {
+    Least,
+    Most,
+}
+
+/// The box yaw a rectangle fit searches for: 0..90 degrees in 1 degree steps, then refined to 0.1
+/// degree round the best (a rectangle repeats every 90 degrees). Ties go as `min_by` / `max_by`
+/// break them.
+fn search_yaw(mut key: impl FnMut(f64) -> f64, best: Best) -> f64 {
+    let mut pick = |yaws: &mut dyn Iterator<Item = f64>, fallback: f64| {
+        let scored = yaws.map(|y| (y, key(y)));
+        match best {
+            Best::Least => scored.min_by(|a, b| a.1.total_cmp(&b.1)),
+            Best::Most => scored.max_by(|a, b| a.1.total_cmp(&b.1)),
+        }
+        .map_or(fallback, |t| t.0)
+    };
+    let coarse = pick(&mut (0..90).map(|d| (d as f64).to_radians()), 0.0);
+    pick(
+        &mut (-10..=10).map(|k| coarse + (k as f64 * 0.1).to_radians()),
+        coarse,
+    )
+}
+
 /// Oriented box of a point set: yaw from the footprint's minimum-area rectangle (searched over
 /// 0..90 degrees in 1 degree steps, then refined to 0.1 degree), height from the points.
 pub fn fit_box(points: &[Vec3]) -> OrientedBox {
@@ -160,16 +186,7 @@ pub fn fit_box(points: &[Vec3]) -> OrientedBox {
         let (lo, hi) = extents(yaw);
         (hi.x - lo.x) * (hi.y - lo.y)
     };
-    let coarse = (0..90)
-        .map(|d| (d as f64).to_radians())
-        .map(|y| (y, area(y)))
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map_or(0.0, |t| t.0);
-    let yaw = (-10..=10)
-        .map(|k| coarse + (k as f64 * 0.1).to_radians())
-        .map(|y| (y, area(y)))
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map_or(coarse, |t| t.0);
+    let yaw = search_yaw(area, Best::Least);
     let (lo, hi) = extents(yaw);
     let (zlo, zhi) = points
         .iter()
@@ -229,7 +246,7 @@ pub fn fit_box_trimmed(points: &[Vec3], trim_fraction: f64, min_points: usize) -
     // edge ("closeness", Zhang et al. 2017, L-shape fitting), the edges at the trimmed quantiles.
     // A minimum-area search prefers the diagonal of a partly seen L (its trimmed area ties or
     // wins there); closeness puts the edges on the faces the lidar saw.
-    let mut score = |yaw: f64| {
+    let score = |yaw: f64| {
         let (c, s) = (yaw.cos(), yaw.sin());
         for (i, p) in sample.iter().enumerate() {
             u[i] = p.x * c + p.y * s;
@@ -251,16 +268,7 @@ pub fn fit_box_trimmed(points: &[Vec3], trim_fraction: f64, min_points: usize) -
             })
             .sum::<f64>()
     };
-    let coarse = (0..90)
-        .map(|d| (d as f64).to_radians())
-        .map(|y| (y, score(y)))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map_or(0.0, |t| t.0);
-    let yaw = (-10..=10)
-        .map(|k| coarse + (k as f64 * 0.1).to_radians())
-        .map(|y| (y, score(y)))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map_or(coarse, |t| t.0);
+    let yaw = search_yaw(score, Best::Most);
     let (c, s) = (yaw.cos(), yaw.sin());
     let mut u: Vec<f64> = points.iter().map(|p| p.x * c + p.y * s).collect();
     let mut w: Vec<f64> = points.iter().map(|p| -p.x * s + p.y * c).collect();

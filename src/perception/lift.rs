@@ -327,18 +327,8 @@ pub fn view_extent(
     range_m: f64,
     elevation_rad: f64,
 ) -> ViewExtent {
-    let [x0, y0, x1, y1] = bbox_px;
-    let cx = (x0 + x1) / 2.0;
     let horizontal_m = range_m * elevation_rad.cos();
-    let z_at = |y: f64| {
-        let d = face.direction_of(cx, y).normalized();
-        origin.z + horizontal_m * d.z / d.x.hypot(d.y).max(1e-9)
-    };
-    ViewExtent {
-        viewer: origin.xy(),
-        z_min: z_at(y1),
-        z_max: z_at(y0),
-    }
+    view_extent_between(face, origin, bbox_px, horizontal_m, horizontal_m)
 }
 
 /// What the image saw of an object's height when the lidar put its visible surfaces between

@@ -18,8 +18,17 @@ pub fn fixture(name: &str) -> Scene {
 
 /// Whether the segment from `a` to `b` at sensor height passes no wall or obstacle structure.
 pub fn line_of_sight(scene: &Scene, a: Vec2, b: Vec2) -> bool {
-    let o = Vec3::new(a.x, a.y, 0.75);
-    let d = Vec3::new(b.x - a.x, b.y - a.y, 0.0);
+    sight_line(scene, a, Vec3::new(b.x, b.y, SENSOR_Z_M))
+}
+
+/// The sensor's height above the floor (m).
+const SENSOR_Z_M: f64 = 0.75;
+
+/// Whether the segment from `a` (at sensor height) to the point `b` passes no wall or other
+/// obstacle structure: the test's own scene ray cast, which the server never sees.
+pub fn sight_line(scene: &Scene, a: Vec2, b: Vec3) -> bool {
+    let o = Vec3::new(a.x, a.y, SENSOR_Z_M);
+    let d = b - o;
     let len = d.norm();
     if len < 1e-6 {
         return true;

@@ -24,7 +24,7 @@ use ort::session::Session;
 use super::classes::{COCO_CLASSES, display_name, parse_names, same_class, sidecar_names};
 use super::decode::{self, Anchors, NanoLevel};
 use super::layout::{Layout, LayoutKind, classify};
-use super::preprocess::{letterbox_tensor, nanodet_tensor};
+use super::preprocess::{check_rgb8, letterbox_tensor, nanodet_tensor};
 use super::runtime::{self, OutputTensor, tensor_infos};
 use crate::contract::detect::{Detection, Detector, DetectorError};
 use crate::contract::sensors::Image;
@@ -532,17 +532,7 @@ impl Detector for OnnxDetector {
         _stamp_ns: u64,
         min_score: f64,
     ) -> Result<Vec<Detection>, DetectorError> {
-        if image.width == 0
-            || image.height == 0
-            || image.rgb.len() != image.width as usize * image.height as usize * 3
-        {
-            return Err(DetectorError::Image(format!(
-                "{}x{} image with {} bytes; RGB8 needs width x height x 3",
-                image.width,
-                image.height,
-                image.rgb.len()
-            )));
-        }
+        check_rgb8(image)?;
         let anchors = match self.layout {
             Layout::NanoDet { .. } => self.detect_nanodet(image)?,
             Layout::YoloBaked { .. } => self.detect_yolo_baked(image)?,

@@ -8,6 +8,7 @@
 //! rounding to whole grey levels after each pass (PIL's fixed-point coefficients aside, the same
 //! numbers).
 
+use crate::contract::detect::DetectorError;
 use crate::contract::sensors::Image;
 
 /// NanoDet's per-channel mean, B, G, R order (README).
@@ -83,6 +84,22 @@ fn taps(in_size: usize, out_size: usize) -> Vec<Taps> {
             Taps { start: lo, weights }
         })
         .collect()
+}
+
+/// An image every model here can take: non-empty, with `width x height x 3` bytes of RGB8.
+pub fn check_rgb8(image: &Image) -> Result<(), DetectorError> {
+    if image.width == 0
+        || image.height == 0
+        || image.rgb.len() != image.width as usize * image.height as usize * 3
+    {
+        return Err(DetectorError::Image(format!(
+            "{}x{} image with {} bytes; RGB8 needs width x height x 3",
+            image.width,
+            image.height,
+            image.rgb.len()
+        )));
+    }
+    Ok(())
 }
 
 /// Resample an RGB8 image to `out_w` x `out_h`, interleaved RGB `f32` holding whole grey levels in

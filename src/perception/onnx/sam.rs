@@ -23,7 +23,7 @@ use std::path::PathBuf;
 use ort::session::Session;
 
 use super::layout::TensorInfo;
-use super::preprocess::resize_rgb;
+use super::preprocess::{check_rgb8, resize_rgb};
 use super::runtime::{self, OutputTensor, tensor_infos};
 use crate::contract::detect::{DetectorError, Mask, Segmenter};
 use crate::contract::sensors::Image;
@@ -461,17 +461,7 @@ impl Segmenter for SamSegmenter {
         if boxes_px.is_empty() {
             return Ok(Vec::new());
         }
-        if image.width == 0
-            || image.height == 0
-            || image.rgb.len() != image.width as usize * image.height as usize * 3
-        {
-            return Err(DetectorError::Image(format!(
-                "{}x{} with {} bytes of RGB",
-                image.width,
-                image.height,
-                image.rgb.len()
-            )));
-        }
+        check_rgb8(image)?;
         let side = self.layout.input_side_px;
         let input = encoder_tensor(image, self.layout.resize, side);
         let embeddings = runtime::run_f32(
