@@ -2,7 +2,7 @@
 //! generator all call these.
 //!
 //! - distance robot -> object: horizontal distance from the sensor's (x, y) to the footprint, 0 inside;
-//! - distance object <-> object: between box centres;
+//! - distance object <-> object: between box centres; footprint clearance between two boxes;
 //! - passage between A and B: the segment joining the facing edges of their footprints;
 //! - keep-outs: a passage widened on each side, or a footprint grown.
 
@@ -13,6 +13,42 @@ use super::vec::Vec2;
 /// 0 inside it. Used for arrival, "near" and constraint checks.
 pub fn footprint_distance(x: f64, y: f64, object: &OrientedBox) -> f64 {
     object.distance_xy(Vec2::new(x, y))
+}
+
+/// Whether two footprints overlap (separating-axis test on their edge normals; touching counts).
+pub fn footprints_overlap(a: &OrientedBox, b: &OrientedBox) -> bool {
+    let (ca, cb) = (a.corners_xy(), b.corners_xy());
+    let axes = [a.axis_x(), a.axis_x().perp(), b.axis_x(), b.axis_x().perp()];
+    axes.iter().all(|axis| {
+        let span = |c: &[Vec2; 4]| {
+            c.iter()
+                .map(|p| p.dot(*axis))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                })
+        };
+        let ((a0, a1), (b0, b1)) = (span(&ca), span(&cb));
+        a0 <= b1 && b0 <= a1
+    })
+}
+
+/// Horizontal clearance between two footprints, metres: 0 when they overlap. For disjoint convex
+/// polygons the nearest pair always includes a corner of one of them.
+pub fn footprint_gap_m(a: &OrientedBox, b: &OrientedBox) -> f64 {
+    if footprints_overlap(a, b) {
+        return 0.0;
+    }
+    let from_a = a
+        .corners_xy()
+        .iter()
+        .map(|p| b.distance_xy(*p))
+        .fold(f64::INFINITY, f64::min);
+    let from_b = b
+        .corners_xy()
+        .iter()
+        .map(|p| a.distance_xy(*p))
+        .fold(f64::INFINITY, f64::min);
+    from_a.min(from_b)
 }
 
 /// Distance between two objects: between their box centres (3D). Used by `nearest`, `farthest` and

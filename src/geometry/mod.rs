@@ -17,7 +17,8 @@ mod obb;
 mod vec;
 
 pub use metric::{
-    KeepOut, Passage, Segment2, footprint_distance, object_distance, passage_segment,
+    KeepOut, Passage, Segment2, footprint_distance, footprint_gap_m, footprints_overlap,
+    object_distance, passage_segment,
 };
 pub use obb::{OrientedBox, ViewExtent, complete_box, fit_box, fit_box_trimmed, iou_3d};
 pub use vec::{Bearing, Pose, Vec2, Vec3, wrap_angle};

@@ -509,12 +509,11 @@ impl Perception {
                 }
             };
             self.stats.detections += dets.len() as u64;
-            let admitted: Vec<Detection> = dets
+            let mut admitted: Vec<Detection> = dets
                 .into_iter()
                 .filter(|d| only.is_none_or(|o| o.class == d.label))
                 .filter(|d| d.score >= self.vocab.admission(&d.label, self.params.admission_score))
                 .collect();
-            let mut admitted = admitted;
             if let Some(seg) = self.segmenter.as_mut() {
                 match segment_detections(seg.as_mut(), &image, &mut admitted) {
                     Ok(n) => self.stats.segmented += n as u64,

@@ -14,6 +14,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::{OrientedBox, Vec2, Vec3};
+pub use crate::geometry::{footprint_gap_m, footprints_overlap};
 
 /// Boxes whose top is below this are floor: driven over (obstacleHeightThre 0.15 m).
 pub const FLOOR_TOP_MAX_M: f64 = 0.15;
@@ -158,42 +159,6 @@ impl Structure {
 /// The platform's notion of an obstacle box: top at or above 0.15 m and bottom at or below 1.25 m.
 pub fn is_obstacle_box(b: &OrientedBox) -> bool {
     b.z_max() >= FLOOR_TOP_MAX_M && b.z_min() <= OVERHEAD_BOTTOM_MIN_M
-}
-
-/// Whether two footprints overlap (separating-axis test on their edge normals; touching counts).
-pub fn footprints_overlap(a: &OrientedBox, b: &OrientedBox) -> bool {
-    let (ca, cb) = (a.corners_xy(), b.corners_xy());
-    let axes = [a.axis_x(), a.axis_x().perp(), b.axis_x(), b.axis_x().perp()];
-    axes.iter().all(|axis| {
-        let span = |c: &[Vec2; 4]| {
-            c.iter()
-                .map(|p| p.dot(*axis))
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                    (lo.min(v), hi.max(v))
-                })
-        };
-        let ((a0, a1), (b0, b1)) = (span(&ca), span(&cb));
-        a0 <= b1 && b0 <= a1
-    })
-}
-
-/// Horizontal clearance between two footprints, metres: 0 when they overlap. For disjoint convex
-/// polygons the nearest pair always includes a corner of one of them.
-pub fn footprint_gap_m(a: &OrientedBox, b: &OrientedBox) -> f64 {
-    if footprints_overlap(a, b) {
-        return 0.0;
-    }
-    let from_a = a
-        .corners_xy()
-        .iter()
-        .map(|p| b.distance_xy(*p))
-        .fold(f64::INFINITY, f64::min);
-    let from_b = b
-        .corners_xy()
-        .iter()
-        .map(|p| a.distance_xy(*p))
-        .fold(f64::INFINITY, f64::min);
-    from_a.min(from_b)
 }
 
 impl Scene {

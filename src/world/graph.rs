@@ -22,7 +22,8 @@ use std::collections::{BTreeMap, BTreeSet, HashSet};
 
 use crate::contract::SharedMatcher;
 use crate::geometry::{
-    Bearing, OrientedBox, Vec3, ViewExtent, complete_box, fit_box, fit_box_trimmed, iou_3d,
+    Bearing, OrientedBox, Vec3, ViewExtent, complete_box, fit_box, fit_box_trimmed,
+    footprint_gap_m, iou_3d,
 };
 use crate::handle::{Handle, HandleError, HandleKind, Registry};
 
@@ -532,14 +533,7 @@ impl ObjectGraph {
         if a.z_max().min(b.z_max()) <= a.z_min().max(b.z_min()) {
             return false;
         }
-        // Convex footprints: their distance is a corner of one to the other.
-        let gap = a
-            .corners_xy()
-            .iter()
-            .map(|c| b.distance_xy(*c))
-            .chain(b.corners_xy().iter().map(|c| a.distance_xy(*c)))
-            .fold(f64::INFINITY, f64::min);
-        if gap > self.params.merge_gap_m {
+        if footprint_gap_m(a, b) > self.params.merge_gap_m {
             return false;
         }
         let corners: Vec<Vec3> = a
