@@ -5,28 +5,43 @@
 //!
 //! Handles are measured by the server, never copied from the scene: each target is seeded into the
 //! graph as an observation whose support is the server's own accumulated lidar points inside the
-//! object's box (what `ground` would lift), after a second of sensing at the spawn. A target the
-//! lidar has not seen from a spawn gets another spawn; the scene's boxes only choose the points.
+//! object's box (what `ground` would lift); the scene's boxes only choose the points.
 //!
 //! The ablation's draw is seeded and committed (`SEED`): every object of 0.3 m or more in the
-//! apartment and hotel_room fixtures (107), up to 16 spawns an object drawn from the traversable
-//! area 3-8 m from it, the first whose second of sensing measures the target driven from (70
-//! drives; the rest are unseen by the lidar from every spawn). CI runs every `ABLATION_STRIDE`-th
-//! object (default 12: the file stays under 60 s in debug) and requires cmu never worse than null;
-//! the full draw also requires 40 drives and +20 points on the drives crossing an obstacle, and
-//! prints both paired sign tests:
+//! apartment and hotel_room fixtures, and for each one spawn drawn from the traversable area 3-8 m
+//! from its footprint, **whether or not the spawn sees it**, and up to `SIGHTINGS_PER_OBJECT`
+//! sighting poses drawn from the traversable area 1-4 m from it. A drive is a question's last
+//! step: the robot saw the object earlier in the run, from wherever it was then, and now drives
+//! to it from where it is. So the session starts at the first sighting pose whose second of
+//! sensing measures the target (the lidar decides, as `ground` would; the choice does not depend
+//! on the arm), the handle is measured there, and the robot is then placed at the spawn (a fresh
+//! world whose clock runs past the session's, so odometry stays monotone) with the server's world
+//! state carried over: graph, accumulated scan, traversable area - less than a real run would
+//! hold, which also scanned the way between. One more second of sensing at the spawn, then
+//! `drive_to` with each arm.
+//!
+//! An earlier draw drove each object only from a spawn whose own sensing measured it, i.e. with a
+//! lidar line of sight: easy drives (no wall between robot and object), and objects seen from no
+//! spawn were never driven. The issue asks for every object, from spawns drawn from the area.
+//!
+//! CI runs every `ABLATION_STRIDE`-th object (default below: the file stays under 60 s in debug)
+//! and requires cmu never worse than null; the full draw also requires 40 drives and +20 points
+//! on the drives whose spawn-to-target segment crosses an obstacle, and prints both paired sign
+//! tests and every drive the cmu arm fails:
 //! `cargo test --release --test motion_drive -- --ignored --nocapture ablation_full_draw`.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use embodied_nav_mcp::config::{Config, ControllerArm};
+use embodied_nav_mcp::contract::{Marker, Platform, PlatformError, Pose2D, SensorFrame};
 use embodied_nav_mcp::geometry::{Bearing, KeepOut, OrientedBox, Segment2, Vec2, Vec3};
 use embodied_nav_mcp::mcp::session::{NoControl, Session};
 use embodied_nav_mcp::motion::controller_model;
 use embodied_nav_mcp::sim::platform::SimPlatform;
 use embodied_nav_mcp::sim::scene::{Rgb, Scene, SceneObject, Spawn, Structure, StructureKind};
 use embodied_nav_mcp::sim::scene_io::load_scene;
+use embodied_nav_mcp::sim::topdown::TopdownOverlay;
 use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
 use embodied_nav_mcp::world::graph::{Observation, Provenance};
 use rand::{Rng, SeedableRng};
@@ -79,16 +94,23 @@ fn fixture(name: &str) -> Scene {
 
 /// One paired drive of the draw.
 struct Drive {
+    /// The fixture, its traversable area fixed (so every world of the drive shares it).
     scene: Scene,
     object: usize,
-    /// Spawns in draw order, each with whether its segment to the target crosses an obstacle.
-    spawns: Vec<(Vec2, bool)>,
+    /// Sighting candidates in draw order: the first whose sensing measures the target is used.
+    sightings: Vec<Vec2>,
+    spawn: Vec2,
+    /// Whether the spawn-to-target segment crosses an obstacle other than the target.
+    crosses: bool,
 }
 
-/// Spawns drawn per object: the first whose sensing measures the target is driven from. Four left
-/// objects behind furniture or walls from every spawn unmeasured (36 drives of 107 objects); a
-/// spawn is cheap to try (a second of sensing), so more are drawn.
-const SPAWNS_PER_OBJECT: usize = 16;
+/// Sighting candidates drawn per object: a second of sensing each, until one measures it.
+const SIGHTINGS_PER_OBJECT: usize = 16;
+/// Footprint distances of the sighting candidates (m): a grounding view, near enough for the
+/// lidar to put a dozen returns on small objects.
+const SIGHTING_RANGE_M: std::ops::Range<f64> = 1.0..4.0;
+/// Footprint distances of the spawn (m): the issue's drives.
+const SPAWN_RANGE_M: std::ops::Range<f64> = 3.0..8.0;
 
 fn obstacle_boxes_except(scene: &Scene, skip: usize) -> Vec<OrientedBox> {
     scene
@@ -107,13 +129,13 @@ fn obstacle_boxes_except(scene: &Scene, skip: usize) -> Vec<OrientedBox> {
         .collect()
 }
 
-/// The seeded draw, and how many objects of 0.3 m or more had no traversable point 3-8 m away.
+/// The seeded draw, and how many objects of 0.3 m or more had no traversable point in range.
 fn draw() -> (Vec<Drive>, usize) {
     let mut out = Vec::new();
     let mut no_spawn = 0;
     let mut rng = ChaCha8Rng::seed_from_u64(SEED);
     for name in ["apartment.json", "hotel_room.json"] {
-        let scene = fixture(name);
+        let mut scene = fixture(name);
         let world = SimWorld::new(scene.clone(), WorldParams::default());
         let area: Vec<Vec2> = world
             .traversable()
@@ -121,80 +143,195 @@ fn draw() -> (Vec<Drive>, usize) {
             .iter()
             .map(|p| Vec2::new(p.x as f64, p.y as f64))
             .collect();
+        scene.traversable = Some(area.iter().map(|p| [p.x, p.y]).collect());
         for (i, o) in scene.objects.iter().enumerate() {
             let b = o.bbox();
             if b.size.x.max(b.size.y) < 0.3 {
                 continue;
             }
-            let near: Vec<Vec2> = area
-                .iter()
-                .copied()
-                .filter(|p| (3.0..8.0).contains(&b.distance_xy(*p)))
-                .collect();
-            if near.is_empty() {
+            let within = |r: &std::ops::Range<f64>| -> Vec<Vec2> {
+                area.iter()
+                    .copied()
+                    .filter(|p| r.contains(&b.distance_xy(*p)))
+                    .collect()
+            };
+            let (near, far) = (within(&SIGHTING_RANGE_M), within(&SPAWN_RANGE_M));
+            if near.is_empty() || far.is_empty() {
                 no_spawn += 1;
                 continue;
             }
-            let spawns = (0..SPAWNS_PER_OBJECT)
-                .map(|_| {
-                    let spawn = near[rng.random_range(0..near.len())];
-                    let seg = Segment2::new(spawn, b.centre.xy());
-                    let n = (seg.length() / 0.05).ceil() as usize;
-                    let crosses = obstacle_boxes_except(&scene, i).iter().any(|ob| {
-                        (0..=n).any(|k| {
-                            let q = spawn + (seg.b - spawn) * (k as f64 / n as f64);
-                            ob.contains_xy(q) && !b.contains_xy(q)
-                        })
-                    });
-                    (spawn, crosses)
-                })
+            let sightings = (0..SIGHTINGS_PER_OBJECT)
+                .map(|_| near[rng.random_range(0..near.len())])
                 .collect();
+            let spawn = far[rng.random_range(0..far.len())];
+            let seg = Segment2::new(spawn, b.centre.xy());
+            let n = (seg.length() / 0.05).ceil() as usize;
+            let crosses = obstacle_boxes_except(&scene, i).iter().any(|ob| {
+                (0..=n).any(|k| {
+                    let q = spawn + (seg.b - spawn) * (k as f64 / n as f64);
+                    ob.contains_xy(q) && !b.contains_xy(q)
+                })
+            });
             out.push(Drive {
                 scene: scene.clone(),
                 object: i,
-                spawns,
+                sightings,
+                spawn,
+                crosses,
             });
         }
     }
     (out, no_spawn)
 }
 
-/// Why a drawn object was not driven.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Skip {
-    /// No spawn's second of sensing gave the target enough lidar returns.
-    Unmeasured,
-    /// `drive_to` refused.
-    Refused,
+/// A session on `scene` with the robot at `at`, facing `toward`, after a second of sensing.
+fn session_at(scene: &Scene, at: Vec2, toward: Vec2, arm: ControllerArm) -> Session {
+    let mut scene = scene.clone();
+    scene.spawn = Spawn {
+        x: at.x,
+        y: at.y,
+        yaw_rad: (toward - at).angle(),
+    };
+    session(scene, arm)
 }
 
-/// Run one drive with `arm` from the first spawn whose second of sensing measures the target
-/// (sensing before the drive does not depend on the arm, so both arms pick the same spawn):
-/// (arrived, prediction error, crosses an obstacle), or why it was not driven.
-fn run(d: &Drive, arm: ControllerArm) -> Result<(bool, f64, bool), Skip> {
-    for &(spawn, crosses) in &d.spawns {
-        let mut scene = d.scene.clone();
-        let o = &scene.objects[d.object];
-        let (b, label) = (o.bbox(), o.label.clone());
-        let yaw = (b.centre.xy() - spawn).angle();
-        scene.spawn = Spawn {
-            x: spawn.x,
-            y: spawn.y,
-            yaw_rad: yaw,
-        };
-        let mut s = session(scene, arm);
-        let Some(h) = measure(&mut s, &label, &b) else {
-            continue;
-        };
-        let r = s
-            .drive_to(&h, &[], &mut NoControl)
-            .map_err(|_| Skip::Refused)?;
-        let end = s.world.pose().ok_or(Skip::Refused)?.1.xy();
-        // Arrival is judged against the scene's box here: the test's own ground truth.
-        let dist = b.distance_xy(end);
-        return Ok((dist <= 1.25, r.prediction_error_m, crosses));
+/// Place the robot behind `s` at `at` (facing `toward`): a fresh world on the same scene whose
+/// clock is first run, unseen, past the session's (the server's odometry is monotone), then a
+/// second of sensing. The server's world state (graph, accumulated scan) is kept, as after an
+/// earlier view in the same run.
+fn relocate(s: &mut Session, scene: &Scene, at: Vec2, toward: Vec2) {
+    let mut scene = scene.clone();
+    scene.spawn = Spawn {
+        x: at.x,
+        y: at.y,
+        yaw_rad: (toward - at).angle(),
+    };
+    let mut world = SimWorld::new(scene, WorldParams::default());
+    world.step_until(s.now_ns() + 100_000_000);
+    drop(world.drain_frames());
+    s.platform = Box::new(Recording {
+        inner: SimPlatform::new(world),
+    });
+    s.platform.advance(1_000_000_000);
+    s.sync();
+}
+
+/// The simulator, keeping the waypoints sent (for the drawings of `ABLATION_DUMP`).
+struct Recording {
+    inner: SimPlatform,
+}
+
+impl Platform for Recording {
+    fn now_ns(&self) -> u64 {
+        self.inner.now_ns()
     }
-    Err(Skip::Unmeasured)
+    fn drain_frames(&mut self) -> Vec<SensorFrame> {
+        self.inner.drain_frames()
+    }
+    fn capture_image(&mut self) -> Option<SensorFrame> {
+        self.inner.capture_image()
+    }
+    fn advance(&mut self, duration_ns: u64) {
+        self.inner.advance(duration_ns);
+    }
+    fn send_waypoint(&mut self, waypoint: Pose2D) -> Result<(), PlatformError> {
+        DUMP_WAYPOINTS.with(|w| w.borrow_mut().push(Vec2::new(waypoint.x, waypoint.y)));
+        self.inner.send_waypoint(waypoint)
+    }
+    fn send_marker(&mut self, marker: Marker) -> Result<(), PlatformError> {
+        self.inner.send_marker(marker)
+    }
+    fn send_count(&mut self, count: i32) -> Result<(), PlatformError> {
+        self.inner.send_count(count)
+    }
+}
+
+thread_local! {
+    /// The waypoints the current drive sent (the session owns its platform as a trait object).
+    static DUMP_WAYPOINTS: std::cell::RefCell<Vec<Vec2>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// With `ABLATION_DUMP=<dir>`: a top-down PNG of one arm's drive (the server's accumulated scan
+/// as dots, the trajectory since the spawn, the waypoints sent, the end, the target outlined).
+fn dump(d: &Drive, s: &Session, arm: ControllerArm, since_ns: u64) {
+    let Some(dir) = std::env::var_os("ABLATION_DUMP") else {
+        return;
+    };
+    let o = &d.scene.objects[d.object];
+    let (lo, hi) = (-50.0, 50.0);
+    let points: Vec<Vec2> = s
+        .world
+        .scan_map
+        .points_in(lo, lo, hi, hi)
+        .filter(|p| p[2] > 0.15 && p[2] < 1.25)
+        .map(|p| Vec2::new(p[0] as f64, p[1] as f64))
+        .collect();
+    let trajectory: Vec<Vec2> = s
+        .world
+        .poses_between(since_ns, u64::MAX)
+        .map(|(_, p)| p.xy())
+        .collect();
+    let overlay = TopdownOverlay {
+        trajectory: trajectory.clone(),
+        waypoints: DUMP_WAYPOINTS.with(|w| w.borrow().clone()),
+        rest_poses: trajectory.last().copied().into_iter().collect(),
+        points,
+        highlights: vec![(o.bbox(), [255, 0, 255])],
+        ..TopdownOverlay::default()
+    };
+    let img = embodied_nav_mcp::sim::topdown::draw(&d.scene, &overlay);
+    let path = PathBuf::from(dir).join(format!("{}_{}_{arm:?}.png", d.scene.name, o.id));
+    if let Err(e) = img.save(&path) {
+        eprintln!("ABLATION_DUMP: {}: {e}", path.display());
+    }
+}
+
+/// The first sighting candidate whose second of sensing measures the target (arm-independent).
+fn sighting(d: &Drive) -> Option<Vec2> {
+    let o = &d.scene.objects[d.object];
+    let b = o.bbox();
+    d.sightings.iter().copied().find(|&at| {
+        let mut s = session_at(&d.scene, at, b.centre.xy(), ControllerArm::Null);
+        measure(&mut s, &o.label, &b).is_some()
+    })
+}
+
+/// How one arm's drive ended.
+#[derive(Debug, Clone)]
+struct Outcome {
+    arrived: bool,
+    /// Footprint distance at the end (m, the scene's box: the test's own ground truth).
+    distance_m: f64,
+    prediction_error_m: f64,
+    status: String,
+    waypoints: u32,
+    end: Vec2,
+}
+
+/// Measure the target from `seen_from`, move to the spawn, and drive there with `arm`; `None`
+/// when `drive_to` refused.
+fn run(d: &Drive, seen_from: Vec2, arm: ControllerArm) -> Option<Outcome> {
+    let o = &d.scene.objects[d.object];
+    let (b, label) = (o.bbox(), o.label.clone());
+    let mut s = session_at(&d.scene, seen_from, b.centre.xy(), arm);
+    let h = measure(&mut s, &label, &b)?;
+    relocate(&mut s, &d.scene, d.spawn, b.centre.xy());
+    let since_ns = s.now_ns();
+    DUMP_WAYPOINTS.with(|w| w.borrow_mut().clear());
+    let r = s.drive_to(&h, &[], &mut NoControl).ok()?;
+    let end = s.world.pose()?.1.xy();
+    let distance_m = b.distance_xy(end);
+    if distance_m > 1.25 || std::env::var_os("ABLATION_VERBOSE").is_some() {
+        dump(d, &s, arm, since_ns);
+    }
+    Some(Outcome {
+        arrived: distance_m <= 1.25,
+        distance_m,
+        prediction_error_m: r.prediction_error_m,
+        status: format!("{:?}", r.status),
+        waypoints: r.waypoints_sent,
+        end,
+    })
 }
 
 /// Two-sided sign test p-value for `wins` against `losses` (ties dropped).
@@ -215,78 +352,119 @@ fn sign_test_p(wins: usize, losses: usize) -> f64 {
     (2.0 * tail / 2f64.powi(n as i32)).min(1.0)
 }
 
+/// Paired tallies over a set of drives.
+#[derive(Debug, Default, Clone, Copy)]
+struct Tally {
+    n: usize,
+    cmu: usize,
+    null: usize,
+    wins: usize,
+    losses: usize,
+}
+
+impl Tally {
+    fn add(&mut self, c: bool, z: bool) {
+        self.n += 1;
+        self.cmu += c as usize;
+        self.null += z as usize;
+        self.wins += (c && !z) as usize;
+        self.losses += (z && !c) as usize;
+    }
+    fn pct(a: usize, n: usize) -> f64 {
+        100.0 * a as f64 / n.max(1) as f64
+    }
+    fn line(&self, what: &str) -> String {
+        format!(
+            "{what}: {} drives; arrival within 1.25 m: cmu {:.1}%, null {:.1}% ({:+.1} points); cmu-only {}, null-only {}, sign test p = {:.4}",
+            self.n,
+            Self::pct(self.cmu, self.n),
+            Self::pct(self.null, self.n),
+            Self::pct(self.cmu, self.n) - Self::pct(self.null, self.n),
+            self.wins,
+            self.losses,
+            sign_test_p(self.wins, self.losses)
+        )
+    }
+}
+
 /// `full`: the issue's whole "Done when", including +20 points on the crossing drives.
 fn ablation(stride: usize, full: bool) {
     let (drives, no_spawn) = draw();
     assert!(drives.len() >= 40, "the draw has {} drives", drives.len());
-    let (mut n, mut cmu, mut null, mut wins, mut losses) = (0, 0, 0, 0, 0);
-    let (mut nx, mut cmux, mut nullx, mut winsx, mut lossesx) = (0, 0, 0, 0, 0);
-    let (mut unmeasured, mut refused) = (0, 0);
+    let (mut all, mut crossing) = (Tally::default(), Tally::default());
+    let (mut unmeasured, mut refused) = (Vec::new(), 0);
     let mut pred_err = Vec::new();
     for d in drives.iter().step_by(stride.max(1)) {
-        // The null arm runs only where the cmu arm measured the target (both sense the same).
-        let outcome =
-            run(d, ControllerArm::Cmu).and_then(|c| run(d, ControllerArm::Null).map(|z| (c, z)));
-        let ((c, e, crosses), (z, _, _)) = match outcome {
-            Ok(pair) => pair,
-            Err(Skip::Unmeasured) => {
-                unmeasured += 1;
-                continue;
-            }
-            Err(Skip::Refused) => {
-                refused += 1;
-                continue;
-            }
+        let o = &d.scene.objects[d.object];
+        let what = format!("{} #{} {}", d.scene.name, o.id, o.label);
+        let Some(seen_from) = sighting(d) else {
+            unmeasured.push(what);
+            continue;
         };
-        pred_err.push(e);
-        n += 1;
-        cmu += c as usize;
-        null += z as usize;
-        wins += (c && !z) as usize;
-        losses += (z && !c) as usize;
-        if crosses {
-            nx += 1;
-            cmux += c as usize;
-            nullx += z as usize;
-            winsx += (c && !z) as usize;
-            lossesx += (z && !c) as usize;
+        let (Some(c), Some(z)) = (
+            run(d, seen_from, ControllerArm::Cmu),
+            run(d, seen_from, ControllerArm::Null),
+        ) else {
+            refused += 1;
+            continue;
+        };
+        if !c.arrived || std::env::var_os("ABLATION_VERBOSE").is_some() {
+            eprintln!(
+                "  {}: {what} (footprint {:.1} x {:.1} m) from ({:.2}, {:.2}), seen from ({:.2}, {:.2}), crosses {}: cmu {} {:.2} m at ({:.2}, {:.2}) after {} waypoints, prediction error {:.2} m; null {} {:.2} m",
+                if c.arrived { "drive" } else { "cmu fails" },
+                o.bbox().size.x,
+                o.bbox().size.y,
+                d.spawn.x,
+                d.spawn.y,
+                seen_from.x,
+                seen_from.y,
+                d.crosses,
+                c.status,
+                c.distance_m,
+                c.end.x,
+                c.end.y,
+                c.waypoints,
+                c.prediction_error_m,
+                z.status,
+                z.distance_m,
+            );
+        }
+        pred_err.push(c.prediction_error_m);
+        all.add(c.arrived, z.arrived);
+        if d.crosses {
+            crossing.add(c.arrived, z.arrived);
         }
     }
     eprintln!(
-        "ablation draw: {} objects drawn ({no_spawn} of 0.3 m or more had no traversable point 3-8 m away), {} run at stride {stride}: {unmeasured} unmeasured from all {SPAWNS_PER_OBJECT} spawns, {refused} refused",
+        "ablation draw: {} objects drawn ({no_spawn} of 0.3 m or more had no traversable point in range), {} run at stride {stride}: {} measured from none of their {SIGHTINGS_PER_OBJECT} sightings {unmeasured:?}, {refused} refused",
         drives.len(),
         drives.len().div_ceil(stride.max(1)),
+        unmeasured.len(),
     );
-    let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
     pred_err.sort_by(f64::total_cmp);
+    eprintln!("ablation: {}", all.line("all"));
     eprintln!(
-        "ablation: {n} drives; arrival within 1.25 m: cmu {:.1}%, null {:.1}%; cmu-only {wins}, null-only {losses}, sign test p = {:.4}",
-        pct(cmu, n),
-        pct(null, n),
-        sign_test_p(wins, losses)
-    );
-    eprintln!(
-        "  crossing an obstacle: {nx} drives; cmu {:.1}%, null {:.1}%; cmu-only {winsx}, null-only {lossesx}, sign test p = {:.4}; median prediction error (cmu) {:.2} m",
-        pct(cmux, nx),
-        pct(nullx, nx),
-        sign_test_p(winsx, lossesx),
+        "  {}; median prediction error (cmu) {:.2} m",
+        crossing.line("crossing an obstacle"),
         pred_err
             .get(pred_err.len() / 2)
             .copied()
             .unwrap_or(f64::NAN)
     );
+    let n = all.n;
     assert!(n >= 5, "too few measured drives: {n}");
-    assert!(cmu >= null, "cmu {cmu} < null {null} of {n}");
+    assert!(all.cmu >= all.null, "{}", all.line("all"));
     if full {
         assert!(
             n >= 40,
             "the issue asks for at least 40 drives: {n} measured"
         );
     }
-    if full && nx >= 5 {
+    if full && crossing.n >= 5 {
         assert!(
-            pct(cmux, nx) >= pct(nullx, nx) + 20.0,
-            "crossing drives: cmu {cmux}, null {nullx} of {nx}"
+            Tally::pct(crossing.cmu, crossing.n) >= Tally::pct(crossing.null, crossing.n) + 20.0,
+            "{}",
+            crossing.line("crossing")
         );
     }
 }
