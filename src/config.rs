@@ -743,6 +743,15 @@ pub struct MotionSection {
     /// Rollout: the follower steers for the point this far along the chosen path
     /// (`lookAheadDis 0.5`).
     pub look_ahead_m: f64,
+    /// Routing: a route may leave the traversable area by at most this (m). The area keeps the
+    /// planner's 0.34 m clearance from every box (cmu-platform.md 2.2), so a wall is a band of
+    /// at least 0.8 m without points, its middle more than 0.3 m from the area, seen or not;
+    /// the area's own gaps (issue #15's conservative spots) are narrower than 0.6 m.
+    pub route_max_off_area_m: f64,
+    /// Goal poses: an obstacle between a resting place and the object hides it from the camera
+    /// (0.985 m above the ground) when its returns reach this high, or the object's top if that
+    /// is lower (m); such a resting place is a view from behind a wall, not a viewpoint.
+    pub view_block_height_m: f64,
 }
 
 impl Default for MotionSection {
@@ -780,6 +789,8 @@ impl Default for MotionSection {
             route_obstacle_cost: 2.0,
             max_replans: 4,
             look_ahead_m: 0.5,
+            route_max_off_area_m: 0.3,
+            view_block_height_m: 1.0,
         }
     }
 }

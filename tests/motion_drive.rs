@@ -272,6 +272,7 @@ fn dump(d: &Drive, s: &Session, arm: ControllerArm, since_ns: u64) {
         .map(|(_, p)| p.xy())
         .collect();
     let overlay = TopdownOverlay {
+        px_per_m: 90.0,
         trajectory: trajectory.clone(),
         waypoints: DUMP_WAYPOINTS.with(|w| w.borrow().clone()),
         rest_poses: trajectory.last().copied().into_iter().collect(),
@@ -389,14 +390,29 @@ impl Tally {
 
 /// `full`: the whole "Done when", including +20 points on the crossing drives.
 fn ablation(stride: usize, full: bool) {
+    // `RUST_LOG=embodied_nav_mcp::mcp::session=debug` prints each drive's plans and legs.
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .with_writer(std::io::stderr)
+        .try_init();
     let (drives, no_spawn) = draw();
     assert!(drives.len() >= 40, "the draw has {} drives", drives.len());
     let (mut all, mut crossing) = (Tally::default(), Tally::default());
     let (mut unmeasured, mut refused) = (Vec::new(), 0);
     let mut pred_err = Vec::new();
+    // `ABLATION_ONLY=apartment#32,hotel_room#5`: just those drives (diagnosis; no assertions).
+    let only: Option<Vec<String>> = std::env::var("ABLATION_ONLY")
+        .ok()
+        .map(|v| v.split(',').map(|s| s.trim().to_string()).collect());
     for d in drives.iter().step_by(stride.max(1)) {
         let o = &d.scene.objects[d.object];
         let what = format!("{} #{} {}", d.scene.name, o.id, o.label);
+        if only
+            .as_ref()
+            .is_some_and(|l| !l.contains(&format!("{}#{}", d.scene.name, o.id)))
+        {
+            continue;
+        }
         let Some(seen_from) = sighting(d) else {
             unmeasured.push(what);
             continue;
@@ -451,6 +467,9 @@ fn ablation(stride: usize, full: bool) {
             .copied()
             .unwrap_or(f64::NAN)
     );
+    if only.is_some() {
+        return;
+    }
     let n = all.n;
     assert!(n >= 5, "too few measured drives: {n}");
     assert!(all.cmu >= all.null, "{}", all.line("all"));

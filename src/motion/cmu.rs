@@ -32,7 +32,7 @@ use super::model::{
 };
 use super::occupancy::{GridParams, ObstacleGrid};
 use super::pathset::{PathSet, PathSetParams};
-use super::search::{CandidateParams, candidates, rest_cost};
+use super::search::{CandidateParams, candidates, rest_cost, view_blocked};
 use std::sync::{Arc, OnceLock};
 
 /// The challenge stack's controller model.
@@ -79,6 +79,7 @@ impl CmuWaypointModel {
             obstacle_cost: self.params.route_obstacle_cost,
             off_area_cost: 3.0,
             keep_out_margin_m: self.params.keep_out_margin_m,
+            max_off_area_m: self.params.route_max_off_area_m,
         }
     }
 
@@ -316,10 +317,12 @@ impl CmuWaypointModel {
     }
 
     /// The goal-pose cost of a resting place for `target`.
-    fn goal_cost(&self, rest: Vec2, target: &Target) -> f64 {
+    fn goal_cost(&self, grid: &ObstacleGrid, ground_z_m: f64, rest: Vec2, target: &Target) -> f64 {
         match target {
             Target::Footprint { bbox, tolerance_m } => {
-                rest_cost(rest, bbox, *tolerance_m, self.params.standoff_m)
+                let m = &self.params;
+                let hidden = view_blocked(grid, rest, bbox, ground_z_m, m.view_block_height_m);
+                rest_cost(rest, bbox, *tolerance_m, m.standoff_m) + if hidden { 3.0 } else { 0.0 }
             }
             _ => rest.distance(target.point()),
         }
@@ -336,6 +339,7 @@ impl CmuWaypointModel {
     ) -> DrivePlan {
         let m = &self.params;
         let start = pose.xy();
+        let ground_z_m = pose.z - m.sensor_height_m;
         let field = RouteField::new(grid, start, keep_outs, &self.route_params());
         let requests: Vec<Vec2> = match target {
             Target::Footprint { bbox, .. } => candidates(bbox, &self.candidate_params()),
@@ -364,7 +368,7 @@ impl CmuWaypointModel {
                 Some(Scored {
                     waypoint: w,
                     target: g,
-                    cost: self.goal_cost(rest, target) + 0.01 * route_m,
+                    cost: self.goal_cost(grid, ground_z_m, rest, target) + 0.01 * route_m,
                 })
             })
             .collect();
@@ -386,6 +390,7 @@ impl CmuWaypointModel {
             let route = field.route(grid, s.target);
             let points = split_legs(
                 grid,
+                &field,
                 &route,
                 m.leg_length_m,
                 m.squeezed_clearance_m,
@@ -417,7 +422,8 @@ impl CmuWaypointModel {
                 let rest = self.converter_target(world, beyond).unwrap_or(beyond);
                 legs.push(leg(beyond, rest));
             }
-            let mut cost = self.goal_cost(pred.rest, target) + 0.01 * field.cost(grid, s.target);
+            let mut cost = self.goal_cost(grid, ground_z_m, pred.rest, target)
+                + 0.01 * field.cost(grid, s.target);
             if !keeps_out {
                 cost += 100.0;
             }

@@ -3,6 +3,12 @@
 //! the waypoint converter accepts (each waypoint a traversable point at most `leg_length_m` along
 //! the route, the straight move to it clear and out of every keep-out).
 //!
+//! Off the traversable area the route may only skirt it (`max_off_area_m`): the scan has not seen
+//! every wall, and a wall the lidar never saw is free space in the obstacle grid, but it is never
+//! in the area (the platform's area keeps its clearance from every box), so the area's own gaps
+//! are where the doors are. A route through an unseen wall sends the robot into it, where the
+//! local planner stops it for good.
+//!
 //! Why legs: the converter accepts any waypoint within 5 m of the traversable area, but the local
 //! planner only looks 3 m ahead and stops for good behind clutter ("setting the waypoint too far
 //! can cause the vehicle to stuck at a dead end", cmu-platform.md 2.1), and a keep-out is only
@@ -29,6 +35,9 @@ pub struct RouteParams {
     pub off_area_cost: f64,
     /// Keep-outs are grown by this for the route.
     pub keep_out_margin_m: f64,
+    /// Cells farther than this from every traversable cell are impassable (walls and furniture,
+    /// seen or not); a robot standing farther out may move within its own distance.
+    pub max_off_area_m: f64,
 }
 
 /// The shortest-path field from one start.
@@ -37,6 +46,8 @@ pub struct RouteField {
     dist_m: Vec<f32>,
     parent: Vec<u32>,
     start: Option<usize>,
+    /// Per cell: farther off the traversable area than the route may go.
+    off_area: Vec<bool>,
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -68,14 +79,20 @@ impl RouteField {
     /// Dijkstra from `start` over `grid`. A keep-out the robot stands in is left at 10 x cost.
     pub fn new(grid: &ObstacleGrid, start: Vec2, keep_outs: &[KeepOut], p: &RouteParams) -> Self {
         let n = grid.side();
+        let area_m = area_distance(grid);
         let mut f = RouteField {
             dist_m: vec![f32::INFINITY; n * n],
             parent: vec![u32::MAX; n * n],
             start: grid.index(start),
+            off_area: vec![false; n * n],
         };
         let Some(s) = f.start else {
             return f;
         };
+        let reach_m = p.max_off_area_m.max(area_m[s] as f64) as f32;
+        for (o, &d) in f.off_area.iter_mut().zip(&area_m) {
+            *o = d > reach_m;
+        }
         let inside_start: Vec<KeepOut> = keep_outs
             .iter()
             .filter(|k| in_keep_out(std::slice::from_ref(k), start, p.keep_out_margin_m))
@@ -91,7 +108,10 @@ impl RouteField {
             .map(|i| {
                 let c = grid.centre(i);
                 let clear = grid.clearance_at(i);
-                if clear < p.min_clearance_m || in_keep_out(&blocking, c, p.keep_out_margin_m) {
+                if clear < p.min_clearance_m
+                    || f.off_area[i]
+                    || in_keep_out(&blocking, c, p.keep_out_margin_m)
+                {
                     return f32::INFINITY;
                 }
                 let mut k = 1.0;
@@ -148,6 +168,12 @@ impl RouteField {
         f
     }
 
+    /// Whether `p` lies farther off the traversable area than a route may go (inside a wall or a
+    /// piece of furniture, seen or not); off the grid nothing is known, so no.
+    pub fn off_area(&self, grid: &ObstacleGrid, p: Vec2) -> bool {
+        grid.index(p).is_some_and(|i| self.off_area[i])
+    }
+
     /// Route cost to the cell of `p` (m, weighted), infinity when unreachable or off the grid.
     pub fn cost(&self, grid: &ObstacleGrid, p: Vec2) -> f64 {
         grid.index(p)
@@ -195,11 +221,58 @@ impl RouteField {
     }
 }
 
+/// Distance from each cell's centre to the nearest traversable cell's centre (m; a two-pass
+/// chamfer transform, within 8% of Euclidean), infinity on a grid without traversable cells.
+fn area_distance(grid: &ObstacleGrid) -> Vec<f32> {
+    let n = grid.side();
+    let step = grid.step_m() as f32;
+    let diag = step * std::f32::consts::SQRT_2;
+    let mut d: Vec<f32> = (0..n * n)
+        .map(|i| {
+            if grid.traversable_at(i) {
+                0.0
+            } else {
+                f32::INFINITY
+            }
+        })
+        .collect();
+    let relax = |d: &mut Vec<f32>, i: usize, j: usize, di: i64, dj: i64, w: f32| {
+        let (a, b) = (i as i64 + di, j as i64 + dj);
+        if a >= 0 && b >= 0 && a < n as i64 && b < n as i64 {
+            let v = d[b as usize * n + a as usize] + w;
+            let u = &mut d[j * n + i];
+            if v < *u {
+                *u = v;
+            }
+        }
+    };
+    for j in 0..n {
+        for i in 0..n {
+            relax(&mut d, i, j, -1, 0, step);
+            relax(&mut d, i, j, 0, -1, step);
+            relax(&mut d, i, j, -1, -1, diag);
+            relax(&mut d, i, j, 1, -1, diag);
+        }
+    }
+    for j in (0..n).rev() {
+        for i in (0..n).rev() {
+            relax(&mut d, i, j, 1, 0, step);
+            relax(&mut d, i, j, 0, 1, step);
+            relax(&mut d, i, j, 1, 1, diag);
+            relax(&mut d, i, j, -1, 1, diag);
+        }
+    }
+    d
+}
+
 /// Cut `route` (start first) into leg end points: each at most `leg_length_m` along the route from
-/// the previous one, the straight move to it keeping `clearance_m` from obstacles and out of the
-/// keep-outs. The route's own end is not included (the caller's final waypoint follows).
+/// the previous one, the straight move to it keeping `clearance_m` from obstacles, on or near the
+/// traversable area (`field`'s reach: the converter chases its sub-goal in a straight line, and
+/// an unseen wall is no obstacle in the grid) and out of the keep-outs. The route's own end is not
+/// included (the caller's final waypoint follows).
 pub fn split_legs(
     grid: &ObstacleGrid,
+    field: &RouteField,
     route: &[Vec2],
     leg_length_m: f64,
     clearance_m: f64,
@@ -217,8 +290,10 @@ pub fn split_legs(
     let clear_move = |a: Vec2, b: Vec2| {
         let s = Segment2::new(a, b);
         let n = (s.length() / (grid.step_m() * 0.5)).ceil().max(1.0) as usize;
-        (0..=n).all(|k| grid.clearance(a + (b - a) * (k as f64 / n as f64)) >= clearance_m)
-            && !keep_outs.iter().any(|k| segment_enters(k, s))
+        (0..=n).all(|k| {
+            let q = a + (b - a) * (k as f64 / n as f64);
+            grid.clearance(q) >= clearance_m && (k == 0 || !field.off_area(grid, q))
+        }) && !keep_outs.iter().any(|k| segment_enters(k, s))
     };
     let last = route.len() - 1;
     let mut from = 0usize;
@@ -254,6 +329,7 @@ mod tests {
             obstacle_cost: 2.0,
             off_area_cost: 3.0,
             keep_out_margin_m: 0.4,
+            max_off_area_m: 0.3,
         }
     }
 
@@ -281,13 +357,47 @@ mod tests {
             "the route passes an end of the wall"
         );
         assert!(f.cost(&g, Vec2::new(8.0, 0.0)) > 8.0);
-        let legs = split_legs(&g, &r, 3.0, 0.3, &[]);
+        let legs = split_legs(&g, &f, &r, 3.0, 0.3, &[]);
         assert!(legs.len() >= 2, "{legs:?}");
         let mut prev = Vec2::new(2.0, 0.0);
         for l in legs.iter().chain([&Vec2::new(8.0, 0.0)]) {
             assert!(prev.distance(*l) <= 3.2, "{prev:?} -> {l:?}");
             prev = *l;
         }
+    }
+
+    #[test]
+    fn a_wall_the_scan_has_not_seen_is_routed_round_by_the_area_gap() {
+        // No wall returns at all; the area has a band without points at x = 4.6..5.4, |y| < 3
+        // (the wall and its clearance), open at both ends.
+        let floor = (0..200)
+            .flat_map(|i| (0..200).map(move |j| Vec2::new(i as f64 * 0.05, j as f64 * 0.05 - 5.0)))
+            .filter(|p| !((4.6..5.4).contains(&p.x) && p.y.abs() < 3.0));
+        let gp = GridParams {
+            half_extent_m: 6.0,
+            ..GridParams::default()
+        };
+        let g = ObstacleGrid::from_points(Vec2::new(5.0, 0.0), &gp, 0.0, [], floor);
+        let f = RouteField::new(&g, Vec2::new(2.0, 0.0), &[], &params());
+        let r = f.route(&g, Vec2::new(8.0, 0.0));
+        assert!(
+            r.iter().any(|p| p.y.abs() > 3.0),
+            "the route passes an end of the band"
+        );
+        assert!(f.off_area(&g, Vec2::new(5.0, 0.0)));
+        let legs = split_legs(&g, &f, &r, 3.0, 0.3, &[]);
+        let mut prev = Vec2::new(2.0, 0.0);
+        for l in legs.iter().chain([&Vec2::new(8.0, 0.0)]) {
+            let s = Segment2::new(prev, *l);
+            assert!(
+                (0..=20).all(|k| !f.off_area(&g, s.a + (s.b - s.a) * (k as f64 / 20.0))),
+                "{prev:?} -> {l:?} crosses the band"
+            );
+            prev = *l;
+        }
+        // A robot standing inside the band may leave it.
+        let inside = RouteField::new(&g, Vec2::new(5.0, 0.0), &[], &params());
+        assert!(inside.cost(&g, Vec2::new(2.0, 0.0)).is_finite());
     }
 
     #[test]

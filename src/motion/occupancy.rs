@@ -241,6 +241,13 @@ impl ObstacleGrid {
             .collect()
     }
 
+    /// The lower edge of the highest `voxel_m` layer holding obstacle returns in cell `index`
+    /// (m above the ground), `None` for a free cell.
+    pub fn top_layer_m(&self, index: usize) -> Option<f64> {
+        let l = self.layers[index];
+        (l != 0).then(|| (7 - l.leading_zeros()) as f64 * self.voxel_m)
+    }
+
     /// Whether cell `index` holds traversable points.
     pub fn traversable_at(&self, index: usize) -> bool {
         self.traversable[index]

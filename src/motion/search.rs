@@ -15,6 +15,8 @@
 
 use crate::geometry::{OrientedBox, Vec2};
 
+use super::occupancy::ObstacleGrid;
+
 /// Where candidates are placed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CandidateParams {
@@ -89,4 +91,57 @@ pub fn rest_cost(rest: Vec2, b: &OrientedBox, tolerance_m: f64, standoff_m: f64)
         cost += 5.0;
     }
     cost
+}
+
+/// Whether an obstacle the server has seen stands between `rest` and `b`: a cell of `grid` on the
+/// straight line from `rest` to the footprint's nearest point, outside the footprint grown by a
+/// cell, whose returns reach `block_height_m` above the ground (`ground_z_m`) or the object's top
+/// if that is lower. A wall hides everything; a counter does not hide the microwave on it.
+pub fn view_blocked(
+    grid: &ObstacleGrid,
+    rest: Vec2,
+    b: &OrientedBox,
+    ground_z_m: f64,
+    block_height_m: f64,
+) -> bool {
+    let to = b.closest_point_xy(rest);
+    let height = (b.z_max() - ground_z_m).min(block_height_m);
+    let grown = b.grown_xy(grid.step_m());
+    let n = (rest.distance(to) / (grid.step_m() * 0.5)).ceil() as usize;
+    (1..n).any(|k| {
+        let q = rest + (to - rest) * (k as f64 / n as f64);
+        !grown.contains_xy(q)
+            && grid
+                .index(q)
+                .and_then(|i| grid.top_layer_m(i))
+                .is_some_and(|top| top >= height)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Vec3;
+    use crate::motion::occupancy::GridParams;
+
+    /// Returns of a column at `x`, |y| < 2, from `z0` to `z1`.
+    fn column(x: f32, z0: f32, z1: f32) -> impl Iterator<Item = [f32; 3]> {
+        (-20..=20).flat_map(move |j| {
+            let n = ((z1 - z0) / 0.05) as i32;
+            (0..=n).map(move |k| [x, j as f32 * 0.1, z0 + k as f32 * 0.05])
+        })
+    }
+
+    #[test]
+    fn a_wall_hides_an_object_and_a_low_counter_does_not() {
+        let gp = GridParams::default();
+        let cup = OrientedBox::new(Vec3::new(3.0, 0.0, 0.95), Vec3::new(0.2, 0.2, 0.1), 0.0);
+        // A wall at x = 2.0 between the robot and the cup.
+        let g = ObstacleGrid::from_points(Vec2::default(), &gp, 0.0, column(2.0, 0.2, 1.2), []);
+        assert!(view_blocked(&g, Vec2::new(1.0, 0.0), &cup, 0.0, 1.0));
+        assert!(!view_blocked(&g, Vec2::new(2.5, 0.0), &cup, 0.0, 1.0));
+        // A 0.85 m counter under and in front of it.
+        let g = ObstacleGrid::from_points(Vec2::default(), &gp, 0.0, column(2.6, 0.2, 0.85), []);
+        assert!(!view_blocked(&g, Vec2::new(1.5, 0.0), &cup, 0.0, 1.0));
+    }
 }

@@ -107,6 +107,16 @@ impl Session {
                 .model
                 .plan_drive(&self.world, &pose, &goal.target, keep_outs);
             let total = plan.legs.len();
+            tracing::debug!(
+                replans,
+                from = ?(pose.x, pose.y),
+                legs = ?plan
+                    .legs
+                    .iter()
+                    .map(|l| ((l.waypoint.x, l.waypoint.y), (l.predicted_rest.x, l.predicted_rest.y)))
+                    .collect::<Vec<_>>(),
+                "drive plan"
+            );
             let mut watch = DriveWatch::new(
                 WatchParams {
                     step_budget_ns: budget_end_ns.saturating_sub(now_ns),
@@ -156,6 +166,9 @@ impl Session {
                         }
                     }
                 };
+                if let Some((_, p)) = self.world.pose() {
+                    tracing::debug!(leg = i, ?verdict, at = ?(p.x, p.y), "drive leg ended");
+                }
                 if verdict != Verdict::Continue {
                     break;
                 }
