@@ -380,9 +380,10 @@ mod tests {
         let g = ObstacleGrid::from_points(Vec2::new(5.0, 0.0), &gp, 0.0, [], floor);
         let f = RouteField::new(&g, Vec2::new(2.0, 0.0), &[], &params());
         let r = f.route(&g, Vec2::new(8.0, 0.0));
+        // Within 0.3 m of the area's rows at |y| = 3 the corner may be cut.
         assert!(
-            r.iter().any(|p| p.y.abs() > 3.0),
-            "the route passes an end of the band"
+            r.iter().any(|p| p.y.abs() > 2.65),
+            "the route passes an end of the band: {r:?}"
         );
         assert!(f.off_area(&g, Vec2::new(5.0, 0.0)));
         let legs = split_legs(&g, &f, &r, 3.0, 0.3, &[]);
