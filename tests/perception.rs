@@ -190,6 +190,34 @@ fn score(s: &Session, scene: &Scene, seen: &Seen) -> Score {
             sc.exactly_one += 1;
         }
         let (gt, _) = &boxes[id];
+        if recs.len() != 1 && std::env::var("PERCEPTION_MISSES").is_ok() {
+            // What happened to the miss: two records, or none assigned to it (and then whether a
+            // record of its class lies on it but scored against a neighbour).
+            let near: Vec<String> = s
+                .world
+                .graph
+                .records()
+                .filter(|r| r.label == *class)
+                .filter_map(|r| r.bbox)
+                .filter(|b| {
+                    iou_3d(b, gt) > 0.0
+                        || gt
+                            .grown_xy(0.3)
+                            .contains(Vec3::new(b.centre.x, b.centre.y, gt.centre.z))
+                })
+                .map(|b| format!("c=({:.2},{:.2},{:.2}) iou {:.2}", b.centre.x, b.centre.y, b.centre.z, iou_3d(&b, gt)))
+                .collect();
+            eprintln!(
+                "  MISS {id} {class} (frames {frames}): {} records; gt c=({:.2},{:.2},{:.2}) s=({:.2},{:.2},{:.2}); own-class records on it (maybe matched to a neighbour): {near:?}",
+                recs.len(),
+                gt.centre.x,
+                gt.centre.y,
+                gt.centre.z,
+                gt.size.x,
+                gt.size.y,
+                gt.size.z,
+            );
+        }
         if std::env::var("PERCEPTION_DEBUG").is_ok() {
             eprintln!(
                 "  {id} {class}: gt c=({:.2},{:.2},{:.2}) s=({:.2},{:.2},{:.2}) yaw {:.0}",

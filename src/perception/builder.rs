@@ -250,11 +250,24 @@ pub fn mask_lift(
 ) -> Result<MaskLift, MaskReject> {
     let origin = pose.position() + Vec3::new(0.0, 0.0, camera_offset_z_m);
     let mask = mask_of(det, params.box_erode_fraction);
-    let floor_z = pose.z - params.sensor_height_m + params.floor_clearance_m;
+    let floor_m = pose.z - params.sensor_height_m;
+    // A flat class (a rug) has its returns at the floor's height: for it the floor inside the mask
+    // is the object, up to the class's height; for every other class the floor is discarded.
+    let flat_height_m = priors.range_for(&det.label).height_max_m;
+    let (z_lo, z_hi) = match flat_height_m {
+        Some(h) => (
+            floor_m - params.floor_clearance_m,
+            floor_m + h + params.floor_clearance_m,
+        ),
+        None => (floor_m + params.floor_clearance_m, f64::INFINITY),
+    };
     let in_mask: Vec<FrustumPoint> =
         frustum_points(map, face, pose, origin, det.bbox_px, params.max_range_m)
             .into_iter()
-            .filter(|f| f.point.z >= floor_z && mask.contains(f.px.0 as i64, f.px.1 as i64))
+            .filter(|f| {
+                (z_lo..=z_hi).contains(&f.point.z)
+                    && mask.contains(f.px.0 as i64, f.px.1 as i64)
+            })
             .collect();
     let mut pts: Vec<(f64, Vec3)> =
         visible_from_camera(&in_mask, params.visible_cell_px, params.visible_depth_m)
@@ -311,7 +324,13 @@ pub fn mask_lift(
         .collect();
     horizontal.sort_by(f64::total_cmp);
     let at = |q: f64| horizontal[((horizontal.len() - 1) as f64 * q).round() as usize];
-    let view = view_extent_between(face, origin, det.bbox_px, at(0.05), at(0.95));
+    let mut view = view_extent_between(face, origin, det.bbox_px, at(0.05), at(0.95));
+    if let Some(h) = flat_height_m {
+        // A flat object's image box spans the floor it lies on: its edge rays say nothing of its
+        // height, which the class bounds.
+        view.z_min = view.z_min.clamp(floor_m, floor_m + h);
+        view.z_max = view.z_max.clamp(floor_m, floor_m + h);
+    }
     Ok(MaskLift {
         support,
         range_m,
@@ -539,6 +558,29 @@ impl Perception {
                     priors,
                     &lift_params,
                 ) {
+                    r if std::env::var("PTRACE").is_ok_and(|c| c.split(',').any(|c| c == d.label)) => {
+                        match &r {
+                            Ok(l) => {
+                                let z0 = l.support.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+                                let z1 = l.support.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
+                                let b = fit_box(&l.support);
+                                eprintln!("PTRACE {} {} score {:.2} px {:?} -> n {} z {:.2}..{:.2} c ({:.2},{:.2}) s ({:.2},{:.2}) view z {:.2}..{:.2}", img.stamp_ns/100_000_000, d.label, d.score, d.bbox_px.map(|v| v as i64), l.support.len(), z0, z1, b.centre.x, b.centre.y, b.size.x, b.size.y, l.view.z_min, l.view.z_max);
+                            }
+                            Err(e) => eprintln!("PTRACE {} {} score {:.2} px {:?} -> {:?}", img.stamp_ns/100_000_000, d.label, d.score, d.bbox_px.map(|v| v as i64), e),
+                        }
+                        if let Ok(l) = r {
+                            self.stats.lifted += 1;
+                            let mut obs = Observation::measured(&d.label, d.score, l.support, img.stamp_ns, Provenance::Detector);
+                            obs.bearing = Some(l.bearing);
+                            obs.view = Some(l.view);
+                            let prior = priors.range_for(&d.label);
+                            obs.max_depth_m = prior.depth_max_m;
+                            obs.max_size_m = Some(prior.max_m);
+                            let h = world.graph.observe(obs);
+                            eprintln!("PTRACE   -> {h} {:?}", world.graph.get(h).and_then(|r| r.bbox).map(|b| (b.centre, b.size)));
+                            report.observed.push((h, d.label.clone(), d.score));
+                        }
+                    }
                     Ok(l) => {
                         self.stats.lifted += 1;
                         let before = world.graph.len();

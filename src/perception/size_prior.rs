@@ -14,6 +14,12 @@ pub struct SizeRange {
     /// head-on is completed to at most this, not to its width (`geometry::complete_box`).
     #[serde(default)]
     pub depth_max_m: Option<f64>,
+    /// Flat classes (a rug, a mat): the most height the object has above the surface it lies on,
+    /// metres. Its returns lie at that surface's height, so the lift keeps the floor's returns
+    /// inside its mask (and nothing higher than this above the floor) instead of discarding them
+    /// as floor.
+    #[serde(default)]
+    pub height_max_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -49,6 +55,7 @@ impl SizePriors {
                 min_m: 0.05,
                 max_m: 3.0,
                 depth_max_m: None,
+                height_max_m: None,
             },
             classes: BTreeMap::new(),
         })
@@ -85,5 +92,7 @@ mod tests {
         assert_eq!(p.range_for("spaceship").max_m, 3.0);
         assert_eq!(p.range_for("monitor").depth_max_m, Some(0.25));
         assert_eq!(p.range_for("chair").depth_max_m, None);
+        assert_eq!(p.range_for("rug").height_max_m, Some(0.04));
+        assert_eq!(p.range_for("table").height_max_m, None);
     }
 }

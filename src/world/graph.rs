@@ -68,6 +68,10 @@ pub struct FusionParams {
     /// ([`ObjectRecord::max_size_m`]): one object seen in parts from views that never overlap
     /// (a long sideboard's two ends), which trimmed boxes no longer make touch.
     pub merge_gap_m: f64,
+    /// ... and whose heights overlap by at least this fraction of the shorter one: parts of one
+    /// object share its vertical extent, while an object standing on another (a TV on its
+    /// cabinet) only touches it.
+    pub merge_min_height_overlap: f64,
 }
 
 impl Default for FusionParams {
@@ -83,6 +87,7 @@ impl Default for FusionParams {
             trim_fraction: 0.02,
             min_trim_points: 50,
             merge_gap_m: 0.1,
+            merge_min_height_overlap: 0.5,
         }
     }
 }
@@ -525,12 +530,14 @@ impl ObjectGraph {
 
 impl ObjectGraph {
     /// Whether two boxes of one label are parts of one object: footprints within
-    /// `merge_gap_m`, heights overlapping, and the box around both no larger than `max_size_m`.
+    /// `merge_gap_m`, heights overlapping by `merge_min_height_overlap`, and the box around both no larger than `max_size_m`.
     fn parts_of_one(&self, a: &OrientedBox, b: &OrientedBox, max_size_m: Option<f64>) -> bool {
         let Some(max_size_m) = max_size_m else {
             return false;
         };
-        if a.z_max().min(b.z_max()) <= a.z_min().max(b.z_min()) {
+        let overlap_m = a.z_max().min(b.z_max()) - a.z_min().max(b.z_min());
+        let shorter_m = a.size.z.min(b.size.z);
+        if overlap_m <= 0.0 || overlap_m < self.params.merge_min_height_overlap * shorter_m {
             return false;
         }
         if footprint_gap_m(a, b) > self.params.merge_gap_m {
