@@ -765,3 +765,22 @@ fn diagnose_support() {
         img.save(&path).expect("png written");
     }
 }
+
+/// Diagnostic: scan points inside each ground-truth object's box after the CI tour (does the lidar
+/// see it at all?).
+#[test]
+#[ignore]
+fn diagnose_returns() {
+    let name = std::env::var("PERCEPTION_SCENES").unwrap_or("living_room".into());
+    let scene = fixture(&name);
+    let (mut s, _seen) = session(&scene, Config::default(), PaletteDetectorParams::default(), 7);
+    let stops = tour(&scene, 4.0, 6);
+    drive(&mut s, &stops);
+    let pts: Vec<[f32; 3]> = s.world.scan_map.points().copied().collect();
+    for o in &scene.objects {
+        let mut b = o.bbox().grown_xy(0.03);
+        b.size.z += 0.06;
+        let n = pts.iter().filter(|p| b.contains(Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64))).count();
+        eprintln!("{} {}: {n} accumulated returns", o.id, o.label);
+    }
+}

@@ -566,7 +566,11 @@ impl Perception {
                                 let b = fit_box(&l.support);
                                 eprintln!("PTRACE {} {} score {:.2} px {:?} -> n {} z {:.2}..{:.2} c ({:.2},{:.2}) s ({:.2},{:.2}) view z {:.2}..{:.2}", img.stamp_ns/100_000_000, d.label, d.score, d.bbox_px.map(|v| v as i64), l.support.len(), z0, z1, b.centre.x, b.centre.y, b.size.x, b.size.y, l.view.z_min, l.view.z_max);
                             }
-                            Err(e) => eprintln!("PTRACE {} {} score {:.2} px {:?} -> {:?}", img.stamp_ns/100_000_000, d.label, d.score, d.bbox_px.map(|v| v as i64), e),
+                            Err(e) => {
+                                let [x0, y0, x1, y1] = d.bbox_px;
+                                let axis = face.model.direction_of((x0 + x1) / 2.0, (y0 + y1) / 2.0).rotated_z(img.pose.yaw_rad).normalized();
+                                eprintln!("PTRACE {} {} score {:.2} px {:?} -> {:?} from ({:.2},{:.2}) az {:.0}", img.stamp_ns/100_000_000, d.label, d.score, d.bbox_px.map(|v| v as i64), e, img.pose.x, img.pose.y, axis.y.atan2(axis.x).to_degrees());
+                            }
                         }
                         if let Ok(l) = r {
                             self.stats.lifted += 1;

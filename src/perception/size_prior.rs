@@ -10,9 +10,10 @@ use serde::Deserialize;
 pub struct SizeRange {
     pub min_m: f64,
     pub max_m: f64,
-    /// Thin classes (a monitor, a picture): the most depth the object has, metres. A face seen
-    /// head-on is completed to at most this, not to its width (`geometry::complete_box`).
-    #[serde(default)]
+    /// Thin classes (a monitor, a picture) and desks: the most depth (smaller horizontal side)
+    /// the object has, metres. A face seen head-on is completed to at most this, not to its width
+    /// (`geometry::complete_box`), and fusion pools no supports spanning much more
+    /// (`world::graph::FusionParams::depth_tolerance_m`).
     pub depth_max_m: Option<f64>,
     /// Flat classes (a rug, a mat): the most height the object has above the surface it lies on,
     /// metres. Its returns lie at that surface's height, so the lift keeps the floor's returns

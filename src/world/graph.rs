@@ -72,6 +72,13 @@ pub struct FusionParams {
     /// object share its vertical extent, while an object standing on another (a TV on its
     /// cabinet) only touches it.
     pub merge_min_height_overlap: f64,
+    /// An update or merge may not pool supports whose box (trimmed fit of the points alone, not
+    /// the completion) is longer than the class can be ([`ObjectRecord::max_size_m`]) or deeper
+    /// ([`ObjectRecord::max_depth_m`]) by more than this (m): two desks pushed back to back
+    /// overlap once each is completed from its own side, but their measured faces lie twice a
+    /// desk's depth apart; two end to end span twice its length. 0.3 m: the range noise of two
+    /// opposite faces (VLP-16 +-3 cm each) and the yaw error of a partial fit.
+    pub size_tolerance_m: f64,
 }
 
 impl Default for FusionParams {
@@ -88,6 +95,7 @@ impl Default for FusionParams {
             min_trim_points: 50,
             merge_gap_m: 0.1,
             merge_min_height_overlap: 0.5,
+            size_tolerance_m: 0.3,
         }
     }
 }
@@ -305,11 +313,23 @@ impl ObjectGraph {
         &self,
         label: &str,
         bbox: &OrientedBox,
+        support: &[Vec3],
         max_size_m: Option<f64>,
+        max_depth_m: Option<f64>,
     ) -> Option<Handle> {
         self.records
             .values()
             .filter(|r| self.agreement.agree(&r.label, label))
+            .filter(|r| {
+                r.bbox.is_some_and(|rb| {
+                    self.fits_class(
+                        (&r.support, &rb),
+                        (support, bbox),
+                        max_size_m.or(r.max_size_m),
+                        max_depth_m.or(r.max_depth_m),
+                    )
+                })
+            })
             .filter_map(|r| {
                 let b = r.bbox.as_ref()?;
                 let iou = iou_3d(b, bbox);
@@ -320,16 +340,68 @@ impl ObjectGraph {
             })
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.2.total_cmp(&a.2)))
             .map(|t| t.0)
-            .or_else(|| self.part_of(label, bbox, max_size_m))
+            .or_else(|| self.part_of(label, bbox, support, max_size_m, max_depth_m))
+    }
+
+    /// Whether supports `a` and `b` (with boxes `a_box`, `b_box`) pooled still fit the class: no
+    /// longer than `max_size_m` and no deeper than `max_depth_m`, each plus `size_tolerance_m`
+    /// (classes without a prior always fit). The boxes' union decides when it fits; otherwise the
+    /// trimmed fit of the points alone, since a completed box guesses at the unseen side.
+    fn fits_class(
+        &self,
+        (a, a_box): (&[Vec3], &OrientedBox),
+        (b, b_box): (&[Vec3], &OrientedBox),
+        max_size_m: Option<f64>,
+        max_depth_m: Option<f64>,
+    ) -> bool {
+        let tol = self.params.size_tolerance_m;
+        let fits = |f: &OrientedBox| {
+            let (long, short) = (f.size.x.max(f.size.y), f.size.x.min(f.size.y));
+            max_size_m.is_none_or(|m| long <= m + tol)
+                && max_depth_m.is_none_or(|d| short <= d + tol)
+        };
+        let corners: Vec<Vec3> = a_box
+            .corners_xy()
+            .iter()
+            .chain(b_box.corners_xy().iter())
+            .map(|c| Vec3::new(c.x, c.y, 0.0))
+            .collect();
+        if fits(&fit_box(&corners)) {
+            return true;
+        }
+        let pool: Vec<Vec3> = a.iter().chain(b).copied().collect();
+        pool.len() < 4
+            || fits(&fit_box_trimmed(
+                &pool,
+                self.params.trim_fraction,
+                self.params.min_trim_points,
+            ))
     }
 
     /// The nearest record of the label that a new observation is a part of ([`Self::parts_of_one`]):
     /// a fragment (an armrest, one end of a sideboard) joins its object at once rather than waiting
     /// for the merge pass, which a tour's last frames never see.
-    fn part_of(&self, label: &str, bbox: &OrientedBox, max_size_m: Option<f64>) -> Option<Handle> {
+    fn part_of(
+        &self,
+        label: &str,
+        bbox: &OrientedBox,
+        support: &[Vec3],
+        max_size_m: Option<f64>,
+        max_depth_m: Option<f64>,
+    ) -> Option<Handle> {
         self.records
             .values()
             .filter(|r| self.agreement.agree(&r.label, label))
+            .filter(|r| {
+                r.bbox.is_some_and(|rb| {
+                    self.fits_class(
+                        (&r.support, &rb),
+                        (support, bbox),
+                        max_size_m.or(r.max_size_m),
+                        max_depth_m.or(r.max_depth_m),
+                    )
+                })
+            })
             .filter_map(|r| {
                 let b = r.bbox.as_ref()?;
                 self.parts_of_one(b, bbox, max_size_m.or(r.max_size_m))
@@ -411,7 +483,9 @@ impl ObjectGraph {
         let bbox =
             (support.len() >= 4).then(|| self.fit(&support, obs.view.as_ref(), obs.max_depth_m));
         if let Some(b) = &bbox {
-            if let Some(h) = self.match_record(&obs.label, b, obs.max_size_m) {
+            if let Some(h) =
+                self.match_record(&obs.label, b, &support, obs.max_size_m, obs.max_depth_m)
+            {
                 let (merged, view, fitted) = self.pooled(h, support, obs.view);
                 if let Some(r) = self.records.get_mut(&h) {
                     r.view = view;
@@ -511,7 +585,7 @@ impl ObjectGraph {
                         || a.2.contains(b.2.centre)
                         || b.2.contains(a.2.centre)
                         || self.parts_of_one(&a.2, &b.2, a.4.or(b.4));
-                    if overlap {
+                    if overlap && self.records_fit_class(a.0, b.0) {
                         pair = Some(if b.3 > a.3 { (a.0, b.0) } else { (b.0, a.0) });
                         break 'outer;
                     }
@@ -529,6 +603,22 @@ impl ObjectGraph {
 }
 
 impl ObjectGraph {
+    /// [`Self::fits_class`] for two records, with either's priors.
+    fn records_fit_class(&self, a: Handle, b: Handle) -> bool {
+        match (self.records.get(&a), self.records.get(&b)) {
+            (Some(ra), Some(rb)) => match (ra.bbox, rb.bbox) {
+                (Some(ba), Some(bb)) => self.fits_class(
+                    (&ra.support, &ba),
+                    (&rb.support, &bb),
+                    ra.max_size_m.or(rb.max_size_m),
+                    ra.max_depth_m.or(rb.max_depth_m),
+                ),
+                _ => true,
+            },
+            _ => true,
+        }
+    }
+
     /// Whether two boxes of one label are parts of one object: footprints within
     /// `merge_gap_m`, heights overlapping by `merge_min_height_overlap`, and the box around both no larger than `max_size_m`.
     fn parts_of_one(&self, a: &OrientedBox, b: &OrientedBox, max_size_m: Option<f64>) -> bool {
