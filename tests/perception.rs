@@ -205,7 +205,15 @@ fn score(s: &Session, scene: &Scene, seen: &Seen) -> Score {
                             .grown_xy(0.3)
                             .contains(Vec3::new(b.centre.x, b.centre.y, gt.centre.z))
                 })
-                .map(|b| format!("c=({:.2},{:.2},{:.2}) iou {:.2}", b.centre.x, b.centre.y, b.centre.z, iou_3d(&b, gt)))
+                .map(|b| {
+                    format!(
+                        "c=({:.2},{:.2},{:.2}) iou {:.2}",
+                        b.centre.x,
+                        b.centre.y,
+                        b.centre.z,
+                        iou_3d(&b, gt)
+                    )
+                })
                 .collect();
             eprintln!(
                 "  MISS {id} {class} (frames {frames}): {} records; gt c=({:.2},{:.2},{:.2}) s=({:.2},{:.2},{:.2}); own-class records on it (maybe matched to a neighbour): {near:?}",
@@ -333,14 +341,16 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
     );
     // The targets: 90% exactly one, < 5% duplicates, median IoU > 0.5. With boxes fitted
     // between trimmed quantiles of the support (yaw by edge closeness), the camera-visibility
-    // filter, prior-capped completion, label votes and fragments joined, this build measures
-    // 85.5% / 3.9% / 0.589 with MiniLM (was 83.9% / 3.8% / 0.270); the exactly-one floor guards
-    // that figure until the target is met (the misses: a rug and a remote the lidar cannot
-    // separate from the floor or table, a ceiling light above the lidar's rings, a TV on a
-    // cabinet, and a block of four desks pushed together).
+    // filter, prior-capped completion, label votes and fragments joined, the build measured
+    // 85.5% / 3.9% / 0.589 with MiniLM; flat classes keeping their floor returns (the rug), the
+    // fragment join asking for a shared height (a TV on its cabinet) and updates held to the
+    // class's size and depth (desks pushed together) make it 93.5% / 2.5% / 0.593 (all seven
+    // fixtures: 92.4% / 4.3% / 0.596, hence the floor). The misses
+    // left: a ceiling light and a chair the lidar never returns from, and a remote with fewer
+    // than the paper's 10 returns in any frame.
     assert!(
-        one >= 0.85,
-        "exactly one record for {:.1}% (target 90%, floor 85%)",
+        one >= 0.92,
+        "exactly one record for {:.1}% (target 90%, floor 92%)",
         100.0 * one
     );
     assert!(
@@ -350,7 +360,7 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
     );
     assert!(
         iou > 0.55,
-        "median IoU {iou:.3} (target > 0.5; measured 0.589, floor 0.55)"
+        "median IoU {iou:.3} (target > 0.5; measured 0.593, floor 0.55)"
     );
 }
 
@@ -773,14 +783,22 @@ fn diagnose_support() {
 fn diagnose_returns() {
     let name = std::env::var("PERCEPTION_SCENES").unwrap_or("living_room".into());
     let scene = fixture(&name);
-    let (mut s, _seen) = session(&scene, Config::default(), PaletteDetectorParams::default(), 7);
+    let (mut s, _seen) = session(
+        &scene,
+        Config::default(),
+        PaletteDetectorParams::default(),
+        7,
+    );
     let stops = tour(&scene, 4.0, 6);
     drive(&mut s, &stops);
     let pts: Vec<[f32; 3]> = s.world.scan_map.points().copied().collect();
     for o in &scene.objects {
         let mut b = o.bbox().grown_xy(0.03);
         b.size.z += 0.06;
-        let n = pts.iter().filter(|p| b.contains(Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64))).count();
+        let n = pts
+            .iter()
+            .filter(|p| b.contains(Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
+            .count();
         eprintln!("{} {}: {n} accumulated returns", o.id, o.label);
     }
 }

@@ -265,8 +265,7 @@ pub fn mask_lift(
         frustum_points(map, face, pose, origin, det.bbox_px, params.max_range_m)
             .into_iter()
             .filter(|f| {
-                (z_lo..=z_hi).contains(&f.point.z)
-                    && mask.contains(f.px.0 as i64, f.px.1 as i64)
+                (z_lo..=z_hi).contains(&f.point.z) && mask.contains(f.px.0 as i64, f.px.1 as i64)
             })
             .collect();
     let mut pts: Vec<(f64, Vec3)> =
@@ -558,33 +557,6 @@ impl Perception {
                     priors,
                     &lift_params,
                 ) {
-                    r if std::env::var("PTRACE").is_ok_and(|c| c.split(',').any(|c| c == d.label)) => {
-                        match &r {
-                            Ok(l) => {
-                                let z0 = l.support.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
-                                let z1 = l.support.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
-                                let b = fit_box(&l.support);
-                                eprintln!("PTRACE {} {} score {:.2} px {:?} -> n {} z {:.2}..{:.2} c ({:.2},{:.2}) s ({:.2},{:.2}) view z {:.2}..{:.2}", img.stamp_ns/100_000_000, d.label, d.score, d.bbox_px.map(|v| v as i64), l.support.len(), z0, z1, b.centre.x, b.centre.y, b.size.x, b.size.y, l.view.z_min, l.view.z_max);
-                            }
-                            Err(e) => {
-                                let [x0, y0, x1, y1] = d.bbox_px;
-                                let axis = face.model.direction_of((x0 + x1) / 2.0, (y0 + y1) / 2.0).rotated_z(img.pose.yaw_rad).normalized();
-                                eprintln!("PTRACE {} {} score {:.2} px {:?} -> {:?} from ({:.2},{:.2}) az {:.0}", img.stamp_ns/100_000_000, d.label, d.score, d.bbox_px.map(|v| v as i64), e, img.pose.x, img.pose.y, axis.y.atan2(axis.x).to_degrees());
-                            }
-                        }
-                        if let Ok(l) = r {
-                            self.stats.lifted += 1;
-                            let mut obs = Observation::measured(&d.label, d.score, l.support, img.stamp_ns, Provenance::Detector);
-                            obs.bearing = Some(l.bearing);
-                            obs.view = Some(l.view);
-                            let prior = priors.range_for(&d.label);
-                            obs.max_depth_m = prior.depth_max_m;
-                            obs.max_size_m = Some(prior.max_m);
-                            let h = world.graph.observe(obs);
-                            eprintln!("PTRACE   -> {h} {:?}", world.graph.get(h).and_then(|r| r.bbox).map(|b| (b.centre, b.size)));
-                            report.observed.push((h, d.label.clone(), d.score));
-                        }
-                    }
                     Ok(l) => {
                         self.stats.lifted += 1;
                         let before = world.graph.len();

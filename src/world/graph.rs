@@ -344,8 +344,8 @@ impl ObjectGraph {
     }
 
     /// Whether supports `a` and `b` (with boxes `a_box`, `b_box`) pooled still fit the class: no
-    /// longer than `max_size_m` and no deeper than `max_depth_m`, each plus `size_tolerance_m`
-    /// (classes without a prior always fit). The boxes' union decides when it fits; otherwise the
+    /// longer than `max_size_m` and no deeper than `max_depth_m`, each plus `size_tolerance_m`, or
+    /// than either part already is (classes without a prior always fit). The boxes' union decides when it fits; otherwise the
     /// trimmed fit of the points alone, since a completed box guesses at the unseen side.
     fn fits_class(
         &self,
@@ -355,10 +355,14 @@ impl ObjectGraph {
         max_depth_m: Option<f64>,
     ) -> bool {
         let tol = self.params.size_tolerance_m;
+        let long = |f: &OrientedBox| f.size.x.max(f.size.y);
+        let short = |f: &OrientedBox| f.size.x.min(f.size.y);
+        // A part already past the prior (the lift admits up to its size slack: a shoe rack seen
+        // as "shoe") shows the prior does not bind this object; the union may then be as large.
+        let max_long = max_size_m.map(|m| (m + tol).max(long(a_box)).max(long(b_box)));
+        let max_short = max_depth_m.map(|d| (d + tol).max(short(a_box)).max(short(b_box)));
         let fits = |f: &OrientedBox| {
-            let (long, short) = (f.size.x.max(f.size.y), f.size.x.min(f.size.y));
-            max_size_m.is_none_or(|m| long <= m + tol)
-                && max_depth_m.is_none_or(|d| short <= d + tol)
+            max_long.is_none_or(|m| long(f) <= m) && max_short.is_none_or(|d| short(f) <= d)
         };
         let corners: Vec<Vec3> = a_box
             .corners_xy()
