@@ -735,6 +735,56 @@ mod tests {
     }
 
     #[test]
+    fn a_flat_class_keeps_the_floor_inside_its_mask() {
+        let chair = OrientedBox::new(Vec3::new(3.0, 0.2, 0.45), Vec3::new(0.5, 0.5, 0.9), 0.2);
+        let map = scene_map(&chair);
+        let face = Gnomonic {
+            yaw_rad: 0.0,
+            fov_rad: 110f64.to_radians(),
+            size: 640,
+        };
+        let pose = Pose::new(0.0, 0.0, 0.75, 0.0);
+        let origin = pose.position() + Vec3::new(0.0, 0.0, 0.235);
+        // A rug's patch of floor in front of the chair.
+        let patch = OrientedBox::new(Vec3::new(1.5, 0.0, 0.01), Vec3::new(1.0, 1.0, 0.02), 0.0);
+        let bbox_px = project(&face, origin, &patch);
+        let (priors, p) = (SizePriors::builtin(), PerceptionParams::default());
+        let rug = mask_lift(
+            &map,
+            &face,
+            &pose,
+            0.235,
+            &det("rug", 0.9, bbox_px),
+            &priors,
+            &p,
+        )
+        .expect("the rug's floor returns are its support");
+        assert!(rug.support.len() >= p.min_surface_returns);
+        assert!(
+            rug.support.iter().all(|q| q.z.abs() < 0.05),
+            "support at the floor"
+        );
+        assert!(
+            rug.view.z_max <= 0.04 + p.floor_clearance_m,
+            "{:?}",
+            rug.view
+        );
+        // Any other class there sees only floor, which is discarded.
+        assert!(matches!(
+            mask_lift(
+                &map,
+                &face,
+                &pose,
+                0.235,
+                &det("box", 0.9, bbox_px),
+                &priors,
+                &p
+            ),
+            Err(MaskReject::TooFewReturns { .. })
+        ));
+    }
+
+    #[test]
     fn a_box_mask_lifts_the_object_not_the_wall_behind() {
         let chair = OrientedBox::new(Vec3::new(3.0, 0.2, 0.45), Vec3::new(0.5, 0.5, 0.9), 0.2);
         let map = scene_map(&chair);

@@ -725,6 +725,89 @@ mod tests {
         );
     }
 
+    /// Points on a box's faces: `(x0, y0)` to `(x1, y1)` in plan, `z0` to `z1`, 5 cm apart.
+    fn slab(x0: f64, x1: f64, y0: f64, y1: f64, z0: f64, z1: f64) -> Vec<Vec3> {
+        let mut v = Vec::new();
+        let steps = |a: f64, b: f64| ((b - a) / 0.05).round().max(1.0) as i32;
+        let (nx, ny, nz) = (steps(x0, x1), steps(y0, y1), steps(z0, z1));
+        for i in 0..=nx {
+            for j in 0..=ny {
+                for k in 0..=nz {
+                    v.push(Vec3::new(
+                        x0 + (x1 - x0) * i as f64 / nx as f64,
+                        y0 + (y1 - y0) * j as f64 / ny as f64,
+                        z0 + (z1 - z0) * k as f64 / nz as f64,
+                    ));
+                }
+            }
+        }
+        v
+    }
+
+    fn desk(support: Vec<Vec3>) -> Observation {
+        let mut o = Observation::measured("desk", 0.9, support, 1, Provenance::Detector);
+        o.max_size_m = Some(2.0);
+        o.max_depth_m = Some(0.9);
+        o
+    }
+
+    #[test]
+    fn desks_pushed_together_stay_apart_but_one_desk_seen_in_parts_joins() {
+        let mut g = ObjectGraph::new(FusionParams::default());
+        // Two desks 1.4 x 0.7 back to back: each a thin face seen from its own side; their boxes,
+        // with the visible width's completion, overlap.
+        let mut a = desk(slab(0.0, 0.05, 0.0, 1.4, 0.0, 0.75));
+        a.view = Some(ViewExtent {
+            viewer: crate::geometry::Vec2::new(-2.0, 0.7),
+            z_min: 0.0,
+            z_max: 0.75,
+        });
+        let mut b = desk(slab(1.35, 1.4, 0.0, 1.4, 0.0, 0.75));
+        b.view = Some(ViewExtent {
+            viewer: crate::geometry::Vec2::new(3.4, 0.7),
+            z_min: 0.0,
+            z_max: 0.75,
+        });
+        let ha = g.observe(a);
+        let hb = g.observe(b);
+        assert_ne!(ha, hb, "back to back: too deep for one desk");
+        g.merge_pass();
+        assert_eq!(g.len(), 2, "the merge pass keeps them apart");
+        // End to end: two desks along y make 2.8 m, too long for one.
+        let mut e = ObjectGraph::new(FusionParams::default());
+        let hc = e.observe(desk(slab(0.0, 0.7, 1.4, 2.8, 0.0, 0.75)));
+        let hd = e.observe(desk(slab(0.0, 0.7, 0.0, 1.4, 0.0, 0.75)));
+        assert_ne!(hc, hd, "end to end: too long for one desk");
+        e.merge_pass();
+        assert_eq!(e.len(), 2);
+        // One desk seen as two halves along its length joins.
+        let mut h = ObjectGraph::new(FusionParams::default());
+        let p = h.observe(desk(slab(5.0, 5.7, 0.0, 0.65, 0.0, 0.75)));
+        let q = h.observe(desk(slab(5.0, 5.7, 0.7, 1.4, 0.0, 0.75)));
+        assert_eq!(p, q, "two halves of one desk");
+    }
+
+    #[test]
+    fn an_object_standing_on_another_is_no_part_of_it() {
+        let mut g = ObjectGraph::new(FusionParams::default());
+        let obs = |z0: f64, z1: f64| {
+            let mut o = Observation::measured(
+                "tv",
+                0.9,
+                slab(0.0, 1.2, 0.0, 0.1, z0, z1),
+                1,
+                Provenance::Detector,
+            );
+            o.max_size_m = Some(2.0);
+            o
+        };
+        let tv = g.observe(obs(0.55, 1.25));
+        // A view reaching down onto the cabinet beneath (0 to 0.58 m) touches the TV's bottom.
+        let below = g.observe(obs(0.0, 0.58));
+        assert_ne!(tv, below);
+        assert!(g.merge_pass().is_empty());
+    }
+
     #[test]
     fn merged_handles_resolve_to_the_survivor() {
         let mut g = ObjectGraph::new(FusionParams::default());
