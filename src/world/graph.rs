@@ -320,33 +320,47 @@ impl ObjectGraph {
         self.records
             .values()
             .filter(|r| self.agreement.agree(&r.label, label))
-            .filter(|r| {
-                r.bbox.is_some_and(|rb| {
-                    self.fits_class(
-                        (&r.support, &rb),
-                        (support, bbox),
-                        max_size_m.or(r.max_size_m),
-                        max_depth_m.or(r.max_depth_m),
-                    )
-                })
-            })
             .filter_map(|r| {
                 let b = r.bbox.as_ref()?;
                 let iou = iou_3d(b, bbox);
                 let d = (b.centre - bbox.centre).norm();
                 let inside = b.contains(bbox.centre) || bbox.contains(b.centre);
                 (iou >= self.params.min_iou || d <= self.params.max_centroid_m || inside)
-                    .then_some((r.handle, iou, d))
+                    .then_some((r, iou, d))
             })
+            // After the overlap test: the fit check may refit the pooled points.
+            .filter(|(r, _, _)| self.record_fits(r, support, bbox, max_size_m, max_depth_m))
+            .map(|(r, iou, d)| (r.handle, iou, d))
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.2.total_cmp(&a.2)))
             .map(|t| t.0)
             .or_else(|| self.part_of(label, bbox, support, max_size_m, max_depth_m))
     }
 
+    /// [`Self::fits_class`] for record `r` and an observation, with the observation's priors or
+    /// else the record's.
+    fn record_fits(
+        &self,
+        r: &ObjectRecord,
+        support: &[Vec3],
+        bbox: &OrientedBox,
+        max_size_m: Option<f64>,
+        max_depth_m: Option<f64>,
+    ) -> bool {
+        r.bbox.is_some_and(|rb| {
+            self.fits_class(
+                (&r.support, &rb),
+                (support, bbox),
+                max_size_m.or(r.max_size_m),
+                max_depth_m.or(r.max_depth_m),
+            )
+        })
+    }
+
     /// Whether supports `a` and `b` (with boxes `a_box`, `b_box`) pooled still fit the class: no
     /// longer than `max_size_m` and no deeper than `max_depth_m`, each plus `size_tolerance_m`, or
-    /// than either part already is (classes without a prior always fit). The boxes' union decides when it fits; otherwise the
-    /// trimmed fit of the points alone, since a completed box guesses at the unseen side.
+    /// than either part already is (classes without a prior always fit). The boxes' union decides
+    /// when it fits; otherwise the trimmed fit of the points alone, since a completed box guesses
+    /// at the unseen side.
     fn fits_class(
         &self,
         (a, a_box): (&[Vec3], &OrientedBox),
@@ -396,20 +410,11 @@ impl ObjectGraph {
         self.records
             .values()
             .filter(|r| self.agreement.agree(&r.label, label))
-            .filter(|r| {
-                r.bbox.is_some_and(|rb| {
-                    self.fits_class(
-                        (&r.support, &rb),
-                        (support, bbox),
-                        max_size_m.or(r.max_size_m),
-                        max_depth_m.or(r.max_depth_m),
-                    )
-                })
-            })
             .filter_map(|r| {
                 let b = r.bbox.as_ref()?;
-                self.parts_of_one(b, bbox, max_size_m.or(r.max_size_m))
-                    .then(|| (r.handle, (b.centre - bbox.centre).norm()))
+                (self.parts_of_one(b, bbox, max_size_m.or(r.max_size_m))
+                    && self.record_fits(r, support, bbox, max_size_m, max_depth_m))
+                .then(|| (r.handle, (b.centre - bbox.centre).norm()))
             })
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|t| t.0)
