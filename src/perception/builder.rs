@@ -250,11 +250,23 @@ pub fn mask_lift(
 ) -> Result<MaskLift, MaskReject> {
     let origin = pose.position() + Vec3::new(0.0, 0.0, camera_offset_z_m);
     let mask = mask_of(det, params.box_erode_fraction);
-    let floor_z = pose.z - params.sensor_height_m + params.floor_clearance_m;
+    let floor_m = pose.z - params.sensor_height_m;
+    // A flat class (a rug) has its returns at the floor's height: for it the floor inside the mask
+    // is the object, up to the class's height; for every other class the floor is discarded.
+    let flat_height_m = priors.range_for(&det.label).height_max_m;
+    let (z_lo, z_hi) = match flat_height_m {
+        Some(h) => (
+            floor_m - params.floor_clearance_m,
+            floor_m + h + params.floor_clearance_m,
+        ),
+        None => (floor_m + params.floor_clearance_m, f64::INFINITY),
+    };
     let in_mask: Vec<FrustumPoint> =
         frustum_points(map, face, pose, origin, det.bbox_px, params.max_range_m)
             .into_iter()
-            .filter(|f| f.point.z >= floor_z && mask.contains(f.px.0 as i64, f.px.1 as i64))
+            .filter(|f| {
+                (z_lo..=z_hi).contains(&f.point.z) && mask.contains(f.px.0 as i64, f.px.1 as i64)
+            })
             .collect();
     let mut pts: Vec<(f64, Vec3)> =
         visible_from_camera(&in_mask, params.visible_cell_px, params.visible_depth_m)
@@ -311,7 +323,13 @@ pub fn mask_lift(
         .collect();
     horizontal.sort_by(f64::total_cmp);
     let at = |q: f64| horizontal[((horizontal.len() - 1) as f64 * q).round() as usize];
-    let view = view_extent_between(face, origin, det.bbox_px, at(0.05), at(0.95));
+    let mut view = view_extent_between(face, origin, det.bbox_px, at(0.05), at(0.95));
+    if let Some(h) = flat_height_m {
+        // A flat object's image box spans the floor it lies on: its edge rays say nothing of its
+        // height, which the class bounds.
+        view.z_min = view.z_min.clamp(floor_m, floor_m + h);
+        view.z_max = view.z_max.clamp(floor_m, floor_m + h);
+    }
     Ok(MaskLift {
         support,
         range_m,
@@ -714,6 +732,56 @@ mod tests {
             }
         }
         bb
+    }
+
+    #[test]
+    fn a_flat_class_keeps_the_floor_inside_its_mask() {
+        let chair = OrientedBox::new(Vec3::new(3.0, 0.2, 0.45), Vec3::new(0.5, 0.5, 0.9), 0.2);
+        let map = scene_map(&chair);
+        let face = Gnomonic {
+            yaw_rad: 0.0,
+            fov_rad: 110f64.to_radians(),
+            size: 640,
+        };
+        let pose = Pose::new(0.0, 0.0, 0.75, 0.0);
+        let origin = pose.position() + Vec3::new(0.0, 0.0, 0.235);
+        // A rug's patch of floor in front of the chair.
+        let patch = OrientedBox::new(Vec3::new(1.5, 0.0, 0.01), Vec3::new(1.0, 1.0, 0.02), 0.0);
+        let bbox_px = project(&face, origin, &patch);
+        let (priors, p) = (SizePriors::builtin(), PerceptionParams::default());
+        let rug = mask_lift(
+            &map,
+            &face,
+            &pose,
+            0.235,
+            &det("rug", 0.9, bbox_px),
+            &priors,
+            &p,
+        )
+        .expect("the rug's floor returns are its support");
+        assert!(rug.support.len() >= p.min_surface_returns);
+        assert!(
+            rug.support.iter().all(|q| q.z.abs() < 0.05),
+            "support at the floor"
+        );
+        assert!(
+            rug.view.z_max <= 0.04 + p.floor_clearance_m,
+            "{:?}",
+            rug.view
+        );
+        // Any other class there sees only floor, which is discarded.
+        assert!(matches!(
+            mask_lift(
+                &map,
+                &face,
+                &pose,
+                0.235,
+                &det("box", 0.9, bbox_px),
+                &priors,
+                &p
+            ),
+            Err(MaskReject::TooFewReturns { .. })
+        ));
     }
 
     #[test]

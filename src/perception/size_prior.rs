@@ -10,10 +10,17 @@ use serde::Deserialize;
 pub struct SizeRange {
     pub min_m: f64,
     pub max_m: f64,
-    /// Thin classes (a monitor, a picture): the most depth the object has, metres. A face seen
-    /// head-on is completed to at most this, not to its width (`geometry::complete_box`).
-    #[serde(default)]
+    /// Thin classes (a monitor, a picture) and desks: the most depth (smaller horizontal side)
+    /// the object has, metres. A face seen head-on is completed to at most this, not to its width
+    /// (`geometry::complete_box`), and fusion pools no supports spanning much more
+    /// (`world::graph::FusionParams::depth_tolerance_m`).
     pub depth_max_m: Option<f64>,
+    /// Flat classes (a rug, a mat): the most height the object has above the surface it lies on,
+    /// metres. Its returns lie at that surface's height, so the lift keeps the floor's returns
+    /// inside its mask (and nothing higher than this above the floor) instead of discarding them
+    /// as floor.
+    #[serde(default)]
+    pub height_max_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -49,6 +56,7 @@ impl SizePriors {
                 min_m: 0.05,
                 max_m: 3.0,
                 depth_max_m: None,
+                height_max_m: None,
             },
             classes: BTreeMap::new(),
         })
@@ -85,5 +93,7 @@ mod tests {
         assert_eq!(p.range_for("spaceship").max_m, 3.0);
         assert_eq!(p.range_for("monitor").depth_max_m, Some(0.25));
         assert_eq!(p.range_for("chair").depth_max_m, None);
+        assert_eq!(p.range_for("rug").height_max_m, Some(0.04));
+        assert_eq!(p.range_for("table").height_max_m, None);
     }
 }

@@ -68,6 +68,17 @@ pub struct FusionParams {
     /// ([`ObjectRecord::max_size_m`]): one object seen in parts from views that never overlap
     /// (a long sideboard's two ends), which trimmed boxes no longer make touch.
     pub merge_gap_m: f64,
+    /// ... and whose heights overlap by at least this fraction of the shorter one: parts of one
+    /// object share its vertical extent, while an object standing on another (a TV on its
+    /// cabinet) only touches it.
+    pub merge_min_height_overlap: f64,
+    /// An update or merge may not pool supports whose box (trimmed fit of the points alone, not
+    /// the completion) is longer than the class can be ([`ObjectRecord::max_size_m`]) or deeper
+    /// ([`ObjectRecord::max_depth_m`]) by more than this (m): two desks pushed back to back
+    /// overlap once each is completed from its own side, but their measured faces lie twice a
+    /// desk's depth apart; two end to end span twice its length. 0.3 m: the range noise of two
+    /// opposite faces (VLP-16 +-3 cm each) and the yaw error of a partial fit.
+    pub size_tolerance_m: f64,
 }
 
 impl Default for FusionParams {
@@ -83,6 +94,8 @@ impl Default for FusionParams {
             trim_fraction: 0.02,
             min_trim_points: 50,
             merge_gap_m: 0.1,
+            merge_min_height_overlap: 0.5,
+            size_tolerance_m: 0.3,
         }
     }
 }
@@ -300,7 +313,9 @@ impl ObjectGraph {
         &self,
         label: &str,
         bbox: &OrientedBox,
+        support: &[Vec3],
         max_size_m: Option<f64>,
+        max_depth_m: Option<f64>,
     ) -> Option<Handle> {
         self.records
             .values()
@@ -311,24 +326,95 @@ impl ObjectGraph {
                 let d = (b.centre - bbox.centre).norm();
                 let inside = b.contains(bbox.centre) || bbox.contains(b.centre);
                 (iou >= self.params.min_iou || d <= self.params.max_centroid_m || inside)
-                    .then_some((r.handle, iou, d))
+                    .then_some((r, iou, d))
             })
+            // After the overlap test: the fit check may refit the pooled points.
+            .filter(|(r, _, _)| self.record_fits(r, support, bbox, max_size_m, max_depth_m))
+            .map(|(r, iou, d)| (r.handle, iou, d))
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.2.total_cmp(&a.2)))
             .map(|t| t.0)
-            .or_else(|| self.part_of(label, bbox, max_size_m))
+            .or_else(|| self.part_of(label, bbox, support, max_size_m, max_depth_m))
+    }
+
+    /// [`Self::fits_class`] for record `r` and an observation, with the observation's priors or
+    /// else the record's.
+    fn record_fits(
+        &self,
+        r: &ObjectRecord,
+        support: &[Vec3],
+        bbox: &OrientedBox,
+        max_size_m: Option<f64>,
+        max_depth_m: Option<f64>,
+    ) -> bool {
+        r.bbox.is_some_and(|rb| {
+            self.fits_class(
+                (&r.support, &rb),
+                (support, bbox),
+                max_size_m.or(r.max_size_m),
+                max_depth_m.or(r.max_depth_m),
+            )
+        })
+    }
+
+    /// Whether supports `a` and `b` (with boxes `a_box`, `b_box`) pooled still fit the class: no
+    /// longer than `max_size_m` and no deeper than `max_depth_m`, each plus `size_tolerance_m`, or
+    /// than either part already is (classes without a prior always fit). The boxes' union decides
+    /// when it fits; otherwise the trimmed fit of the points alone, since a completed box guesses
+    /// at the unseen side.
+    fn fits_class(
+        &self,
+        (a, a_box): (&[Vec3], &OrientedBox),
+        (b, b_box): (&[Vec3], &OrientedBox),
+        max_size_m: Option<f64>,
+        max_depth_m: Option<f64>,
+    ) -> bool {
+        let tol = self.params.size_tolerance_m;
+        let long = |f: &OrientedBox| f.size.x.max(f.size.y);
+        let short = |f: &OrientedBox| f.size.x.min(f.size.y);
+        // A part already past the prior (the lift admits up to its size slack: a shoe rack seen
+        // as "shoe") shows the prior does not bind this object; the union may then be as large.
+        let max_long = max_size_m.map(|m| (m + tol).max(long(a_box)).max(long(b_box)));
+        let max_short = max_depth_m.map(|d| (d + tol).max(short(a_box)).max(short(b_box)));
+        let fits = |f: &OrientedBox| {
+            max_long.is_none_or(|m| long(f) <= m) && max_short.is_none_or(|d| short(f) <= d)
+        };
+        let corners: Vec<Vec3> = a_box
+            .corners_xy()
+            .iter()
+            .chain(b_box.corners_xy().iter())
+            .map(|c| Vec3::new(c.x, c.y, 0.0))
+            .collect();
+        if fits(&fit_box(&corners)) {
+            return true;
+        }
+        let pool: Vec<Vec3> = a.iter().chain(b).copied().collect();
+        pool.len() < 4
+            || fits(&fit_box_trimmed(
+                &pool,
+                self.params.trim_fraction,
+                self.params.min_trim_points,
+            ))
     }
 
     /// The nearest record of the label that a new observation is a part of ([`Self::parts_of_one`]):
     /// a fragment (an armrest, one end of a sideboard) joins its object at once rather than waiting
     /// for the merge pass, which a tour's last frames never see.
-    fn part_of(&self, label: &str, bbox: &OrientedBox, max_size_m: Option<f64>) -> Option<Handle> {
+    fn part_of(
+        &self,
+        label: &str,
+        bbox: &OrientedBox,
+        support: &[Vec3],
+        max_size_m: Option<f64>,
+        max_depth_m: Option<f64>,
+    ) -> Option<Handle> {
         self.records
             .values()
             .filter(|r| self.agreement.agree(&r.label, label))
             .filter_map(|r| {
                 let b = r.bbox.as_ref()?;
-                self.parts_of_one(b, bbox, max_size_m.or(r.max_size_m))
-                    .then(|| (r.handle, (b.centre - bbox.centre).norm()))
+                (self.parts_of_one(b, bbox, max_size_m.or(r.max_size_m))
+                    && self.record_fits(r, support, bbox, max_size_m, max_depth_m))
+                .then(|| (r.handle, (b.centre - bbox.centre).norm()))
             })
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|t| t.0)
@@ -406,7 +492,9 @@ impl ObjectGraph {
         let bbox =
             (support.len() >= 4).then(|| self.fit(&support, obs.view.as_ref(), obs.max_depth_m));
         if let Some(b) = &bbox {
-            if let Some(h) = self.match_record(&obs.label, b, obs.max_size_m) {
+            if let Some(h) =
+                self.match_record(&obs.label, b, &support, obs.max_size_m, obs.max_depth_m)
+            {
                 let (merged, view, fitted) = self.pooled(h, support, obs.view);
                 if let Some(r) = self.records.get_mut(&h) {
                     r.view = view;
@@ -506,7 +594,7 @@ impl ObjectGraph {
                         || a.2.contains(b.2.centre)
                         || b.2.contains(a.2.centre)
                         || self.parts_of_one(&a.2, &b.2, a.4.or(b.4));
-                    if overlap {
+                    if overlap && self.records_fit_class(a.0, b.0) {
                         pair = Some(if b.3 > a.3 { (a.0, b.0) } else { (b.0, a.0) });
                         break 'outer;
                     }
@@ -524,13 +612,31 @@ impl ObjectGraph {
 }
 
 impl ObjectGraph {
+    /// [`Self::fits_class`] for two records, with either's priors.
+    fn records_fit_class(&self, a: Handle, b: Handle) -> bool {
+        match (self.records.get(&a), self.records.get(&b)) {
+            (Some(ra), Some(rb)) => match (ra.bbox, rb.bbox) {
+                (Some(ba), Some(bb)) => self.fits_class(
+                    (&ra.support, &ba),
+                    (&rb.support, &bb),
+                    ra.max_size_m.or(rb.max_size_m),
+                    ra.max_depth_m.or(rb.max_depth_m),
+                ),
+                _ => true,
+            },
+            _ => true,
+        }
+    }
+
     /// Whether two boxes of one label are parts of one object: footprints within
-    /// `merge_gap_m`, heights overlapping, and the box around both no larger than `max_size_m`.
+    /// `merge_gap_m`, heights overlapping by `merge_min_height_overlap`, and the box around both no larger than `max_size_m`.
     fn parts_of_one(&self, a: &OrientedBox, b: &OrientedBox, max_size_m: Option<f64>) -> bool {
         let Some(max_size_m) = max_size_m else {
             return false;
         };
-        if a.z_max().min(b.z_max()) <= a.z_min().max(b.z_min()) {
+        let overlap_m = a.z_max().min(b.z_max()) - a.z_min().max(b.z_min());
+        let shorter_m = a.size.z.min(b.size.z);
+        if overlap_m <= 0.0 || overlap_m < self.params.merge_min_height_overlap * shorter_m {
             return false;
         }
         if footprint_gap_m(a, b) > self.params.merge_gap_m {
@@ -622,6 +728,89 @@ mod tests {
             r.bbox.is_some_and(|b| b.size.x > 0.55),
             "extent grew with the shifted view"
         );
+    }
+
+    /// Points on a box's faces: `(x0, y0)` to `(x1, y1)` in plan, `z0` to `z1`, 5 cm apart.
+    fn slab(x0: f64, x1: f64, y0: f64, y1: f64, z0: f64, z1: f64) -> Vec<Vec3> {
+        let mut v = Vec::new();
+        let steps = |a: f64, b: f64| ((b - a) / 0.05).round().max(1.0) as i32;
+        let (nx, ny, nz) = (steps(x0, x1), steps(y0, y1), steps(z0, z1));
+        for i in 0..=nx {
+            for j in 0..=ny {
+                for k in 0..=nz {
+                    v.push(Vec3::new(
+                        x0 + (x1 - x0) * i as f64 / nx as f64,
+                        y0 + (y1 - y0) * j as f64 / ny as f64,
+                        z0 + (z1 - z0) * k as f64 / nz as f64,
+                    ));
+                }
+            }
+        }
+        v
+    }
+
+    fn desk(support: Vec<Vec3>) -> Observation {
+        let mut o = Observation::measured("desk", 0.9, support, 1, Provenance::Detector);
+        o.max_size_m = Some(2.0);
+        o.max_depth_m = Some(0.9);
+        o
+    }
+
+    #[test]
+    fn desks_pushed_together_stay_apart_but_one_desk_seen_in_parts_joins() {
+        let mut g = ObjectGraph::new(FusionParams::default());
+        // Two desks 1.4 x 0.7 back to back: each a thin face seen from its own side; their boxes,
+        // with the visible width's completion, overlap.
+        let mut a = desk(slab(0.0, 0.05, 0.0, 1.4, 0.0, 0.75));
+        a.view = Some(ViewExtent {
+            viewer: crate::geometry::Vec2::new(-2.0, 0.7),
+            z_min: 0.0,
+            z_max: 0.75,
+        });
+        let mut b = desk(slab(1.35, 1.4, 0.0, 1.4, 0.0, 0.75));
+        b.view = Some(ViewExtent {
+            viewer: crate::geometry::Vec2::new(3.4, 0.7),
+            z_min: 0.0,
+            z_max: 0.75,
+        });
+        let ha = g.observe(a);
+        let hb = g.observe(b);
+        assert_ne!(ha, hb, "back to back: too deep for one desk");
+        g.merge_pass();
+        assert_eq!(g.len(), 2, "the merge pass keeps them apart");
+        // End to end: two desks along y make 2.8 m, too long for one.
+        let mut e = ObjectGraph::new(FusionParams::default());
+        let hc = e.observe(desk(slab(0.0, 0.7, 1.4, 2.8, 0.0, 0.75)));
+        let hd = e.observe(desk(slab(0.0, 0.7, 0.0, 1.4, 0.0, 0.75)));
+        assert_ne!(hc, hd, "end to end: too long for one desk");
+        e.merge_pass();
+        assert_eq!(e.len(), 2);
+        // One desk seen as two halves along its length joins.
+        let mut h = ObjectGraph::new(FusionParams::default());
+        let p = h.observe(desk(slab(5.0, 5.7, 0.0, 0.65, 0.0, 0.75)));
+        let q = h.observe(desk(slab(5.0, 5.7, 0.7, 1.4, 0.0, 0.75)));
+        assert_eq!(p, q, "two halves of one desk");
+    }
+
+    #[test]
+    fn an_object_standing_on_another_is_no_part_of_it() {
+        let mut g = ObjectGraph::new(FusionParams::default());
+        let obs = |z0: f64, z1: f64| {
+            let mut o = Observation::measured(
+                "tv",
+                0.9,
+                slab(0.0, 1.2, 0.0, 0.1, z0, z1),
+                1,
+                Provenance::Detector,
+            );
+            o.max_size_m = Some(2.0);
+            o
+        };
+        let tv = g.observe(obs(0.55, 1.25));
+        // A view reaching down onto the cabinet beneath (0 to 0.58 m) touches the TV's bottom.
+        let below = g.observe(obs(0.0, 0.58));
+        assert_ne!(tv, below);
+        assert!(g.merge_pass().is_empty());
     }
 
     #[test]
