@@ -182,8 +182,13 @@ pub struct GraphSection {
     pub trim_fraction: f64,
     /// Supports smaller than this are fitted by their extremes.
     pub min_trim_points: usize,
-    /// Same-label parts this close (m) join when the joined box fits the class's size prior.
+    /// Same-label parts this close (m) join when the joined box fits the class's size prior ...
     pub merge_gap_m: f64,
+    /// ... and their heights overlap by this fraction of the shorter (0.5: a TV on its cabinet
+    /// only touches it).
+    pub merge_min_height_overlap: f64,
+    /// Pooled supports may exceed the class's largest size or depth cap by at most this (m).
+    pub size_tolerance_m: f64,
 }
 
 impl Default for GraphSection {
@@ -197,6 +202,8 @@ impl Default for GraphSection {
             trim_fraction: p.trim_fraction,
             min_trim_points: p.min_trim_points,
             merge_gap_m: p.merge_gap_m,
+            merge_min_height_overlap: p.merge_min_height_overlap,
+            size_tolerance_m: p.size_tolerance_m,
         }
     }
 }
@@ -211,6 +218,8 @@ impl GraphSection {
             trim_fraction: self.trim_fraction,
             min_trim_points: self.min_trim_points,
             merge_gap_m: self.merge_gap_m,
+            merge_min_height_overlap: self.merge_min_height_overlap,
+            size_tolerance_m: self.size_tolerance_m,
             ..FusionParams::default()
         }
     }
