@@ -743,6 +743,36 @@ pub struct MotionSection {
     /// Rollout: the follower steers for the point this far along the chosen path
     /// (`lookAheadDis 0.5`).
     pub look_ahead_m: f64,
+    /// Rollout: the planner re-plans on every terrain map and the converter cycles at this period
+    /// (both 5 Hz: `frameRate 5.0`, one `/terrain_map` per registered scan), seconds.
+    pub rollout_cycle_s: f64,
+    /// Rollout: the follower's control period (its 100 Hz loop), seconds.
+    pub follower_period_s: f64,
+    /// Follower: yaw rate per radian of heading error (`yawRateGain 3.0`, `stopYawRateGain 3.0`).
+    pub yaw_rate_gain: f64,
+    /// Follower: yaw-rate limit (`maxYawRate 60.0`), degrees per second.
+    pub max_yaw_rate_deg_s: f64,
+    /// Follower: top speed while navigating (`maxSpeed 1.0` x `/speed` 1.0), m/s.
+    pub max_speed_mps: f64,
+    /// Follower: acceleration and deceleration (`maxAccel 1.5`), m/s^2.
+    pub max_accel_mps2: f64,
+    /// Follower: speed builds up only while the heading error is below this (`dirDiffThre 0.1`),
+    /// radians: the robot turns in place until aligned.
+    pub dir_diff_thre_rad: f64,
+    /// Follower: ... and the look-ahead point is farther than this (`stopDisThre 0.1`), m.
+    pub stop_dis_thre_m: f64,
+    /// Follower: the speed scales down within this distance of the path's end
+    /// (`slowDwnDisThre 0.75`), m.
+    pub slow_dwn_dis_thre_m: f64,
+    /// Follower: least time between forward and reverse driving (`switchTimeThre 1.0`,
+    /// `twoWayDrive true`), seconds.
+    pub switch_time_thre_s: f64,
+    /// Rollout: a robot that moved less than `rollout_stall_m` in this long is dithering in
+    /// front of clutter and predicted to stay about there (seconds; not a platform value: the
+    /// platform retries for ever, so this only bounds the prediction).
+    pub rollout_stall_s: f64,
+    /// Rollout: see `rollout_stall_s` (m).
+    pub rollout_stall_m: f64,
 }
 
 impl Default for MotionSection {
@@ -780,6 +810,18 @@ impl Default for MotionSection {
             route_obstacle_cost: 2.0,
             max_replans: 4,
             look_ahead_m: 0.5,
+            rollout_cycle_s: 0.2,
+            follower_period_s: 0.01,
+            yaw_rate_gain: 3.0,
+            max_yaw_rate_deg_s: 60.0,
+            max_speed_mps: 1.0,
+            max_accel_mps2: 1.5,
+            dir_diff_thre_rad: 0.1,
+            stop_dis_thre_m: 0.1,
+            slow_dwn_dis_thre_m: 0.75,
+            switch_time_thre_s: 1.0,
+            rollout_stall_s: 5.0,
+            rollout_stall_m: 0.3,
         }
     }
 }

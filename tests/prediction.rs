@@ -48,7 +48,7 @@ fn sync(sim: &mut SimWorld, server: &mut WorldState) {
 
 /// Run the sim until the robot rests (commanded speed and yaw rate ~0 for 1 s after it moved or
 /// was reached) or 60 s pass, draining frames into the server's view every 0.1 s.
-fn run_to_rest(sim: &mut SimWorld, server: &mut WorldState) -> (Vec2, Vec<Vec2>) {
+fn run_to_rest(sim: &mut SimWorld, server: &mut WorldState, trace: bool) -> (Vec2, Vec<Vec2>) {
     let start = sim.now_ns();
     let mut track = vec![sim.pose().xy()];
     let mut still_since: Option<u64> = None;
@@ -60,6 +60,25 @@ fn run_to_rest(sim: &mut SimWorld, server: &mut WorldState) -> (Vec2, Vec<Vec2>)
         sync(sim, server);
         track.push(sim.pose().xy());
         let c = sim.command();
+        if trace {
+            let st = sim.controller().status();
+            let p = sim.pose();
+            eprintln!(
+                "  t {:5.1} pose ({:.2},{:.2}) yaw {:5.0} v {:5.2} w {:5.2} | target {:?} found {} scale {:.2} range {:.1} rot {:?} {:?}",
+                (sim.now_ns() - start) as f64 * 1e-9,
+                p.x,
+                p.y,
+                p.yaw_rad.to_degrees(),
+                c.speed_mps,
+                c.yaw_rate_rps,
+                st.target.map(|t| ((t.x * 100.0).round() / 100.0, (t.y * 100.0).round() / 100.0)),
+                st.path_found,
+                st.path_scale,
+                st.path_range_m,
+                st.path_rotation_deg,
+                st.direction
+            );
+        }
         let still = c.speed_mps.abs() < 1e-3 && c.yaw_rate_rps.abs() < 1e-2;
         moved |= !still;
         let reached = sim.controller().status().reached;
@@ -148,6 +167,79 @@ fn draw(
     None
 }
 
+/// Print, around `pose`, the planner's obstacles in the latest terrain map (intensity over 0.15 m,
+/// 0.2 m voxels: `T`) against the model's obstacle points (`M`), both `#`, the robot `R`.
+fn obstacle_diff(model: &CmuWaypointModel, server: &WorldState, pose: &embodied_nav_mcp::geometry::Pose) {
+    let grid = model.grid(server, pose);
+    let p = pose.xy();
+    let key = |q: Vec2| ((q.x / 0.2).floor() as i64, (q.y / 0.2).floor() as i64);
+    let mut terrain = std::collections::HashSet::new();
+    if let Some((_, t)) = &server.terrain {
+        for q in &t.points {
+            let v = Vec2::new(q.x as f64, q.y as f64);
+            if q.intensity > 0.15 && v.distance(p) < 3.0 {
+                terrain.insert(key(v));
+            }
+        }
+    }
+    let model_pts: std::collections::HashSet<_> =
+        grid.obstacle_points(p, 3.0).into_iter().map(|(q, _)| key(q)).collect();
+    let (cx, cy) = key(p);
+    for j in (-15..=15).rev() {
+        let row: String = (-15..=15)
+            .map(|i| {
+                let k = (cx + i, cy + j);
+                match (terrain.contains(&k), model_pts.contains(&k)) {
+                    _ if i == 0 && j == 0 => 'R',
+                    (true, true) => '#',
+                    (true, false) => 'T',
+                    (false, true) => 'M',
+                    _ => '.',
+                }
+            })
+            .collect();
+        eprintln!("    {row}");
+    }
+}
+
+/// The simulator's planner on the latest terrain map against the model's path-set choice on its
+/// grid and on the same terrain map, from `pose` towards `goal` (diagnostics only).
+fn compare_choice(model: &CmuWaypointModel, server: &WorldState, pose: &embodied_nav_mcp::geometry::Pose, goal: Vec2) {
+    use embodied_nav_mcp::motion::pathset::{PathSet, PathSetParams};
+    use embodied_nav_mcp::sim::controller::{LocalPlanner, PathLibrary, PlannerParams};
+    let Some((_, terrain)) = &server.terrain else {
+        return;
+    };
+    let planner = LocalPlanner::new(PlannerParams::default(), PathLibrary::shared_default());
+    for speed in [0.0, 1.0] {
+        let plan = planner.plan(terrain, pose, goal, speed);
+        let end = plan.path.last().copied().unwrap_or_default();
+        eprintln!(
+            "  sim planner speed {speed}: found {} scale {:.2} range {:.1} rot {:?} group {:?} end heading {:.0} deg (vehicle) obstacles {}",
+            plan.found, plan.path_scale, plan.path_range_m, plan.rotation_deg, plan.group, end.y.atan2(end.x).to_degrees(), plan.obstacle_count
+        );
+    }
+    let set = PathSet::new(&PathSetParams::default());
+    let grid = model.grid(server, pose);
+    let obs = grid.obstacle_points(pose.xy(), 3.0);
+    let c = set.choose(&obs, pose.xy(), pose.yaw_rad, goal);
+    eprintln!("  model on grid ({} pts): {:?}", obs.len(), c.map(|c| (c.scale, (c.rotation_rad - pose.yaw_rad).to_degrees().round(), c.bend_rad.to_degrees().round())));
+    // The same terrain points as the planner, voxelised in 3-D (one point per 0.2 m voxel).
+    let mut vox = std::collections::BTreeMap::new();
+    for q in &terrain.points {
+        let v = Vec2::new(q.x as f64, q.y as f64);
+        if q.intensity > 0.15 && v.distance(pose.xy()) < 3.0 {
+            let k = ((q.x / 0.2).floor() as i64, (q.y / 0.2).floor() as i64, (q.z / 0.2).floor() as i64);
+            let e = vox.entry(k).or_insert((Vec2::default(), 0u32));
+            e.0 = e.0 + v;
+            e.1 += 1;
+        }
+    }
+    let tobs: Vec<(Vec2, u32)> = vox.values().map(|(s, n)| (*s * (1.0 / *n as f64), 1)).collect();
+    let c = set.choose(&tobs, pose.xy(), pose.yaw_rad, goal);
+    eprintln!("  model on terrain ({} pts): {:?}", tobs.len(), c.map(|c| (c.scale, (c.rotation_rad - pose.yaw_rad).to_degrees().round(), c.bend_rad.to_degrees().round())));
+}
+
 fn percentile(v: &mut [f64], q: f64) -> f64 {
     if v.is_empty() {
         return f64::NAN;
@@ -229,7 +321,36 @@ fn prediction_draw(per_scene: usize, required: f64) {
                 theta: 0.0,
             });
             let scan_points_at_send = server.scan_map.len();
-            let (rest, track) = run_to_rest(&mut sim, &mut server);
+            let tag = format!("{}#{k}", scene.name);
+            let trace = std::env::var("PREDICTION_TRACE").is_ok_and(|t| t.split(',').any(|x| x == tag));
+            if trace {
+                let pts: Vec<String> = pred
+                    .path
+                    .iter()
+                    .map(|q| format!("({:.2},{:.2})", q.x, q.y))
+                    .collect();
+                eprintln!(
+                    "TRACE {tag}: from ({:.2},{:.2}) yaw {:.0} to ({:.2},{:.2}); model {:?} target {:?}: {}",
+                    pose.x,
+                    pose.y,
+                    pose.yaw_rad.to_degrees(),
+                    w.x,
+                    w.y,
+                    pred.kind,
+                    pred.converter_target,
+                    pts.join(" ")
+                );
+                obstacle_diff(&model, &server, &pose);
+                compare_choice(&model, &server, &pose, pred.converter_target.unwrap_or(w));
+            }
+            let (rest, track) = run_to_rest(&mut sim, &mut server, trace);
+            if trace {
+                let Some((_, at)) = server.pose() else {
+                    panic!("no odometry")
+                };
+                eprintln!("TRACE {tag}: at rest");
+                obstacle_diff(&model, &server, &at);
+            }
             sim_s += t1.elapsed().as_secs_f64();
             let e = pred.rest.distance(rest);
             if classify {

@@ -68,7 +68,7 @@ impl CmuWaypointModel {
             max_obstacle_height_m: m.max_obstacle_height_m,
             sensor_height_m: m.sensor_height_m,
             min_points: m.grid_min_points,
-            voxel_m: GridParams::default().voxel_m,
+            ..GridParams::default()
         }
     }
 
@@ -203,8 +203,10 @@ impl CmuWaypointModel {
         }
     }
 
-    /// The finer rollout: the converter (5 Hz, with its moving sub-goal) and the planner's choice
-    /// of a free heading, one `rollout_step_m` per cycle, until reached, stopped or out of steps.
+    /// The finer rollout: the converter (5 Hz, with its moving sub-goal), the planner's choice of
+    /// a free path on every cycle, and the path follower's dynamics between plans (turn in place
+    /// until aligned within `dirDiffThre`, 60 deg/s, 1.5 m/s^2 to 1 m/s, slow-down near the path's
+    /// end, reverse driving for a path behind), until reached, stopped, dithering or out of cycles.
     pub fn rollout(
         &self,
         world: &WorldState,
@@ -223,64 +225,79 @@ impl CmuWaypointModel {
             };
         };
         let set = self.path_set();
-        let mut p = from;
-        let mut path = vec![p];
+        let mut robot = Follower::new(from, from_yaw_rad);
+        let mut path = vec![from];
         let mut target = w;
         let mut adjusting = false;
-        let mut yaw = from_yaw_rad;
-        let window = 25usize;
+        let substeps = (m.rollout_cycle_s / m.follower_period_s.max(1e-4))
+            .round()
+            .max(1.0) as usize;
+        let stall_cycles = (m.rollout_stall_s / m.rollout_cycle_s.max(1e-3)).ceil() as usize;
+        let mut obs: Vec<(Vec2, u32)> = Vec::new();
+        let mut obs_at: Option<Vec2> = None;
+        let mut blocked_cycles = 0usize;
         for _ in 0..m.rollout_max_steps {
+            let p = robot.p;
             if !adjusting && p.distance(target) < m.adj_dis_thre_m {
                 adjusting = true;
             }
             if adjusting && let Some(t) = self.sub_goal(world, p, w, nearest_w) {
                 target = t;
             }
-            let d = p.distance(target);
-            if d < m.reach_m {
+            if p.distance(target) < m.reach_m {
+                // Reached: `/speed` 0, the robot coasts to a stop.
+                robot.coast(m);
+                path.push(robot.p);
                 return Prediction {
-                    rest: p,
+                    rest: robot.p,
                     kind: RestKind::Reached,
                     converter_target: Some(target),
                     path,
                 };
             }
-            let obs = grid.obstacle_points(p, m.path_range_m);
-            let Some(choice) = set.choose(&obs, p, yaw, target) else {
-                return Prediction {
-                    rest: p,
-                    kind: RestKind::StoppedShort,
-                    converter_target: Some(target),
-                    path,
-                };
+            if obs_at.is_none_or(|q| q.distance(p) > 0.02) {
+                obs = grid.planner_obstacles(p, m.path_range_m);
+                obs_at = Some(p);
+            }
+            let planned = set.choose(&obs, p, robot.yaw_rad, target).map(|c| {
+                let goal_dis = p.distance(target);
+                // The start segment, scale-1 points 1 cm apart, cut at the goal distance.
+                let mut pts: Vec<Vec2> = (0..=100)
+                    .map(|k| c.point_along(p, c.scale * k as f64 / 100.0))
+                    .take_while(|q| q.distance(p) <= goal_dis)
+                    .collect();
+                if pts.is_empty() {
+                    pts.push(p);
+                }
+                pts
+            });
+            let Some(pts) = planned else {
+                // No free path: a single-point path, the follower stops and the planner retries.
+                robot.coast(m);
+                path.push(robot.p);
+                blocked_cycles += 1;
+                if blocked_cycles >= 2 {
+                    return Prediction {
+                        rest: robot.p,
+                        kind: RestKind::StoppedShort,
+                        converter_target: Some(target),
+                        path,
+                    };
+                }
+                continue;
             };
-            if d <= m.rollout_step_m {
-                // The final approach: parked short of the target along the way it came.
-                p = target - (target - p) * (m.rest_short_m.min(d) / d);
-                path.push(p);
-                return Prediction {
-                    rest: p,
-                    kind: RestKind::Reached,
-                    converter_target: Some(target),
-                    path,
-                };
+            blocked_cycles = 0;
+            if std::env::var("ROLLOUT_DEBUG").is_ok() {
+                eprintln!("RD p {:?} yaw {:.3} v {:.3} fwd {} pts {} first {:?} last {:?} target {:?}", robot.p, robot.yaw_rad, robot.speed_mps, robot.forward, pts.len(), pts.first(), pts.last(), target);
             }
-            // The follower turns to its look-ahead point on the chosen start path (or drives
-            // backwards when that lies behind: twoWayDrive), then moves one cycle along it.
-            let ahead = choice.point_along(p, m.look_ahead_m);
-            let heading = (ahead - p).angle();
-            yaw = if crate::geometry::wrap_angle(heading - yaw).abs() > std::f64::consts::FRAC_PI_2
+            robot.follow(&pts, substeps, m);
+            path.push(robot.p);
+            if path.len() > stall_cycles
+                && robot.p.distance(path[path.len() - 1 - stall_cycles]) < m.rollout_stall_m
             {
-                heading + std::f64::consts::PI
-            } else {
-                heading
-            };
-            p = choice.point_along(p, m.rollout_step_m.min(d));
-            path.push(p);
-            if path.len() > window && p.distance(path[path.len() - 1 - window]) < 0.3 {
                 // Dithering in front of clutter: the planner never commits, the robot stays about.
                 return Prediction {
-                    rest: p,
+                    rest: robot.p,
                     kind: RestKind::StoppedShort,
                     converter_target: Some(target),
                     path,
@@ -288,7 +305,7 @@ impl CmuWaypointModel {
             }
         }
         Prediction {
-            rest: p,
+            rest: robot.p,
             kind: RestKind::Unfinished,
             converter_target: Some(target),
             path,
@@ -438,6 +455,107 @@ impl CmuWaypointModel {
             keeps_out: true,
             candidates_screened: screened,
         })
+    }
+}
+
+/// The path follower's state in the rollout (cmu-platform.md 2.3): pose, signed speed, drive
+/// direction, the time since its last forward/reverse switch.
+#[derive(Debug, Clone, Copy)]
+struct Follower {
+    p: Vec2,
+    yaw_rad: f64,
+    speed_mps: f64,
+    forward: bool,
+    since_switch_s: f64,
+}
+
+impl Follower {
+    fn new(p: Vec2, yaw_rad: f64) -> Self {
+        // At rest for longer than the switch time (the drive before ended still).
+        Self {
+            p,
+            yaw_rad,
+            speed_mps: 0.0,
+            forward: true,
+            since_switch_s: f64::INFINITY,
+        }
+    }
+
+    fn accel_step(m: &MotionSection) -> f64 {
+        m.max_accel_mps2 * m.follower_period_s
+    }
+
+    /// Integrate one control period with speed state and yaw rate.
+    fn integrate(&mut self, yaw_rate_rps: f64, m: &MotionSection) {
+        let dt = m.follower_period_s;
+        // Speeds within one acceleration step are output as 0.
+        let v = if self.speed_mps.abs() <= Self::accel_step(m) {
+            0.0
+        } else {
+            self.speed_mps
+        };
+        self.p = self.p + Vec2::new(self.yaw_rad.cos(), self.yaw_rad.sin()) * (v * dt);
+        self.yaw_rad = crate::geometry::wrap_angle(self.yaw_rad + yaw_rate_rps * dt);
+        self.since_switch_s += dt;
+    }
+
+    /// Decelerate to a stop without turning (a one-point path, or `/speed` 0 after arrival).
+    fn coast(&mut self, m: &MotionSection) {
+        let step = Self::accel_step(m);
+        for _ in 0..1000 {
+            if self.speed_mps.abs() <= step {
+                self.speed_mps = 0.0;
+                return;
+            }
+            self.speed_mps -= step * self.speed_mps.signum();
+            self.integrate(0.0, m);
+        }
+    }
+
+    /// Track `pts` (map frame, from the robot's position when planned) for `substeps` periods.
+    fn follow(&mut self, pts: &[Vec2], substeps: usize, m: &MotionSection) {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let step = Self::accel_step(m);
+        let max_yaw = m.max_yaw_rate_deg_s.to_radians();
+        let end = pts.last().copied().unwrap_or(self.p);
+        let mut id = 0usize;
+        for _ in 0..substeps {
+            if pts.len() <= 1 {
+                self.coast(m);
+                return;
+            }
+            while id + 1 < pts.len() && pts[id].distance(self.p) < m.look_ahead_m {
+                id += 1;
+            }
+            let look = pts[id] - self.p;
+            let dis = look.norm();
+            let mut dir_diff = crate::geometry::wrap_angle(self.yaw_rad - look.angle());
+            let may_switch = self.since_switch_s > m.switch_time_thre_s;
+            if may_switch && self.forward == (dir_diff.abs() > FRAC_PI_2) {
+                self.forward = !self.forward;
+                self.since_switch_s = 0.0;
+            }
+            let mut top = m.max_speed_mps;
+            if !self.forward {
+                dir_diff = crate::geometry::wrap_angle(dir_diff + PI);
+                top = -top;
+            }
+            let end_ratio = end.distance(self.p) / m.slow_dwn_dis_thre_m.max(1e-6);
+            if end_ratio < 1.0 {
+                top *= end_ratio;
+            }
+            if dir_diff.abs() < m.dir_diff_thre_rad && dis > m.stop_dis_thre_m {
+                if self.speed_mps < top {
+                    self.speed_mps += step;
+                } else if self.speed_mps > top {
+                    self.speed_mps -= step;
+                }
+            } else if self.speed_mps.abs() > 0.0 {
+                self.speed_mps -= step.min(self.speed_mps.abs()) * self.speed_mps.signum();
+            }
+            let yaw_rate = (-m.yaw_rate_gain * dir_diff).clamp(-max_yaw, max_yaw);
+            self.integrate(yaw_rate, m);
+        }
     }
 }
 

@@ -37,6 +37,10 @@ pub struct GridParams {
     /// The local planner's voxel edge (`terrainVoxelSize 0.2`): obstacle returns are layered in
     /// height by this, and [`ObstacleGrid::obstacle_points`] merges cells into voxels of it.
     pub voxel_m: f64,
+    /// Half edge of the latest terrain map's square around the robot (m): terrain analysis
+    /// outputs its 51 x 51 planar cells of 0.2 m (`planarVoxelHalfWidth 25`), +-5.1 m. Inside it
+    /// the planner's obstacles are the terrain map's own points ([`ObstacleGrid::planner_obstacles`]).
+    pub terrain_half_extent_m: f64,
 }
 
 impl Default for GridParams {
@@ -49,6 +53,7 @@ impl Default for GridParams {
             sensor_height_m: 0.75,
             min_points: 2,
             voxel_m: 0.2,
+            terrain_half_extent_m: 5.1,
         }
     }
 }
@@ -65,6 +70,11 @@ pub struct ObstacleGrid {
     /// Per cell, a bit per `voxel_m` height layer holding obstacle returns (occupied cells only).
     layers: Vec<u8>,
     voxel_m: f64,
+    /// The latest terrain map's obstacle points as the planner down-samples them: one centroid per
+    /// `voxel_m` 3-D voxel of the points higher than `obstacle_height_m` above their local ground.
+    terrain_voxels: Vec<Vec2>,
+    /// The square the terrain map covers (centre, half edge); `None` without a terrain map.
+    terrain_window: Option<(Vec2, f64)>,
 }
 
 impl ObstacleGrid {
@@ -89,6 +99,16 @@ impl ObstacleGrid {
             .map(move |p| [p.x, p.y, (ground_z_m + p.intensity as f64) as f32]);
         let mut g = Self::from_points(pose_xy, params, ground_z_m, scan.chain(terrain), []);
         g.mark_traversable(world, pose_xy, params);
+        if let Some((_, t)) = &world.terrain {
+            g.terrain_voxels = voxel_centroids(
+                t.points
+                    .iter()
+                    .filter(|p| (p.intensity as f64) > params.obstacle_height_m)
+                    .map(|p| [p.x, p.y, p.z]),
+                params.voxel_m,
+            );
+            g.terrain_window = Some((pose_xy, params.terrain_half_extent_m));
+        }
         g
     }
 
@@ -114,6 +134,8 @@ impl ObstacleGrid {
             traversable: vec![false; n * n],
             layers: vec![0; n * n],
             voxel_m: params.voxel_m.max(0.01),
+            terrain_voxels: Vec::new(),
+            terrain_window: None,
         };
         for p in points {
             let height = p[2] as f64 - ground_z_m;
@@ -241,10 +263,68 @@ impl ObstacleGrid {
             .collect()
     }
 
+    /// The obstacles the local planner counts within `radius_m` of `p`, each standing for one
+    /// point: inside the latest terrain map's square its own points, down-sampled in 3-D as the
+    /// planner does (the planner reads only `/terrain_map`, cmu-platform.md 2.2: a surface whose
+    /// local ground is its own top, such as a bed's middle, is no obstacle to it); outside, where
+    /// the robot has no terrain map yet, the accumulated scan's [`ObstacleGrid::obstacle_points`].
+    pub fn planner_obstacles(&self, p: Vec2, radius_m: f64) -> Vec<(Vec2, u32)> {
+        let Some((c, h)) = self.terrain_window else {
+            return self.obstacle_points(p, radius_m);
+        };
+        let inside = |q: Vec2| (q.x - c.x).abs() <= h && (q.y - c.y).abs() <= h;
+        let mut out: Vec<(Vec2, u32)> = self
+            .terrain_voxels
+            .iter()
+            .filter(|q| q.distance(p) < radius_m)
+            .map(|q| (*q, 1))
+            .collect();
+        if !(inside(p + Vec2::new(-radius_m, -radius_m)) && inside(p + Vec2::new(radius_m, radius_m)))
+        {
+            out.extend(
+                self.obstacle_points(p, radius_m)
+                    .into_iter()
+                    .filter(|(q, _)| !inside(*q)),
+            );
+        }
+        out
+    }
+
     /// Whether cell `index` holds traversable points.
     pub fn traversable_at(&self, index: usize) -> bool {
         self.traversable[index]
     }
+}
+
+/// One centroid (x, y) per `voxel_m` 3-D voxel of `points`, in a fixed order (sorted by voxel).
+fn voxel_centroids(points: impl Iterator<Item = [f32; 3]>, voxel_m: f64) -> Vec<Vec2> {
+    let v = voxel_m.max(0.01);
+    let mut keyed: Vec<((i64, i64, i64), Vec2)> = points
+        .filter(|p| p.iter().all(|c| c.is_finite()))
+        .map(|p| {
+            let q = Vec2::new(p[0] as f64, p[1] as f64);
+            let key = (
+                (q.x / v).floor() as i64,
+                (q.y / v).floor() as i64,
+                (p[2] as f64 / v).floor() as i64,
+            );
+            (key, q)
+        })
+        .collect();
+    keyed.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < keyed.len() {
+        let key = keyed[i].0;
+        let (mut sum, mut n) = (Vec2::default(), 0usize);
+        while i < keyed.len() && keyed[i].0 == key {
+            sum = sum + keyed[i].1;
+            n += 1;
+            i += 1;
+        }
+        out.push(sum * (1.0 / n as f64));
+    }
+    out
 }
 
 /// Exact Euclidean distance transform (Felzenszwalb and Huttenlocher), in metres, to the nearest
