@@ -7,8 +7,9 @@
 //! within a range shrunk by `bend_scale` 0.65 per metre, as `path_generator.m` builds them): 343
 //! paths, 3 m long. A path is written in polar form `(r cos phi(r), r sin phi(r))` with `phi`
 //! linear between the bends at r = 1, 2, 3 m. A correspondence grid lists, for each 5 cm cell of
-//! the region ahead of the vehicle (`grid_reach_m` 3.2 forward), the paths passing within
-//! `searchRadius` 0.45 of it, so blocking a rotation costs one lookup per obstacle.
+//! the fan-shaped region ahead of the vehicle (`grid_reach_m` 3.2 forward, +-0.45 wide at the
+//! vehicle widening to +-4.5, as the platform's grid), the paths passing within `searchRadius` 0.45
+//! of it, so blocking a rotation costs one lookup per obstacle.
 //!
 //! The choice ([`PathSet::choose`]): obstacle cells within the path range and nearer than the goal
 //! (`pathCropByGoal`), turned into each of the 36 rotations (10 deg apart, relative to the vehicle's
@@ -49,6 +50,12 @@ pub struct PathSetParams {
     pub search_radius_m: f64,
     /// Forward reach of the correspondence grid, scale-1 units (`offsetX 3.2`).
     pub grid_reach_m: f64,
+    /// Lateral half-width of the correspondence grid at its forward reach, scale-1 units
+    /// (`offsetY 4.5`). The grid is a fan (`localPlanner.cpp`, `path_generator.m`): at distance x
+    /// ahead its lateral coordinates are scaled by `x / offsetX + searchRadius / offsetY *
+    /// (offsetX - x) / offsetX`, from 0.1 at the vehicle (+-0.45) to 1 at `offsetX` (+-4.5), so an
+    /// obstacle beside the vehicle, outside the fan, blocks no path of that rotation.
+    pub grid_offset_y_m: f64,
     /// A path is blocked by this many obstacle cells (`pointPerPathThre 2`).
     pub point_per_path: u32,
     /// Angle between the library's rotations, degrees (36 rotations).
@@ -80,6 +87,7 @@ impl Default for PathSetParams {
             length_m: 3.0,
             search_radius_m: 0.45,
             grid_reach_m: 3.2,
+            grid_offset_y_m: 4.5,
             point_per_path: 2,
             rotation_step_deg: 10.0,
             dir_thre_deg: 90.0,
@@ -114,6 +122,32 @@ impl Choice {
         let r = (dist_m / self.scale).clamp(0.0, 1.0);
         let phi = self.bend_rad * r;
         from + Vec2::new(r * phi.cos(), r * phi.sin()).rotated(self.rotation_rad) * self.scale
+    }
+}
+
+/// The correspondence grid's fan: its lateral scale at a distance ahead.
+#[derive(Debug, Clone, Copy)]
+struct Fan {
+    offset_x_m: f64,
+    offset_y_m: f64,
+    search_radius_m: f64,
+}
+
+impl Fan {
+    fn new(p: &PathSetParams) -> Self {
+        Self {
+            offset_x_m: p.grid_reach_m.max(1e-3),
+            offset_y_m: p.grid_offset_y_m.max(1e-3),
+            search_radius_m: p.search_radius_m,
+        }
+    }
+
+    /// Lateral scale at `x_m` ahead (scale-1 units).
+    fn scale_y(&self, x_m: f64) -> f64 {
+        let f = self;
+        (x_m / f.offset_x_m
+            + f.search_radius_m / f.offset_y_m * (f.offset_x_m - x_m) / f.offset_x_m)
+            .max(1e-3)
     }
 }
 
@@ -182,27 +216,32 @@ impl PathSet {
         }
         let words = paths.len().div_ceil(64).max(1);
         let cell_m = 0.05;
-        let half_y_m = p.length_m + p.search_radius_m;
+        let half_y_m = p.grid_offset_y_m;
         let nx = (p.grid_reach_m / cell_m).ceil() as usize + 1;
         let ny = (2.0 * half_y_m / cell_m).ceil() as usize + 1;
         let mut bits = vec![0u64; nx * ny * words];
         let rad = p.search_radius_m;
-        let k = (rad / cell_m).ceil() as i64;
+        let fan = Fan::new(p);
         for (id, line) in polylines.iter().enumerate() {
             for q in line {
-                let ci = (q.x / cell_m).round() as i64;
-                let cj = ((q.y + half_y_m) / cell_m).round() as i64;
-                for di in -k..=k {
-                    for dj in -k..=k {
-                        let (i, j) = (ci + di, cj + dj);
-                        if i < 0 || j < 0 || i >= nx as i64 || j >= ny as i64 {
-                            continue;
-                        }
-                        let c = Vec2::new(i as f64 * cell_m, j as f64 * cell_m - half_y_m);
-                        if c.distance(*q) <= rad {
-                            let cell = i as usize * ny + j as usize;
-                            bits[cell * words + id / 64] |= 1u64 << (id % 64);
-                        }
+                // Rows within the search radius of the sample, and in each the columns whose
+                // (fan-scaled) centres are.
+                let i0 = ((q.x - rad) / cell_m).ceil().max(0.0) as usize;
+                let i1 = (((q.x + rad) / cell_m).floor().max(-1.0) + 1.0) as usize;
+                for i in i0..i1.min(nx) {
+                    let x = i as f64 * cell_m;
+                    let dy2 = rad * rad - (x - q.x) * (x - q.x);
+                    if dy2 < 0.0 {
+                        continue;
+                    }
+                    let dy = dy2.sqrt();
+                    let sy = fan.scale_y(x);
+                    let j0 = (((q.y - dy) / sy + half_y_m) / cell_m).ceil().max(0.0) as usize;
+                    let j1 = ((((q.y + dy) / sy + half_y_m) / cell_m).floor().max(-1.0) + 1.0)
+                        as usize;
+                    for j in j0..j1.min(ny) {
+                        let cell = i * ny + j;
+                        bits[cell * words + id / 64] |= 1u64 << (id % 64);
                     }
                 }
             }
@@ -232,7 +271,9 @@ impl PathSet {
     /// vehicle or beyond its reach: such an obstacle blocks nothing in that rotation).
     fn paths_near(&self, q: Vec2) -> Option<&[u64]> {
         let i = (q.x / self.cell_m).round();
-        let j = ((q.y + self.half_y_m) / self.cell_m).round();
+        let j = ((q.y / Fan::new(&self.params).scale_y(q.x.max(0.0)) + self.half_y_m)
+            / self.cell_m)
+            .round();
         if q.x < -0.01 || i < 0.0 || j < 0.0 || i >= self.nx as f64 || j >= self.ny as f64 {
             return None;
         }
