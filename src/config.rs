@@ -773,6 +773,10 @@ pub struct MotionSection {
     pub rollout_stall_s: f64,
     /// Rollout: see `rollout_stall_s` (m).
     pub rollout_stall_m: f64,
+    /// Rollout: imitate the path follower between plans (turning in place, acceleration, two-way
+    /// drive) rather than turning the robot to the chosen path at once and stepping
+    /// `rollout_step_m` a cycle.
+    pub rollout_follower_dynamics: bool,
 }
 
 impl Default for MotionSection {
@@ -822,6 +826,7 @@ impl Default for MotionSection {
             switch_time_thre_s: 1.0,
             rollout_stall_s: 5.0,
             rollout_stall_m: 0.3,
+            rollout_follower_dynamics: false,
         }
     }
 }

@@ -71,7 +71,8 @@ fn run_to_rest(sim: &mut SimWorld, server: &mut WorldState, trace: bool) -> (Vec
                 p.yaw_rad.to_degrees(),
                 c.speed_mps,
                 c.yaw_rate_rps,
-                st.target.map(|t| ((t.x * 100.0).round() / 100.0, (t.y * 100.0).round() / 100.0)),
+                st.target
+                    .map(|t| ((t.x * 100.0).round() / 100.0, (t.y * 100.0).round() / 100.0)),
                 st.path_found,
                 st.path_scale,
                 st.path_range_m,
@@ -169,7 +170,11 @@ fn draw(
 
 /// Print, around `pose`, the planner's obstacles in the latest terrain map (intensity over 0.15 m,
 /// 0.2 m voxels: `T`) against the model's obstacle points (`M`), both `#`, the robot `R`.
-fn obstacle_diff(model: &CmuWaypointModel, server: &WorldState, pose: &embodied_nav_mcp::geometry::Pose) {
+fn obstacle_diff(
+    model: &CmuWaypointModel,
+    server: &WorldState,
+    pose: &embodied_nav_mcp::geometry::Pose,
+) {
     let grid = model.grid(server, pose);
     let p = pose.xy();
     let key = |q: Vec2| ((q.x / 0.2).floor() as i64, (q.y / 0.2).floor() as i64);
@@ -182,8 +187,11 @@ fn obstacle_diff(model: &CmuWaypointModel, server: &WorldState, pose: &embodied_
             }
         }
     }
-    let model_pts: std::collections::HashSet<_> =
-        grid.obstacle_points(p, 3.0).into_iter().map(|(q, _)| key(q)).collect();
+    let model_pts: std::collections::HashSet<_> = grid
+        .obstacle_points(p, 3.0)
+        .into_iter()
+        .map(|(q, _)| key(q))
+        .collect();
     let (cx, cy) = key(p);
     for j in (-15..=15).rev() {
         let row: String = (-15..=15)
@@ -204,7 +212,12 @@ fn obstacle_diff(model: &CmuWaypointModel, server: &WorldState, pose: &embodied_
 
 /// The simulator's planner on the latest terrain map against the model's path-set choice on its
 /// grid and on the same terrain map, from `pose` towards `goal` (diagnostics only).
-fn compare_choice(model: &CmuWaypointModel, server: &WorldState, pose: &embodied_nav_mcp::geometry::Pose, goal: Vec2) {
+fn compare_choice(
+    model: &CmuWaypointModel,
+    server: &WorldState,
+    pose: &embodied_nav_mcp::geometry::Pose,
+    goal: Vec2,
+) {
     use embodied_nav_mcp::motion::pathset::{PathSet, PathSetParams};
     use embodied_nav_mcp::sim::controller::{LocalPlanner, PathLibrary, PlannerParams};
     let Some((_, terrain)) = &server.terrain else {
@@ -216,28 +229,57 @@ fn compare_choice(model: &CmuWaypointModel, server: &WorldState, pose: &embodied
         let end = plan.path.last().copied().unwrap_or_default();
         eprintln!(
             "  sim planner speed {speed}: found {} scale {:.2} range {:.1} rot {:?} group {:?} end heading {:.0} deg (vehicle) obstacles {}",
-            plan.found, plan.path_scale, plan.path_range_m, plan.rotation_deg, plan.group, end.y.atan2(end.x).to_degrees(), plan.obstacle_count
+            plan.found,
+            plan.path_scale,
+            plan.path_range_m,
+            plan.rotation_deg,
+            plan.group,
+            end.y.atan2(end.x).to_degrees(),
+            plan.obstacle_count
         );
     }
     let set = PathSet::new(&PathSetParams::default());
     let grid = model.grid(server, pose);
     let obs = grid.obstacle_points(pose.xy(), 3.0);
     let c = set.choose(&obs, pose.xy(), pose.yaw_rad, goal);
-    eprintln!("  model on grid ({} pts): {:?}", obs.len(), c.map(|c| (c.scale, (c.rotation_rad - pose.yaw_rad).to_degrees().round(), c.bend_rad.to_degrees().round())));
+    eprintln!(
+        "  model on grid ({} pts): {:?}",
+        obs.len(),
+        c.map(|c| (
+            c.scale,
+            (c.rotation_rad - pose.yaw_rad).to_degrees().round(),
+            c.bend_rad.to_degrees().round()
+        ))
+    );
     // The same terrain points as the planner, voxelised in 3-D (one point per 0.2 m voxel).
     let mut vox = std::collections::BTreeMap::new();
     for q in &terrain.points {
         let v = Vec2::new(q.x as f64, q.y as f64);
         if q.intensity > 0.15 && v.distance(pose.xy()) < 3.0 {
-            let k = ((q.x / 0.2).floor() as i64, (q.y / 0.2).floor() as i64, (q.z / 0.2).floor() as i64);
+            let k = (
+                (q.x / 0.2).floor() as i64,
+                (q.y / 0.2).floor() as i64,
+                (q.z / 0.2).floor() as i64,
+            );
             let e = vox.entry(k).or_insert((Vec2::default(), 0u32));
             e.0 = e.0 + v;
             e.1 += 1;
         }
     }
-    let tobs: Vec<(Vec2, u32)> = vox.values().map(|(s, n)| (*s * (1.0 / *n as f64), 1)).collect();
+    let tobs: Vec<(Vec2, u32)> = vox
+        .values()
+        .map(|(s, n)| (*s * (1.0 / *n as f64), 1))
+        .collect();
     let c = set.choose(&tobs, pose.xy(), pose.yaw_rad, goal);
-    eprintln!("  model on terrain ({} pts): {:?}", tobs.len(), c.map(|c| (c.scale, (c.rotation_rad - pose.yaw_rad).to_degrees().round(), c.bend_rad.to_degrees().round())));
+    eprintln!(
+        "  model on terrain ({} pts): {:?}",
+        tobs.len(),
+        c.map(|c| (
+            c.scale,
+            (c.rotation_rad - pose.yaw_rad).to_degrees().round(),
+            c.bend_rad.to_degrees().round()
+        ))
+    );
 }
 
 fn percentile(v: &mut [f64], q: f64) -> f64 {
@@ -275,7 +317,11 @@ fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
 
 /// Draw `per_scene` waypoints a scene, drive each, and require `required` within 0.3 m.
 fn prediction_draw(per_scene: usize, required: f64) {
-    let model = CmuWaypointModel::new(MotionSection::default());
+    let mut params = MotionSection::default();
+    if let Ok(v) = std::env::var("PREDICTION_DYNAMICS") {
+        params.rollout_follower_dynamics = v == "1";
+    }
+    let model = CmuWaypointModel::new(params);
     let mut errors: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
     let mut worst: Vec<(f64, String)> = Vec::new();
     let (mut predict_s, mut sim_s, mut setup_s) = (0.0, 0.0, 0.0);
@@ -322,7 +368,8 @@ fn prediction_draw(per_scene: usize, required: f64) {
             });
             let scan_points_at_send = server.scan_map.len();
             let tag = format!("{}#{k}", scene.name);
-            let trace = std::env::var("PREDICTION_TRACE").is_ok_and(|t| t.split(',').any(|x| x == tag));
+            let trace =
+                std::env::var("PREDICTION_TRACE").is_ok_and(|t| t.split(',').any(|x| x == tag));
             if trace {
                 let pts: Vec<String> = pred
                     .path

@@ -203,11 +203,122 @@ impl CmuWaypointModel {
         }
     }
 
-    /// The finer rollout: the converter (5 Hz, with its moving sub-goal), the planner's choice of
+    /// The finer rollout from `from` (yaw `from_yaw_rad`) for the request `w`: with
+    /// `rollout_follower_dynamics` the follower's turning and speed are imitated between plans
+    /// ([`Self::rollout_dynamic`]), else the robot turns at once and moves a step a cycle.
+    pub fn rollout(
+        &self,
+        world: &WorldState,
+        grid: &ObstacleGrid,
+        from: Vec2,
+        from_yaw_rad: f64,
+        w: Vec2,
+    ) -> Prediction {
+        if self.params.rollout_follower_dynamics {
+            self.rollout_dynamic(world, grid, from, from_yaw_rad, w)
+        } else {
+            self.rollout_kinematic(world, grid, from, from_yaw_rad, w)
+        }
+    }
+
+    /// The kinematic rollout: the converter (5 Hz, with its moving sub-goal) and the planner's
+    /// choice of a free heading, the robot turned to it at once and moved one `rollout_step_m` per
+    /// cycle, until reached, stopped or out of steps.
+    fn rollout_kinematic(
+        &self,
+        world: &WorldState,
+        grid: &ObstacleGrid,
+        from: Vec2,
+        from_yaw_rad: f64,
+        w: Vec2,
+    ) -> Prediction {
+        let m = &self.params;
+        let Some(nearest_w) = world.traversable.nearest(w, m.adj_dis_thre_m) else {
+            return Prediction {
+                rest: from,
+                kind: RestKind::Dropped,
+                converter_target: None,
+                path: vec![from],
+            };
+        };
+        let set = self.path_set();
+        let mut p = from;
+        let mut path = vec![p];
+        let mut target = w;
+        let mut adjusting = false;
+        let mut yaw = from_yaw_rad;
+        let window = 25usize;
+        for _ in 0..m.rollout_max_steps {
+            if !adjusting && p.distance(target) < m.adj_dis_thre_m {
+                adjusting = true;
+            }
+            if adjusting && let Some(t) = self.sub_goal(world, p, w, nearest_w) {
+                target = t;
+            }
+            let d = p.distance(target);
+            if d < m.reach_m {
+                return Prediction {
+                    rest: p,
+                    kind: RestKind::Reached,
+                    converter_target: Some(target),
+                    path,
+                };
+            }
+            let obs = grid.planner_obstacles(p, m.path_range_m);
+            let Some(choice) = set.choose(&obs, p, yaw, target) else {
+                return Prediction {
+                    rest: p,
+                    kind: RestKind::StoppedShort,
+                    converter_target: Some(target),
+                    path,
+                };
+            };
+            if d <= m.rollout_step_m {
+                // The final approach: parked short of the target along the way it came.
+                p = target - (target - p) * (m.rest_short_m.min(d) / d);
+                path.push(p);
+                return Prediction {
+                    rest: p,
+                    kind: RestKind::Reached,
+                    converter_target: Some(target),
+                    path,
+                };
+            }
+            // The follower turns to its look-ahead point on the chosen start path (or drives
+            // backwards when that lies behind: twoWayDrive), then moves one cycle along it.
+            let ahead = choice.point_along(p, m.look_ahead_m);
+            let heading = (ahead - p).angle();
+            yaw = if crate::geometry::wrap_angle(heading - yaw).abs() > std::f64::consts::FRAC_PI_2
+            {
+                heading + std::f64::consts::PI
+            } else {
+                heading
+            };
+            p = choice.point_along(p, m.rollout_step_m.min(d));
+            path.push(p);
+            if path.len() > window && p.distance(path[path.len() - 1 - window]) < 0.3 {
+                // Dithering in front of clutter: the planner never commits, the robot stays about.
+                return Prediction {
+                    rest: p,
+                    kind: RestKind::StoppedShort,
+                    converter_target: Some(target),
+                    path,
+                };
+            }
+        }
+        Prediction {
+            rest: p,
+            kind: RestKind::Unfinished,
+            converter_target: Some(target),
+            path,
+        }
+    }
+
+    /// The dynamic rollout: the converter (5 Hz, with its moving sub-goal), the planner's choice of
     /// a free path on every cycle, and the path follower's dynamics between plans (turn in place
     /// until aligned within `dirDiffThre`, 60 deg/s, 1.5 m/s^2 to 1 m/s, slow-down near the path's
     /// end, reverse driving for a path behind), until reached, stopped, dithering or out of cycles.
-    pub fn rollout(
+    fn rollout_dynamic(
         &self,
         world: &WorldState,
         grid: &ObstacleGrid,
@@ -259,18 +370,23 @@ impl CmuWaypointModel {
                 obs = grid.planner_obstacles(p, m.path_range_m);
                 obs_at = Some(p);
             }
-            let planned = set.choose(&obs, p, robot.yaw_rad, target).map(|c| {
-                let goal_dis = p.distance(target);
-                // The start segment, scale-1 points 1 cm apart, cut at the goal distance.
-                let mut pts: Vec<Vec2> = (0..=100)
-                    .map(|k| c.point_along(p, c.scale * k as f64 / 100.0))
-                    .take_while(|q| q.distance(p) <= goal_dis)
-                    .collect();
-                if pts.is_empty() {
-                    pts.push(p);
-                }
-                pts
-            });
+            // The robot rests parked (`/speed` 0 after arrival) when the waypoint comes: the first
+            // plan is made at that speed, the later ones at full speed.
+            let joy = if path.len() == 1 { 0.0 } else { 1.0 };
+            let planned = set
+                .choose_at_speed(&obs, p, robot.yaw_rad, target, joy)
+                .map(|c| {
+                    let goal_dis = p.distance(target);
+                    // The start segment, scale-1 points 1 cm apart, cut at the goal distance.
+                    let mut pts: Vec<Vec2> = (0..=100)
+                        .map(|k| c.point_along(p, c.scale * k as f64 / 100.0))
+                        .take_while(|q| q.distance(p) <= goal_dis)
+                        .collect();
+                    if pts.is_empty() {
+                        pts.push(p);
+                    }
+                    pts
+                });
             let Some(pts) = planned else {
                 // No free path: a single-point path, the follower stops and the planner retries.
                 robot.coast(m);
@@ -287,9 +403,6 @@ impl CmuWaypointModel {
                 continue;
             };
             blocked_cycles = 0;
-            if std::env::var("ROLLOUT_DEBUG").is_ok() {
-                eprintln!("RD p {:?} yaw {:.3} v {:.3} fwd {} pts {} first {:?} last {:?} target {:?}", robot.p, robot.yaw_rad, robot.speed_mps, robot.forward, pts.len(), pts.first(), pts.last(), target);
-            }
             robot.follow(&pts, substeps, m);
             path.push(robot.p);
             if path.len() > stall_cycles

@@ -279,7 +279,8 @@ impl ObstacleGrid {
             .filter(|q| q.distance(p) < radius_m)
             .map(|q| (*q, 1))
             .collect();
-        if !(inside(p + Vec2::new(-radius_m, -radius_m)) && inside(p + Vec2::new(radius_m, radius_m)))
+        if !(inside(p + Vec2::new(-radius_m, -radius_m))
+            && inside(p + Vec2::new(radius_m, radius_m)))
         {
             out.extend(
                 self.obstacle_points(p, radius_m)
@@ -311,7 +312,7 @@ fn voxel_centroids(points: impl Iterator<Item = [f32; 3]>, voxel_m: f64) -> Vec<
             (key, q)
         })
         .collect();
-    keyed.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+    keyed.sort_unstable_by_key(|a| a.0);
     let mut out = Vec::new();
     let mut i = 0;
     while i < keyed.len() {

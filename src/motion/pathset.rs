@@ -6,7 +6,7 @@
 //! `bend_step_deg` (9) steps; each group fans into 7 x 7 paths (the second and third metre bend
 //! within a range shrunk by `bend_scale` 0.65 per metre, as `path_generator.m` builds them): 343
 //! paths, 3 m long. A path is written in polar form `(r cos phi(r), r sin phi(r))` with `phi`
-//! linear between the bends at r = 1, 2, 3 m. A correspondence grid lists, for each 5 cm cell of
+//! linear over the first metre and a cubic spline through the bends at r = 1, 2, 3 m beyond. A correspondence grid lists, for each 5 cm cell of
 //! the fan-shaped region ahead of the vehicle (`grid_reach_m` 3.2 forward, +-0.45 wide at the
 //! vehicle widening to +-4.5, as the platform's grid), the paths passing within `searchRadius` 0.45
 //! of it, so blocking a rotation costs one lookup per obstacle.
@@ -125,6 +125,32 @@ impl Choice {
     }
 }
 
+/// A path's polar angle (degrees) at `u` segments out, through the bends `s` at 1, 2 and 3
+/// segments. `path_generator.m` fits a cubic spline through the start path's points (`s1 u`, its
+/// first metre: the angle grows linearly) and the knots (2, `s2`), (2.999, `s3`), (3, `s3`): beyond
+/// the first metre the angle leaves with the start path's slope and arrives at `s3` level. Here
+/// that is a clamped cubic spline on the knots 1, 2, 3 (slope `s1` at 1, 0 at 3, smooth at 2).
+fn bend_deg(u: f64, s: [f64; 3]) -> f64 {
+    if u <= 1.0 {
+        return s[0] * u.max(0.0);
+    }
+    let (d1, d3) = (s[0], 0.0);
+    // Clamped spline, unit spacing: d1 + 4 d2 + d3 = 3 (s3 - s1).
+    let d2 = (3.0 * (s[2] - s[0]) - d1 - d3) / 4.0;
+    let hermite = |t: f64, p0: f64, m0: f64, p1: f64, m1: f64| {
+        let (t2, t3) = (t * t, t * t * t);
+        (2.0 * t3 - 3.0 * t2 + 1.0) * p0
+            + (t3 - 2.0 * t2 + t) * m0
+            + (-2.0 * t3 + 3.0 * t2) * p1
+            + (t3 - t2) * m1
+    };
+    if u <= 2.0 {
+        hermite(u - 1.0, s[0], d1, s[1], d2)
+    } else {
+        hermite((u - 2.0).min(1.0), s[1], d2, s[2], d3)
+    }
+}
+
 /// The correspondence grid's fan: its lateral scale at a distance ahead.
 #[derive(Debug, Clone, Copy)]
 struct Fan {
@@ -192,15 +218,11 @@ impl PathSet {
                 let s2 = s1 + b as f64 * step2;
                 for c in -n3..=n3 {
                     let s3 = s2 + c as f64 * step3;
-                    let bends = [0.0, s1, s2, s3];
                     let samples = (p.length_m / 0.05).ceil() as usize;
                     let line: Vec<Vec2> = (0..=samples)
                         .map(|k| {
                             let r = p.length_m * k as f64 / samples as f64;
-                            let t = (r / seg).min(2.999_999);
-                            let i = t.floor() as usize;
-                            let f = t - i as f64;
-                            let phi = (bends[i] + (bends[i + 1] - bends[i]) * f).to_radians();
+                            let phi = bend_deg(r / seg, [s1, s2, s3]).to_radians();
                             Vec2::new(r * phi.cos(), r * phi.sin())
                         })
                         .collect();
@@ -237,8 +259,8 @@ impl PathSet {
                     let dy = dy2.sqrt();
                     let sy = fan.scale_y(x);
                     let j0 = (((q.y - dy) / sy + half_y_m) / cell_m).ceil().max(0.0) as usize;
-                    let j1 = ((((q.y + dy) / sy + half_y_m) / cell_m).floor().max(-1.0) + 1.0)
-                        as usize;
+                    let j1 =
+                        ((((q.y + dy) / sy + half_y_m) / cell_m).floor().max(-1.0) + 1.0) as usize;
                     for j in j0..j1.min(ny) {
                         let cell = i * ny + j;
                         bits[cell * words + id / 64] |= 1u64 << (id % 64);
@@ -291,6 +313,21 @@ impl PathSet {
         yaw_rad: f64,
         goal: Vec2,
     ) -> Option<Choice> {
+        self.choose_at_speed(obstacles, p, yaw_rad, goal, 1.0)
+    }
+
+    /// [`PathSet::choose`] with the speed factor `joySpeed` (`/speed` over `maxSpeed`, 0..1): the
+    /// first scale and range are `pathScale` and `adjacentRange` times it, no less than
+    /// `minPathScale` and `minPathRange` (`pathScaleBySpeed`, `pathRangeBySpeed`): a robot parked
+    /// after arrival (`/speed` 0) plans its first cycle at scale 0.5 over 1 m.
+    pub fn choose_at_speed(
+        &self,
+        obstacles: &[(Vec2, u32)],
+        p: Vec2,
+        yaw_rad: f64,
+        goal: Vec2,
+        joy_speed: f64,
+    ) -> Option<Choice> {
         let s = &self.params;
         let goal_dis = p.distance(goal);
         let bearing_deg = wrap_angle((goal - p).angle() - yaw_rad).to_degrees();
@@ -311,7 +348,11 @@ impl PathSet {
             .collect();
         let groups = self.group_bends_rad.len();
         let words = self.words;
-        let (mut scale, mut range) = (s.path_scale, s.path_range_m);
+        let joy = joy_speed.clamp(0.0, 1.0);
+        let (mut scale, mut range) = (
+            (s.path_scale * joy).max(s.min_path_scale),
+            (s.path_range_m * joy).max(s.min_path_range_m),
+        );
         let mut once = vec![0u64; words];
         let mut twice = vec![0u64; words];
         while scale >= s.min_path_scale - 1e-6 && range >= s.min_path_range_m - 1e-6 {
