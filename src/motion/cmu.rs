@@ -9,15 +9,20 @@
 //! - the **converter's adjustment**: within 5 m of its target the converter chases, among the
 //!   traversable points within `searchDisThre` 2.5 m of the robot, the one nearest `w`, pushed
 //!   `extDis` 0.2 m further from `w`; at rest this is the traversable point nearest `w`, pushed;
-//! - the **local planner**: obstacles are terrain points 0.15 m above the ground (the obstacle grid
-//!   of [`super::occupancy`]); a path needs 0.34 m clearance (0.225 m squeezed) over its range,
-//!   3 m down to 1 m, and obstacles beyond the goal do not count; with no free path within
-//!   +-60 deg of the goal bearing the robot stops short and stays;
+//! - the **local planner**: obstacles are terrain points 0.15 m above the ground; the rollout's
+//!   planner counts the latest terrain map's own points inside its +-5.1 m window (the planner
+//!   reads only `/terrain_map`) and the accumulated scan's grid beyond it
+//!   ([`super::occupancy::ObstacleGrid::planner_obstacles`]); it chooses among the platform's path
+//!   set ([`super::pathset`]: 343 spline paths, the fan-shaped correspondence grid, 36 rotations,
+//!   scale and range shrink), obstacles beyond the goal not counting; with no free path the robot
+//!   stops short and stays;
 //! - the **reach and parking**: reached at 0.15 m from the converter's target, then parked where it
 //!   is (`rest_short_m` before the target along the approach).
 //!
 //! Two levels: [`CmuWaypointModel::screen`] (straight march, cheap: many candidates) and
-//! [`CmuWaypointModel::rollout`] (a 5 Hz imitation of the converter and planner: the best few).
+//! [`CmuWaypointModel::rollout`] (a 5 Hz imitation of the converter and planner: the best few;
+//! with `rollout_follower_dynamics` the path follower's turning in place, acceleration and two-way
+//! drive are imitated between plans, else the robot turns to the chosen path at once).
 //! [`ControllerModel::plan_drive`] searches the candidates of [`super::search`] over a route field
 //! ([`super::legs`]) that avoids the keep-outs, and cuts the route into legs.
 
