@@ -9,15 +9,20 @@
 //! - the **converter's adjustment**: within 5 m of its target the converter chases, among the
 //!   traversable points within `searchDisThre` 2.5 m of the robot, the one nearest `w`, pushed
 //!   `extDis` 0.2 m further from `w`; at rest this is the traversable point nearest `w`, pushed;
-//! - the **local planner**: obstacles are terrain points 0.15 m above the ground (the obstacle grid
-//!   of [`super::occupancy`]); a path needs 0.34 m clearance (0.225 m squeezed) over its range,
-//!   3 m down to 1 m, and obstacles beyond the goal do not count; with no free path within
-//!   +-60 deg of the goal bearing the robot stops short and stays;
+//! - the **local planner**: obstacles are terrain points 0.15 m above the ground; the rollout's
+//!   planner counts the latest terrain map's own points inside its +-5.1 m window (the planner
+//!   reads only `/terrain_map`) and the accumulated scan's grid beyond it
+//!   ([`super::occupancy::ObstacleGrid::planner_obstacles`]); it chooses among the platform's path
+//!   set ([`super::pathset`]: 343 spline paths, the fan-shaped correspondence grid, 36 rotations,
+//!   scale and range shrink), obstacles beyond the goal not counting; with no free path the robot
+//!   stops short and stays;
 //! - the **reach and parking**: reached at 0.15 m from the converter's target, then parked where it
 //!   is (`rest_short_m` before the target along the approach).
 //!
 //! Two levels: [`CmuWaypointModel::screen`] (straight march, cheap: many candidates) and
-//! [`CmuWaypointModel::rollout`] (a 5 Hz imitation of the converter and planner: the best few).
+//! [`CmuWaypointModel::rollout`] (a 5 Hz imitation of the converter and planner: the best few;
+//! with `rollout_follower_dynamics` the path follower's turning in place, acceleration and two-way
+//! drive are imitated between plans, else the robot turns to the chosen path at once).
 //! [`ControllerModel::plan_drive`] searches the candidates of [`super::search`] over a route field
 //! ([`super::legs`]) that avoids the keep-outs, and cuts the route into legs.
 
@@ -68,7 +73,7 @@ impl CmuWaypointModel {
             max_obstacle_height_m: m.max_obstacle_height_m,
             sensor_height_m: m.sensor_height_m,
             min_points: m.grid_min_points,
-            voxel_m: GridParams::default().voxel_m,
+            ..GridParams::default()
         }
     }
 
@@ -204,9 +209,28 @@ impl CmuWaypointModel {
         }
     }
 
-    /// The finer rollout: the converter (5 Hz, with its moving sub-goal) and the planner's choice
-    /// of a free heading, one `rollout_step_m` per cycle, until reached, stopped or out of steps.
+    /// The finer rollout from `from` (yaw `from_yaw_rad`) for the request `w`: with
+    /// `rollout_follower_dynamics` the follower's turning and speed are imitated between plans
+    /// ([`Self::rollout_dynamic`]), else the robot turns at once and moves a step a cycle.
     pub fn rollout(
+        &self,
+        world: &WorldState,
+        grid: &ObstacleGrid,
+        from: Vec2,
+        from_yaw_rad: f64,
+        w: Vec2,
+    ) -> Prediction {
+        if self.params.rollout_follower_dynamics {
+            self.rollout_dynamic(world, grid, from, from_yaw_rad, w)
+        } else {
+            self.rollout_kinematic(world, grid, from, from_yaw_rad, w)
+        }
+    }
+
+    /// The kinematic rollout: the converter (5 Hz, with its moving sub-goal) and the planner's
+    /// choice of a free heading, the robot turned to it at once and moved one `rollout_step_m` per
+    /// cycle, until reached, stopped or out of steps.
+    fn rollout_kinematic(
         &self,
         world: &WorldState,
         grid: &ObstacleGrid,
@@ -246,7 +270,7 @@ impl CmuWaypointModel {
                     path,
                 };
             }
-            let obs = grid.obstacle_points(p, m.path_range_m);
+            let obs = grid.planner_obstacles(p, m.path_range_m);
             let Some(choice) = set.choose(&obs, p, yaw, target) else {
                 return Prediction {
                     rest: p,
@@ -290,6 +314,117 @@ impl CmuWaypointModel {
         }
         Prediction {
             rest: p,
+            kind: RestKind::Unfinished,
+            converter_target: Some(target),
+            path,
+        }
+    }
+
+    /// The dynamic rollout: the converter (5 Hz, with its moving sub-goal), the planner's choice of
+    /// a free path on every cycle, and the path follower's dynamics between plans (turn in place
+    /// until aligned within `dirDiffThre`, 60 deg/s, 1.5 m/s^2 to 1 m/s, slow-down near the path's
+    /// end, reverse driving for a path behind), until reached, stopped, dithering or out of cycles.
+    fn rollout_dynamic(
+        &self,
+        world: &WorldState,
+        grid: &ObstacleGrid,
+        from: Vec2,
+        from_yaw_rad: f64,
+        w: Vec2,
+    ) -> Prediction {
+        let m = &self.params;
+        let Some(nearest_w) = world.traversable.nearest(w, m.adj_dis_thre_m) else {
+            return Prediction {
+                rest: from,
+                kind: RestKind::Dropped,
+                converter_target: None,
+                path: vec![from],
+            };
+        };
+        let set = self.path_set();
+        let mut robot = Follower::new(from, from_yaw_rad);
+        let mut path = vec![from];
+        let mut target = w;
+        let mut adjusting = false;
+        let substeps = (m.rollout_cycle_s / m.follower_period_s.max(1e-4))
+            .round()
+            .max(1.0) as usize;
+        let stall_cycles = (m.rollout_stall_s / m.rollout_cycle_s.max(1e-3)).ceil() as usize;
+        let mut obs: Vec<(Vec2, u32)> = Vec::new();
+        let mut obs_at: Option<Vec2> = None;
+        let mut blocked_cycles = 0usize;
+        for _ in 0..m.rollout_max_steps {
+            let p = robot.p;
+            if !adjusting && p.distance(target) < m.adj_dis_thre_m {
+                adjusting = true;
+            }
+            if adjusting && let Some(t) = self.sub_goal(world, p, w, nearest_w) {
+                target = t;
+            }
+            if p.distance(target) < m.reach_m {
+                // Reached: `/speed` 0, the robot coasts to a stop.
+                robot.coast(m);
+                path.push(robot.p);
+                return Prediction {
+                    rest: robot.p,
+                    kind: RestKind::Reached,
+                    converter_target: Some(target),
+                    path,
+                };
+            }
+            if obs_at.is_none_or(|q| q.distance(p) > 0.02) {
+                obs = grid.planner_obstacles(p, m.path_range_m);
+                obs_at = Some(p);
+            }
+            // The robot rests parked (`/speed` 0 after arrival) when the waypoint comes: the first
+            // plan is made at that speed, the later ones at full speed.
+            let joy = if path.len() == 1 { 0.0 } else { 1.0 };
+            let planned = set
+                .choose_at_speed(&obs, p, robot.yaw_rad, target, joy)
+                .map(|c| {
+                    let goal_dis = p.distance(target);
+                    // The start segment, scale-1 points 1 cm apart, cut at the goal distance.
+                    let mut pts: Vec<Vec2> = (0..=100)
+                        .map(|k| c.point_along(p, c.scale * k as f64 / 100.0))
+                        .take_while(|q| q.distance(p) <= goal_dis)
+                        .collect();
+                    if pts.is_empty() {
+                        pts.push(p);
+                    }
+                    pts
+                });
+            let Some(pts) = planned else {
+                // No free path: a single-point path, the follower stops and the planner retries.
+                robot.coast(m);
+                path.push(robot.p);
+                blocked_cycles += 1;
+                if blocked_cycles >= 2 {
+                    return Prediction {
+                        rest: robot.p,
+                        kind: RestKind::StoppedShort,
+                        converter_target: Some(target),
+                        path,
+                    };
+                }
+                continue;
+            };
+            blocked_cycles = 0;
+            robot.follow(&pts, substeps, m);
+            path.push(robot.p);
+            if path.len() > stall_cycles
+                && robot.p.distance(path[path.len() - 1 - stall_cycles]) < m.rollout_stall_m
+            {
+                // Dithering in front of clutter: the planner never commits, the robot stays about.
+                return Prediction {
+                    rest: robot.p,
+                    kind: RestKind::StoppedShort,
+                    converter_target: Some(target),
+                    path,
+                };
+            }
+        }
+        Prediction {
+            rest: robot.p,
             kind: RestKind::Unfinished,
             converter_target: Some(target),
             path,
@@ -444,6 +579,107 @@ impl CmuWaypointModel {
             keeps_out: true,
             candidates_screened: screened,
         })
+    }
+}
+
+/// The path follower's state in the rollout (cmu-platform.md 2.3): pose, signed speed, drive
+/// direction, the time since its last forward/reverse switch.
+#[derive(Debug, Clone, Copy)]
+struct Follower {
+    p: Vec2,
+    yaw_rad: f64,
+    speed_mps: f64,
+    forward: bool,
+    since_switch_s: f64,
+}
+
+impl Follower {
+    fn new(p: Vec2, yaw_rad: f64) -> Self {
+        // At rest for longer than the switch time (the drive before ended still).
+        Self {
+            p,
+            yaw_rad,
+            speed_mps: 0.0,
+            forward: true,
+            since_switch_s: f64::INFINITY,
+        }
+    }
+
+    fn accel_step(m: &MotionSection) -> f64 {
+        m.max_accel_mps2 * m.follower_period_s
+    }
+
+    /// Integrate one control period with speed state and yaw rate.
+    fn integrate(&mut self, yaw_rate_rps: f64, m: &MotionSection) {
+        let dt = m.follower_period_s;
+        // Speeds within one acceleration step are output as 0.
+        let v = if self.speed_mps.abs() <= Self::accel_step(m) {
+            0.0
+        } else {
+            self.speed_mps
+        };
+        self.p = self.p + Vec2::new(self.yaw_rad.cos(), self.yaw_rad.sin()) * (v * dt);
+        self.yaw_rad = crate::geometry::wrap_angle(self.yaw_rad + yaw_rate_rps * dt);
+        self.since_switch_s += dt;
+    }
+
+    /// Decelerate to a stop without turning (a one-point path, or `/speed` 0 after arrival).
+    fn coast(&mut self, m: &MotionSection) {
+        let step = Self::accel_step(m);
+        for _ in 0..1000 {
+            if self.speed_mps.abs() <= step {
+                self.speed_mps = 0.0;
+                return;
+            }
+            self.speed_mps -= step * self.speed_mps.signum();
+            self.integrate(0.0, m);
+        }
+    }
+
+    /// Track `pts` (map frame, from the robot's position when planned) for `substeps` periods.
+    fn follow(&mut self, pts: &[Vec2], substeps: usize, m: &MotionSection) {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let step = Self::accel_step(m);
+        let max_yaw = m.max_yaw_rate_deg_s.to_radians();
+        let end = pts.last().copied().unwrap_or(self.p);
+        let mut id = 0usize;
+        for _ in 0..substeps {
+            if pts.len() <= 1 {
+                self.coast(m);
+                return;
+            }
+            while id + 1 < pts.len() && pts[id].distance(self.p) < m.look_ahead_m {
+                id += 1;
+            }
+            let look = pts[id] - self.p;
+            let dis = look.norm();
+            let mut dir_diff = crate::geometry::wrap_angle(self.yaw_rad - look.angle());
+            let may_switch = self.since_switch_s > m.switch_time_thre_s;
+            if may_switch && self.forward == (dir_diff.abs() > FRAC_PI_2) {
+                self.forward = !self.forward;
+                self.since_switch_s = 0.0;
+            }
+            let mut top = m.max_speed_mps;
+            if !self.forward {
+                dir_diff = crate::geometry::wrap_angle(dir_diff + PI);
+                top = -top;
+            }
+            let end_ratio = end.distance(self.p) / m.slow_dwn_dis_thre_m.max(1e-6);
+            if end_ratio < 1.0 {
+                top *= end_ratio;
+            }
+            if dir_diff.abs() < m.dir_diff_thre_rad && dis > m.stop_dis_thre_m {
+                if self.speed_mps < top {
+                    self.speed_mps += step;
+                } else if self.speed_mps > top {
+                    self.speed_mps -= step;
+                }
+            } else if self.speed_mps.abs() > 0.0 {
+                self.speed_mps -= step.min(self.speed_mps.abs()) * self.speed_mps.signum();
+            }
+            let yaw_rate = (-m.yaw_rate_gain * dir_diff).clamp(-max_yaw, max_yaw);
+            self.integrate(yaw_rate, m);
+        }
     }
 }
 

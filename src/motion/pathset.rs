@@ -6,9 +6,10 @@
 //! `bend_step_deg` (9) steps; each group fans into 7 x 7 paths (the second and third metre bend
 //! within a range shrunk by `bend_scale` 0.65 per metre, as `path_generator.m` builds them): 343
 //! paths, 3 m long. A path is written in polar form `(r cos phi(r), r sin phi(r))` with `phi`
-//! linear between the bends at r = 1, 2, 3 m. A correspondence grid lists, for each 5 cm cell of
-//! the region ahead of the vehicle (`grid_reach_m` 3.2 forward), the paths passing within
-//! `searchRadius` 0.45 of it, so blocking a rotation costs one lookup per obstacle.
+//! linear over the first metre and a cubic spline through the bends at r = 1, 2, 3 m beyond. A correspondence grid lists, for each 5 cm cell of
+//! the fan-shaped region ahead of the vehicle (`grid_reach_m` 3.2 forward, +-0.45 wide at the
+//! vehicle widening to +-4.5, as the platform's grid), the paths passing within `searchRadius` 0.45
+//! of it, so blocking a rotation costs one lookup per obstacle.
 //!
 //! The choice ([`PathSet::choose`]): obstacle cells within the path range and nearer than the goal
 //! (`pathCropByGoal`), turned into each of the 36 rotations (10 deg apart, relative to the vehicle's
@@ -49,6 +50,12 @@ pub struct PathSetParams {
     pub search_radius_m: f64,
     /// Forward reach of the correspondence grid, scale-1 units (`offsetX 3.2`).
     pub grid_reach_m: f64,
+    /// Lateral half-width of the correspondence grid at its forward reach, scale-1 units
+    /// (`offsetY 4.5`). The grid is a fan (`localPlanner.cpp`, `path_generator.m`): at distance x
+    /// ahead its lateral coordinates are scaled by `x / offsetX + searchRadius / offsetY *
+    /// (offsetX - x) / offsetX`, from 0.1 at the vehicle (+-0.45) to 1 at `offsetX` (+-4.5), so an
+    /// obstacle beside the vehicle, outside the fan, blocks no path of that rotation.
+    pub grid_offset_y_m: f64,
     /// A path is blocked by this many obstacle cells (`pointPerPathThre 2`).
     pub point_per_path: u32,
     /// Angle between the library's rotations, degrees (36 rotations).
@@ -80,6 +87,7 @@ impl Default for PathSetParams {
             length_m: 3.0,
             search_radius_m: 0.45,
             grid_reach_m: 3.2,
+            grid_offset_y_m: 4.5,
             point_per_path: 2,
             rotation_step_deg: 10.0,
             dir_thre_deg: 90.0,
@@ -114,6 +122,58 @@ impl Choice {
         let r = (dist_m / self.scale).clamp(0.0, 1.0);
         let phi = self.bend_rad * r;
         from + Vec2::new(r * phi.cos(), r * phi.sin()).rotated(self.rotation_rad) * self.scale
+    }
+}
+
+/// A path's polar angle (degrees) at `u` segments out, through the bends `s` at 1, 2 and 3
+/// segments. `path_generator.m` fits a cubic spline through the start path's points (`s1 u`, its
+/// first metre: the angle grows linearly) and the knots (2, `s2`), (2.999, `s3`), (3, `s3`): beyond
+/// the first metre the angle leaves with the start path's slope and arrives at `s3` level. Here
+/// that is a clamped cubic spline on the knots 1, 2, 3 (slope `s1` at 1, 0 at 3, smooth at 2).
+fn bend_deg(u: f64, s: [f64; 3]) -> f64 {
+    if u <= 1.0 {
+        return s[0] * u.max(0.0);
+    }
+    let (d1, d3) = (s[0], 0.0);
+    // Clamped spline, unit spacing: d1 + 4 d2 + d3 = 3 (s3 - s1).
+    let d2 = (3.0 * (s[2] - s[0]) - d1 - d3) / 4.0;
+    let hermite = |t: f64, p0: f64, m0: f64, p1: f64, m1: f64| {
+        let (t2, t3) = (t * t, t * t * t);
+        (2.0 * t3 - 3.0 * t2 + 1.0) * p0
+            + (t3 - 2.0 * t2 + t) * m0
+            + (-2.0 * t3 + 3.0 * t2) * p1
+            + (t3 - t2) * m1
+    };
+    if u <= 2.0 {
+        hermite(u - 1.0, s[0], d1, s[1], d2)
+    } else {
+        hermite((u - 2.0).min(1.0), s[1], d2, s[2], d3)
+    }
+}
+
+/// The correspondence grid's fan: its lateral scale at a distance ahead.
+#[derive(Debug, Clone, Copy)]
+struct Fan {
+    offset_x_m: f64,
+    offset_y_m: f64,
+    search_radius_m: f64,
+}
+
+impl Fan {
+    fn new(p: &PathSetParams) -> Self {
+        Self {
+            offset_x_m: p.grid_reach_m.max(1e-3),
+            offset_y_m: p.grid_offset_y_m.max(1e-3),
+            search_radius_m: p.search_radius_m,
+        }
+    }
+
+    /// Lateral scale at `x_m` ahead (scale-1 units).
+    fn scale_y(&self, x_m: f64) -> f64 {
+        let f = self;
+        (x_m / f.offset_x_m
+            + f.search_radius_m / f.offset_y_m * (f.offset_x_m - x_m) / f.offset_x_m)
+            .max(1e-3)
     }
 }
 
@@ -158,15 +218,11 @@ impl PathSet {
                 let s2 = s1 + b as f64 * step2;
                 for c in -n3..=n3 {
                     let s3 = s2 + c as f64 * step3;
-                    let bends = [0.0, s1, s2, s3];
                     let samples = (p.length_m / 0.05).ceil() as usize;
                     let line: Vec<Vec2> = (0..=samples)
                         .map(|k| {
                             let r = p.length_m * k as f64 / samples as f64;
-                            let t = (r / seg).min(2.999_999);
-                            let i = t.floor() as usize;
-                            let f = t - i as f64;
-                            let phi = (bends[i] + (bends[i + 1] - bends[i]) * f).to_radians();
+                            let phi = bend_deg(r / seg, [s1, s2, s3]).to_radians();
                             Vec2::new(r * phi.cos(), r * phi.sin())
                         })
                         .collect();
@@ -182,27 +238,32 @@ impl PathSet {
         }
         let words = paths.len().div_ceil(64).max(1);
         let cell_m = 0.05;
-        let half_y_m = p.length_m + p.search_radius_m;
+        let half_y_m = p.grid_offset_y_m;
         let nx = (p.grid_reach_m / cell_m).ceil() as usize + 1;
         let ny = (2.0 * half_y_m / cell_m).ceil() as usize + 1;
         let mut bits = vec![0u64; nx * ny * words];
         let rad = p.search_radius_m;
-        let k = (rad / cell_m).ceil() as i64;
+        let fan = Fan::new(p);
         for (id, line) in polylines.iter().enumerate() {
             for q in line {
-                let ci = (q.x / cell_m).round() as i64;
-                let cj = ((q.y + half_y_m) / cell_m).round() as i64;
-                for di in -k..=k {
-                    for dj in -k..=k {
-                        let (i, j) = (ci + di, cj + dj);
-                        if i < 0 || j < 0 || i >= nx as i64 || j >= ny as i64 {
-                            continue;
-                        }
-                        let c = Vec2::new(i as f64 * cell_m, j as f64 * cell_m - half_y_m);
-                        if c.distance(*q) <= rad {
-                            let cell = i as usize * ny + j as usize;
-                            bits[cell * words + id / 64] |= 1u64 << (id % 64);
-                        }
+                // Rows within the search radius of the sample, and in each the columns whose
+                // (fan-scaled) centres are.
+                let i0 = ((q.x - rad) / cell_m).ceil().max(0.0) as usize;
+                let i1 = (((q.x + rad) / cell_m).floor().max(-1.0) + 1.0) as usize;
+                for i in i0..i1.min(nx) {
+                    let x = i as f64 * cell_m;
+                    let dy2 = rad * rad - (x - q.x) * (x - q.x);
+                    if dy2 < 0.0 {
+                        continue;
+                    }
+                    let dy = dy2.sqrt();
+                    let sy = fan.scale_y(x);
+                    let j0 = (((q.y - dy) / sy + half_y_m) / cell_m).ceil().max(0.0) as usize;
+                    let j1 =
+                        ((((q.y + dy) / sy + half_y_m) / cell_m).floor().max(-1.0) + 1.0) as usize;
+                    for j in j0..j1.min(ny) {
+                        let cell = i * ny + j;
+                        bits[cell * words + id / 64] |= 1u64 << (id % 64);
                     }
                 }
             }
@@ -232,7 +293,9 @@ impl PathSet {
     /// vehicle or beyond its reach: such an obstacle blocks nothing in that rotation).
     fn paths_near(&self, q: Vec2) -> Option<&[u64]> {
         let i = (q.x / self.cell_m).round();
-        let j = ((q.y + self.half_y_m) / self.cell_m).round();
+        let j = ((q.y / Fan::new(&self.params).scale_y(q.x.max(0.0)) + self.half_y_m)
+            / self.cell_m)
+            .round();
         if q.x < -0.01 || i < 0.0 || j < 0.0 || i >= self.nx as f64 || j >= self.ny as f64 {
             return None;
         }
@@ -249,6 +312,21 @@ impl PathSet {
         p: Vec2,
         yaw_rad: f64,
         goal: Vec2,
+    ) -> Option<Choice> {
+        self.choose_at_speed(obstacles, p, yaw_rad, goal, 1.0)
+    }
+
+    /// [`PathSet::choose`] with the speed factor `joySpeed` (`/speed` over `maxSpeed`, 0..1): the
+    /// first scale and range are `pathScale` and `adjacentRange` times it, no less than
+    /// `minPathScale` and `minPathRange` (`pathScaleBySpeed`, `pathRangeBySpeed`): a robot parked
+    /// after arrival (`/speed` 0) plans its first cycle at scale 0.5 over 1 m.
+    pub fn choose_at_speed(
+        &self,
+        obstacles: &[(Vec2, u32)],
+        p: Vec2,
+        yaw_rad: f64,
+        goal: Vec2,
+        joy_speed: f64,
     ) -> Option<Choice> {
         let s = &self.params;
         let goal_dis = p.distance(goal);
@@ -270,7 +348,11 @@ impl PathSet {
             .collect();
         let groups = self.group_bends_rad.len();
         let words = self.words;
-        let (mut scale, mut range) = (s.path_scale, s.path_range_m);
+        let joy = joy_speed.clamp(0.0, 1.0);
+        let (mut scale, mut range) = (
+            (s.path_scale * joy).max(s.min_path_scale),
+            (s.path_range_m * joy).max(s.min_path_range_m),
+        );
         let mut once = vec![0u64; words];
         let mut twice = vec![0u64; words];
         while scale >= s.min_path_scale - 1e-6 && range >= s.min_path_range_m - 1e-6 {
