@@ -486,8 +486,9 @@ fn prediction_draw(per_scene: usize, required: f64) {
     }
     let overall = within(&all);
     eprintln!(
-        "overall          n={:3} within 0.3 m: {:5.1}%  median {:.3} m  p90 {:.3} m",
+        "overall          n={:3} within 0.3 m: {} ({:.2}%)  median {:.3} m  p90 {:.3} m",
         all.len(),
+        all.iter().filter(|e| **e <= 0.3).count(),
         100.0 * overall,
         percentile(&mut all, 0.5),
         percentile(&mut all, 0.9)
@@ -505,7 +506,9 @@ fn prediction_draw(per_scene: usize, required: f64) {
     }
     assert!(
         overall >= required,
-        "within 0.3 m in {:.1}% of waypoints",
-        100.0 * overall
+        "within 0.3 m in {:.2}% of {} waypoints (required {:.0}%)",
+        100.0 * overall,
+        all.len(),
+        100.0 * required
     );
 }
