@@ -220,26 +220,8 @@ impl CmuWaypointModel {
         from_yaw_rad: f64,
         w: Vec2,
     ) -> Prediction {
-        if self.params.rollout_follower_dynamics {
-            self.rollout_dynamic(world, grid, from, from_yaw_rad, w)
-        } else {
-            self.rollout_kinematic(world, grid, from, from_yaw_rad, w)
-        }
-    }
-
-    /// The kinematic rollout: the converter (5 Hz, with its moving sub-goal) and the planner's
-    /// choice of a free heading, the robot turned to it at once and moved one `rollout_step_m` per
-    /// cycle, until reached, stopped or out of steps.
-    fn rollout_kinematic(
-        &self,
-        world: &WorldState,
-        grid: &ObstacleGrid,
-        from: Vec2,
-        from_yaw_rad: f64,
-        w: Vec2,
-    ) -> Prediction {
-        let m = &self.params;
-        let Some(nearest_w) = world.traversable.nearest(w, m.adj_dis_thre_m) else {
+        // 5 m drop rule (waypoint converter): a request this far from the area is never accepted.
+        let Some(nearest_w) = world.traversable.nearest(w, self.params.adj_dis_thre_m) else {
             return Prediction {
                 rest: from,
                 kind: RestKind::Dropped,
@@ -247,6 +229,26 @@ impl CmuWaypointModel {
                 path: vec![from],
             };
         };
+        if self.params.rollout_follower_dynamics {
+            self.rollout_dynamic(world, grid, from, from_yaw_rad, w, nearest_w)
+        } else {
+            self.rollout_kinematic(world, grid, from, from_yaw_rad, w, nearest_w)
+        }
+    }
+
+    /// The kinematic rollout: the converter (5 Hz, with its moving sub-goal) and the planner's
+    /// choice of a free heading, the robot turned to it at once and moved one `rollout_step_m` per
+    /// cycle, until reached, stopped or out of steps. `nearest_w`: the area's point nearest `w`.
+    fn rollout_kinematic(
+        &self,
+        world: &WorldState,
+        grid: &ObstacleGrid,
+        from: Vec2,
+        from_yaw_rad: f64,
+        w: Vec2,
+        nearest_w: Vec2,
+    ) -> Prediction {
+        let m = &self.params;
         let set = self.path_set();
         let mut p = from;
         let mut path = vec![p];
@@ -331,16 +333,9 @@ impl CmuWaypointModel {
         from: Vec2,
         from_yaw_rad: f64,
         w: Vec2,
+        nearest_w: Vec2,
     ) -> Prediction {
         let m = &self.params;
-        let Some(nearest_w) = world.traversable.nearest(w, m.adj_dis_thre_m) else {
-            return Prediction {
-                rest: from,
-                kind: RestKind::Dropped,
-                converter_target: None,
-                path: vec![from],
-            };
-        };
         let set = self.path_set();
         let mut robot = Follower::new(from, from_yaw_rad);
         let mut path = vec![from];
