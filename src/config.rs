@@ -795,6 +795,10 @@ pub struct MotionSection {
     /// drive) rather than turning the robot to the chosen path at once and stepping
     /// `rollout_step_m` a cycle.
     pub rollout_follower_dynamics: bool,
+    /// Rollout (kinematic): from rest the robot first turns in place, re-planning every cycle,
+    /// until its look-ahead point lies within `dir_diff_thre_rad` (the follower builds no speed
+    /// before), instead of driving off along the path chosen in its starting frame.
+    pub rollout_turn_from_rest: bool,
 }
 
 impl Default for MotionSection {
@@ -847,6 +851,7 @@ impl Default for MotionSection {
             rollout_stall_s: 5.0,
             rollout_stall_m: 0.3,
             rollout_follower_dynamics: false,
+            rollout_turn_from_rest: true,
         }
     }
 }

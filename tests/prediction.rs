@@ -8,7 +8,8 @@
 //! CI size: 3 waypoints a scene (`PREDICTION_PER_SCENE` overrides), held to a regression floor.
 //! The full draw (100 a scene, held to the 90% target):
 //! `cargo test --release --test prediction -- --ignored --nocapture`.
-//! `PREDICTION_DYNAMICS=1` (or `0`) sets `rollout_follower_dynamics`; `PREDICTION_TRACE=scene#k,..`
+//! `PREDICTION_DYNAMICS=1` (or `0`) sets `rollout_follower_dynamics`, `PREDICTION_TURN=1` (or `0`)
+//! `rollout_turn_from_rest`; `PREDICTION_TRACE=scene#k,..`
 //! prints, for those waypoints, the model's rollout, the sim's controller state every 0.1 s, the
 //! terrain map's planner obstacles against the model's (at the start and at rest), and the sim's
 //! planner choice against the model's on its grid and on the terrain map.
@@ -296,11 +297,11 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
 
 /// The target: within 0.3 m in 90% of waypoints (asserted on the full draw).
 const TARGET: f64 = 0.9;
-/// The CI-sized draw's regression floor, at what this build reaches (18 of 21, 85.7%). The full
-/// draw (699 waypoints) reaches 89.98% (629; was 88.6% before the planner's terrain obstacles, fan
-/// grid and spline paths; 79.7% with straight probes), one waypoint below the 90% target;
-/// this catches a regression without pretending the target is met.
-const CI_FLOOR: f64 = 0.85;
+/// The CI-sized draw's regression floor, at what this build reaches (19 of 21, 90.5%). The full
+/// draw (699 waypoints) reaches 91.42% (639; 89.99% before the robot turned in place from rest,
+/// 88.6% before the planner's terrain obstacles, fan grid and spline paths, 79.7% with straight
+/// probes).
+const CI_FLOOR: f64 = 0.9;
 
 fn per_scene(default: usize) -> usize {
     std::env::var("PREDICTION_PER_SCENE")
@@ -315,7 +316,7 @@ fn predicted_resting_place_ci_draw_holds_the_regression_floor() {
 }
 
 #[test]
-#[ignore = "full draw (100 a scene, ~10 min release); 89.98%, one waypoint below the 90% target"]
+#[ignore = "full draw (100 a scene, 7-10 min release); 91.42% against the 90% target"]
 fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
     prediction_draw(per_scene(100), TARGET);
 }
@@ -325,6 +326,9 @@ fn prediction_draw(per_scene: usize, required: f64) {
     let mut params = MotionSection::default();
     if let Ok(v) = std::env::var("PREDICTION_DYNAMICS") {
         params.rollout_follower_dynamics = v == "1";
+    }
+    if let Ok(v) = std::env::var("PREDICTION_TURN") {
+        params.rollout_turn_from_rest = v == "1";
     }
     let model = CmuWaypointModel::new(params);
     let mut errors: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];

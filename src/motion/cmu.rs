@@ -22,7 +22,8 @@
 //! Two levels: [`CmuWaypointModel::screen`] (straight march, cheap: many candidates) and
 //! [`CmuWaypointModel::rollout`] (a 5 Hz imitation of the converter and planner: the best few;
 //! with `rollout_follower_dynamics` the path follower's turning in place, acceleration and two-way
-//! drive are imitated between plans, else the robot turns to the chosen path at once).
+//! drive are imitated between plans, else the robot turns to the chosen path at once, after
+//! turning in place from rest until aligned, as the follower does: `rollout_turn_from_rest`).
 //! [`ControllerModel::plan_drive`] searches the candidates of [`super::search`] over a route field
 //! ([`super::legs`]) that avoids the keep-outs, and cuts the route into legs.
 
@@ -256,6 +257,13 @@ impl CmuWaypointModel {
         let mut adjusting = false;
         let mut yaw = from_yaw_rad;
         let window = 25usize;
+        // The robot rests when the waypoint comes; it turns in place before it first drives
+        // (`rollout_turn_from_rest`), for at most the time of a full turn at the yaw-rate limit.
+        let mut starting = m.rollout_turn_from_rest;
+        let mut turn_cycles = 0usize;
+        let mut last_choice = None;
+        let max_turn_cycles =
+            (360.0 / m.max_yaw_rate_deg_s.max(1.0) / m.rollout_cycle_s.max(1e-3)).ceil() as usize;
         for _ in 0..m.rollout_max_steps {
             if !adjusting && p.distance(target) < m.adj_dis_thre_m {
                 adjusting = true;
@@ -273,7 +281,10 @@ impl CmuWaypointModel {
                 };
             }
             let obs = grid.planner_obstacles(p, m.path_range_m);
-            let Some(choice) = set.choose(&obs, p, yaw, target) else {
+            // Mid-turn the last free path is held: the turn is sampled a cycle apart here, so a
+            // heading between two free ones is not taken for a block.
+            let held = last_choice.filter(|_| starting && turn_cycles > 0);
+            let Some(choice) = set.choose(&obs, p, yaw, target).or(held) else {
                 return Prediction {
                     rest: p,
                     kind: RestKind::StoppedShort,
@@ -281,6 +292,7 @@ impl CmuWaypointModel {
                     path,
                 };
             };
+            last_choice = Some(choice);
             if d <= m.rollout_step_m {
                 // The final approach: parked short of the target along the way it came.
                 p = target - (target - p) * (m.rest_short_m.min(d) / d);
@@ -296,12 +308,24 @@ impl CmuWaypointModel {
             // backwards when that lies behind: twoWayDrive), then moves one cycle along it.
             let ahead = choice.point_along(p, m.look_ahead_m);
             let heading = (ahead - p).angle();
-            yaw = if crate::geometry::wrap_angle(heading - yaw).abs() > std::f64::consts::FRAC_PI_2
-            {
-                heading + std::f64::consts::PI
-            } else {
-                heading
-            };
+            let facing =
+                if crate::geometry::wrap_angle(heading - yaw).abs() > std::f64::consts::FRAC_PI_2 {
+                    heading + std::f64::consts::PI
+                } else {
+                    heading
+                };
+            if starting && turn_cycles < max_turn_cycles {
+                // From rest the follower builds no speed until aligned within `dirDiffThre`: it
+                // turns in place for a cycle while the planner re-plans in the turned frame.
+                let diff = crate::geometry::wrap_angle(facing - yaw);
+                if diff.abs() > m.dir_diff_thre_rad {
+                    yaw = turn_in_place(yaw, diff, m);
+                    turn_cycles += 1;
+                    continue;
+                }
+            }
+            starting = false;
+            yaw = facing;
             p = choice.point_along(p, m.rollout_step_m.min(d));
             path.push(p);
             if path.len() > window && p.distance(path[path.len() - 1 - window]) < 0.3 {
@@ -678,6 +702,20 @@ impl Follower {
     }
 }
 
+/// One cycle of turning in place towards a heading `diff_rad` off `yaw_rad` (held fixed in the map
+/// over the cycle): the follower's yaw rate, `yawRateGain` x the error up to `maxYawRate`,
+/// integrated over its control periods.
+fn turn_in_place(yaw_rad: f64, diff_rad: f64, m: &MotionSection) -> f64 {
+    let max_yaw = m.max_yaw_rate_deg_s.to_radians();
+    let dt = m.follower_period_s.max(1e-4);
+    let periods = (m.rollout_cycle_s / dt).round().max(1.0) as usize;
+    let mut left = diff_rad;
+    for _ in 0..periods {
+        left -= (m.yaw_rate_gain * left).clamp(-max_yaw, max_yaw) * dt;
+    }
+    crate::geometry::wrap_angle(yaw_rad + diff_rad - left)
+}
+
 fn leg(w: Vec2, rest: Vec2) -> Leg {
     Leg {
         waypoint: Pose2D {
@@ -725,5 +763,61 @@ impl ControllerModel for CmuWaypointModel {
     ) -> DrivePlan {
         let grid = self.grid(world, pose);
         self.plan_on(world, &grid, pose, target, keep_outs)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::state::StateParams;
+    use crate::world::traversable::TraversableMap;
+
+    /// An open floor, 10 m square, all of it traversable, nothing on it.
+    fn open_floor() -> WorldState {
+        let mut w = WorldState::new(StateParams::default());
+        let pts = (-40..=40)
+            .flat_map(|i| (-40..=40).map(move |j| Vec2::new(i as f64 * 0.125, j as f64 * 0.125)));
+        w.traversable = TraversableMap::new(pts, 0.25);
+        w
+    }
+
+    fn stray(path: &[Vec2]) -> f64 {
+        let (Some(&a), Some(&b)) = (path.first(), path.last()) else {
+            return 0.0;
+        };
+        let seg = Segment2::new(a, b);
+        path.iter().map(|q| seg.distance_to(*q)).fold(0.0, f64::max)
+    }
+
+    /// A goal far off the robot's heading: the follower turns in place before it builds speed, so
+    /// the robot drives a straight line; driving off along the path chosen in the starting frame
+    /// (the bent start path the planner prefers near the fore-aft axis) swings wide.
+    #[test]
+    fn from_rest_the_robot_turns_in_place_then_drives_straight() {
+        let world = open_floor();
+        let pose = Pose::new(0.0, 0.0, 0.0, 0.0);
+        let w = Vec2::new(0.4, -1.8); // 77 deg right of the heading
+        let turning = CmuWaypointModel::new(MotionSection::default());
+        let grid = turning.grid(&world, &pose);
+        let p = turning.predict_with(&world, &grid, &pose, w);
+        assert_eq!(p.kind, RestKind::Reached);
+        assert!(
+            stray(&p.path) < 0.12,
+            "near straight after the turn: strays {:.2} m",
+            stray(&p.path)
+        );
+        let target = p.converter_target.expect("accepted");
+        assert!(p.rest.distance(target) < 0.2, "rests at its target");
+
+        let driving_off = CmuWaypointModel::new(MotionSection {
+            rollout_turn_from_rest: false,
+            ..MotionSection::default()
+        });
+        let q = driving_off.predict_with(&world, &grid, &pose, w);
+        assert!(
+            stray(&q.path) > 0.15,
+            "the path of the starting frame swings wide: strays {:.2} m",
+            stray(&q.path)
+        );
     }
 }
