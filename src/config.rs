@@ -737,6 +737,12 @@ pub struct MotionSection {
     pub standoff_m: f64,
     /// Candidate search: the best this many candidates of the screen get a full rollout.
     pub rollout_count: usize,
+    /// Candidate search: when no routed candidate is predicted to rest well (within the arrival
+    /// tolerance, in view), this many more, the best by their goal alone (within
+    /// `adj_dis_thre_m`), are rolled out as one waypoint from the pose, whatever the route field
+    /// says: the field closes gaps the planner's sparser terrain voxels leave open (not a platform
+    /// value).
+    pub direct_rollout_count: usize,
     /// Legs: no leg's waypoint lies farther than this along the route ("prefer intermediate
     /// waypoints within ~2-3 m along traversable points", cmu-platform.md 6.5).
     pub leg_length_m: f64,
@@ -830,6 +836,7 @@ impl Default for MotionSection {
             candidate_grid_margin_m: 1.5,
             standoff_m: 0.6,
             rollout_count: 5,
+            direct_rollout_count: 2,
             leg_length_m: 3.0,
             leg_switch_m: 0.3,
             keep_out_margin_m: 0.4,

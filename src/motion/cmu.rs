@@ -528,7 +528,35 @@ impl CmuWaypointModel {
             .collect();
         scored.sort_by(|a, b| a.cost.total_cmp(&b.cost));
         scored.truncate(m.rollout_count.max(1));
-        if scored.is_empty() {
+        // Direct: the best few requests by their goal alone, sent as one waypoint from the pose,
+        // when no route plan rests well (`POOR_REST_COST`).
+        // The route field is conservative (the accumulated scan's cells, the squeezed clearance),
+        // while the platform's planner reads the terrain map's sparser voxels and may pass a gap the
+        // field closes; the rollout, which reads what the planner reads, decides.
+        let mut direct: Vec<Scored> = requests
+            .iter()
+            .filter(|w| !scored.iter().any(|s| s.waypoint == **w))
+            .filter_map(|&w| {
+                let g = self.converter_target(world, w)?;
+                let d = g.distance(start);
+                if d > m.adj_dis_thre_m {
+                    return None;
+                }
+                let rest = if d > 1e-9 {
+                    g + (start - g) * (m.rest_short_m.min(d) / d)
+                } else {
+                    g
+                };
+                Some(Scored {
+                    waypoint: w,
+                    target: g,
+                    cost: self.goal_cost(grid, ground_z_m, rest, target),
+                })
+            })
+            .collect();
+        direct.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+        direct.truncate(m.direct_rollout_count);
+        if scored.is_empty() && direct.is_empty() {
             // Nothing reachable on the route field: the rollout from the pose decides alone.
             let w = requests.first().copied().unwrap_or(start);
             let pred = self.rollout(world, grid, start, pose.yaw_rad, w);
@@ -593,6 +621,40 @@ impl CmuWaypointModel {
                 best = Some((cost, plan));
             }
         }
+        // The direct drives are a fallback: tried only when no route plan rests well.
+        if best.as_ref().is_some_and(|(c, _)| *c < POOR_REST_COST) {
+            direct.clear();
+        }
+        for s in &direct {
+            let pred = self.rollout(world, grid, start, pose.yaw_rad, s.waypoint);
+            let keeps_out = path_keeps_out(&pred.path, keep_outs);
+            let mut cost = self.goal_cost(grid, ground_z_m, pred.rest, target)
+                + 0.01 * start.distance(s.target);
+            if !keeps_out {
+                cost += 100.0;
+            }
+            if pred.kind != RestKind::Reached {
+                cost += 1.0;
+            }
+            if best.as_ref().is_none_or(|(c, _)| cost < *c) {
+                let mut legs = vec![leg(s.waypoint, pred.rest)];
+                if let Target::Crossing { at, segment } = target {
+                    let dir = (segment.b - segment.a).perp().normalized();
+                    let side = (start - *at).dot(dir);
+                    let beyond = *at + dir * if side > 0.0 { -0.8 } else { 0.8 };
+                    let rest = self.converter_target(world, beyond).unwrap_or(beyond);
+                    legs.push(leg(beyond, rest));
+                }
+                best = Some((
+                    cost,
+                    DrivePlan {
+                        legs,
+                        keeps_out,
+                        candidates_screened: screened,
+                    },
+                ));
+            }
+        }
         best.map(|(_, p)| p).unwrap_or_else(|| DrivePlan {
             legs: vec![leg(start, start)],
             keeps_out: true,
@@ -600,6 +662,10 @@ impl CmuWaypointModel {
         })
     }
 }
+
+/// A plan's cost at or above this rests hidden behind an obstacle (3), inside the footprint (5) or
+/// outside the arrival tolerance (5 and more): see `goal_cost` and [`rest_cost`].
+const POOR_REST_COST: f64 = 3.0;
 
 /// The path follower's state in the rollout (cmu-platform.md 2.3): pose, signed speed, drive
 /// direction, the time since its last forward/reverse switch.
