@@ -25,7 +25,9 @@
 //! drive are imitated between plans, else the robot turns to the chosen path at once, after
 //! turning in place from rest until aligned, as the follower does: `rollout_turn_from_rest`).
 //! [`ControllerModel::plan_drive`] searches the candidates of [`super::search`] over a route field
-//! ([`super::legs`]) that avoids the keep-outs, and cuts the route into legs.
+//! ([`super::legs`]) that avoids the keep-outs, and cuts the route into legs; when no routed goal
+//! is predicted to rest well it also rolls out the best goals as one direct waypoint
+//! (`direct_rollout_count`), since the route field closes gaps the planner passes.
 
 use crate::config::MotionSection;
 use crate::contract::Pose2D;
