@@ -530,44 +530,6 @@ impl CmuWaypointModel {
             .collect();
         scored.sort_by(|a, b| a.cost.total_cmp(&b.cost));
         scored.truncate(m.rollout_count.max(1));
-        // Direct: the best few requests by their goal alone, sent as one waypoint from the pose,
-        // when no route plan rests well (`POOR_REST_COST`).
-        // The route field is conservative (the accumulated scan's cells, the squeezed clearance),
-        // while the platform's planner reads the terrain map's sparser voxels and may pass a gap the
-        // field closes; the rollout, which reads what the planner reads, decides.
-        let mut direct: Vec<Scored> = requests
-            .iter()
-            .filter(|w| !scored.iter().any(|s| s.waypoint == **w))
-            .filter_map(|&w| {
-                let g = self.converter_target(world, w)?;
-                let d = g.distance(start);
-                if d > m.adj_dis_thre_m {
-                    return None;
-                }
-                let rest = if d > 1e-9 {
-                    g + (start - g) * (m.rest_short_m.min(d) / d)
-                } else {
-                    g
-                };
-                Some(Scored {
-                    waypoint: w,
-                    target: g,
-                    cost: self.goal_cost(grid, ground_z_m, rest, target),
-                })
-            })
-            .collect();
-        direct.sort_by(|a, b| a.cost.total_cmp(&b.cost));
-        direct.truncate(m.direct_rollout_count);
-        if scored.is_empty() && direct.is_empty() {
-            // Nothing reachable on the route field: the rollout from the pose decides alone.
-            let w = requests.first().copied().unwrap_or(start);
-            let pred = self.rollout(world, grid, start, pose.yaw_rad, w);
-            return DrivePlan {
-                legs: vec![leg(w, pred.rest)],
-                keeps_out: path_keeps_out(&pred.path, keep_outs),
-                candidates_screened: screened,
-            };
-        }
         // Rollout the best few from the end of their route's legs.
         let mut best: Option<(f64, DrivePlan)> = None;
         for s in &scored {
@@ -598,14 +560,7 @@ impl CmuWaypointModel {
             let pred = self.rollout(world, grid, origin, axis, s.waypoint);
             keeps_out &= path_keeps_out(&pred.path, keep_outs);
             legs.push(leg(s.waypoint, pred.rest));
-            if let Target::Crossing { at, segment } = target {
-                // Cross: a last waypoint beyond the passage, on the far side from where it came.
-                let dir = (segment.b - segment.a).perp().normalized();
-                let side = (origin - *at).dot(dir);
-                let beyond = *at + dir * if side > 0.0 { -0.8 } else { 0.8 };
-                let rest = self.converter_target(world, beyond).unwrap_or(beyond);
-                legs.push(leg(beyond, rest));
-            }
+            legs.extend(self.crossing_leg(world, target, origin));
             let mut cost = self.goal_cost(grid, ground_z_m, pred.rest, target)
                 + 0.01 * field.cost(grid, s.target);
             if !keeps_out {
@@ -623,45 +578,82 @@ impl CmuWaypointModel {
                 best = Some((cost, plan));
             }
         }
-        // The direct drives are a fallback: tried only when no route plan rests well.
-        if best.as_ref().is_some_and(|(c, _)| *c < POOR_REST_COST) {
-            direct.clear();
-        }
-        for s in &direct {
-            let pred = self.rollout(world, grid, start, pose.yaw_rad, s.waypoint);
-            let keeps_out = path_keeps_out(&pred.path, keep_outs);
-            let mut cost = self.goal_cost(grid, ground_z_m, pred.rest, target)
-                + 0.01 * start.distance(s.target);
-            if !keeps_out {
-                cost += 100.0;
-            }
-            if pred.kind != RestKind::Reached {
-                cost += 1.0;
-            }
-            if best.as_ref().is_none_or(|(c, _)| cost < *c) {
-                let mut legs = vec![leg(s.waypoint, pred.rest)];
-                if let Target::Crossing { at, segment } = target {
-                    let dir = (segment.b - segment.a).perp().normalized();
-                    let side = (start - *at).dot(dir);
-                    let beyond = *at + dir * if side > 0.0 { -0.8 } else { 0.8 };
-                    let rest = self.converter_target(world, beyond).unwrap_or(beyond);
-                    legs.push(leg(beyond, rest));
+        // Direct, when no routed plan rests well (`POOR_REST_COST`): the best few requests by
+        // their goal alone, each sent as one waypoint from the pose. The route field is
+        // conservative (the accumulated scan's cells, the squeezed clearance) while the platform's
+        // planner reads the terrain map's sparser voxels and may pass a gap the field closes; the
+        // rollout, which reads what the planner reads, decides.
+        if best.as_ref().is_none_or(|(c, _)| *c >= POOR_REST_COST) {
+            let mut direct: Vec<Scored> = requests
+                .iter()
+                .filter(|w| !scored.iter().any(|s| s.waypoint == **w))
+                .filter_map(|&w| {
+                    let g = self.converter_target(world, w)?;
+                    let d = g.distance(start);
+                    if d > m.adj_dis_thre_m {
+                        return None;
+                    }
+                    let rest = if d > 1e-9 {
+                        g + (start - g) * (m.rest_short_m.min(d) / d)
+                    } else {
+                        g
+                    };
+                    Some(Scored {
+                        waypoint: w,
+                        target: g,
+                        cost: self.goal_cost(grid, ground_z_m, rest, target),
+                    })
+                })
+                .collect();
+            direct.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+            direct.truncate(m.direct_rollout_count);
+            for s in &direct {
+                let pred = self.rollout(world, grid, start, pose.yaw_rad, s.waypoint);
+                let keeps_out = path_keeps_out(&pred.path, keep_outs);
+                let mut cost = self.goal_cost(grid, ground_z_m, pred.rest, target)
+                    + 0.01 * start.distance(s.target);
+                if !keeps_out {
+                    cost += 100.0;
                 }
-                best = Some((
-                    cost,
-                    DrivePlan {
+                if pred.kind != RestKind::Reached {
+                    cost += 1.0;
+                }
+                if best.as_ref().is_none_or(|(c, _)| cost < *c) {
+                    let mut legs = vec![leg(s.waypoint, pred.rest)];
+                    legs.extend(self.crossing_leg(world, target, start));
+                    let plan = DrivePlan {
                         legs,
                         keeps_out,
                         candidates_screened: screened,
-                    },
-                ));
+                    };
+                    best = Some((cost, plan));
+                }
             }
         }
-        best.map(|(_, p)| p).unwrap_or_else(|| DrivePlan {
-            legs: vec![leg(start, start)],
-            keeps_out: true,
+        if let Some((_, plan)) = best {
+            return plan;
+        }
+        // Nothing reachable on the route field nor near enough to send: the rollout from the pose
+        // decides alone.
+        let w = requests.first().copied().unwrap_or(start);
+        let pred = self.rollout(world, grid, start, pose.yaw_rad, w);
+        DrivePlan {
+            legs: vec![leg(w, pred.rest)],
+            keeps_out: path_keeps_out(&pred.path, keep_outs),
             candidates_screened: screened,
-        })
+        }
+    }
+
+    /// For a passage, the last leg: a waypoint beyond it, on the far side from `origin`.
+    fn crossing_leg(&self, world: &WorldState, target: &Target, origin: Vec2) -> Option<Leg> {
+        let Target::Crossing { at, segment } = target else {
+            return None;
+        };
+        let dir = (segment.b - segment.a).perp().normalized();
+        let side = (origin - *at).dot(dir);
+        let beyond = *at + dir * if side > 0.0 { -0.8 } else { 0.8 };
+        let rest = self.converter_target(world, beyond).unwrap_or(beyond);
+        Some(leg(beyond, rest))
     }
 }
 
