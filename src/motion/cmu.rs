@@ -22,8 +22,8 @@
 //! Two levels: [`CmuWaypointModel::screen`] (straight march, cheap: many candidates) and
 //! [`CmuWaypointModel::rollout`] (a 5 Hz imitation of the converter and planner: the best few;
 //! with `rollout_follower_dynamics` the path follower's turning in place, acceleration and two-way
-//! drive are imitated between plans, else the robot turns to the chosen path at once, after
-//! turning in place from rest until aligned, as the follower does: `rollout_turn_from_rest`).
+//! drive are imitated between plans, else the robot turns to the chosen path at once; with
+//! `rollout_turn_from_rest` it first turns in place from rest until aligned, as the follower does).
 //! [`ControllerModel::plan_drive`] searches the candidates of [`super::search`] over a route field
 //! ([`super::legs`]) that avoids the keep-outs, and cuts the route into legs; when no routed goal
 //! is predicted to rest well it also rolls out the best goals as one direct waypoint
@@ -857,7 +857,10 @@ mod tests {
         let world = open_floor();
         let pose = Pose::new(0.0, 0.0, 0.0, 0.0);
         let w = Vec2::new(0.4, -1.8); // 77 deg right of the heading
-        let turning = CmuWaypointModel::new(MotionSection::default());
+        let turning = CmuWaypointModel::new(MotionSection {
+            rollout_turn_from_rest: true,
+            ..MotionSection::default()
+        });
         let grid = turning.grid(&world, &pose);
         let p = turning.predict_with(&world, &grid, &pose, w);
         assert_eq!(p.kind, RestKind::Reached);
