@@ -561,14 +561,14 @@ impl CmuWaypointModel {
             keeps_out &= path_keeps_out(&pred.path, keep_outs);
             legs.push(leg(s.waypoint, pred.rest));
             legs.extend(self.crossing_leg(world, target, origin));
-            let mut cost = self.goal_cost(grid, ground_z_m, pred.rest, target)
-                + 0.01 * field.cost(grid, s.target);
-            if !keeps_out {
-                cost += 100.0;
-            }
-            if pred.kind != RestKind::Reached {
-                cost += 1.0;
-            }
+            let cost = self.plan_cost(
+                grid,
+                ground_z_m,
+                &pred,
+                target,
+                field.cost(grid, s.target),
+                keeps_out,
+            );
             let plan = DrivePlan {
                 legs,
                 keeps_out,
@@ -583,7 +583,7 @@ impl CmuWaypointModel {
         // conservative (the accumulated scan's cells, the squeezed clearance) while the platform's
         // planner reads the terrain map's sparser voxels and may pass a gap the field closes; the
         // rollout, which reads what the planner reads, decides.
-        if best.as_ref().is_none_or(|(c, _)| *c >= POOR_REST_COST) {
+        if m.direct_rollout_count > 0 && best.as_ref().is_none_or(|(c, _)| *c >= POOR_REST_COST) {
             let mut direct: Vec<Scored> = requests
                 .iter()
                 .filter(|w| !scored.iter().any(|s| s.waypoint == **w))
@@ -610,14 +610,8 @@ impl CmuWaypointModel {
             for s in &direct {
                 let pred = self.rollout(world, grid, start, pose.yaw_rad, s.waypoint);
                 let keeps_out = path_keeps_out(&pred.path, keep_outs);
-                let mut cost = self.goal_cost(grid, ground_z_m, pred.rest, target)
-                    + 0.01 * start.distance(s.target);
-                if !keeps_out {
-                    cost += 100.0;
-                }
-                if pred.kind != RestKind::Reached {
-                    cost += 1.0;
-                }
+                let route_m = start.distance(s.target);
+                let cost = self.plan_cost(grid, ground_z_m, &pred, target, route_m, keeps_out);
                 if best.as_ref().is_none_or(|(c, _)| cost < *c) {
                     let mut legs = vec![leg(s.waypoint, pred.rest)];
                     legs.extend(self.crossing_leg(world, target, start));
@@ -642,6 +636,27 @@ impl CmuWaypointModel {
             keeps_out: path_keeps_out(&pred.path, keep_outs),
             candidates_screened: screened,
         }
+    }
+
+    /// A plan's cost: its predicted rest's goal cost, a little per metre of route, 100 for
+    /// entering a keep-out, 1 for not reaching the converter's target.
+    fn plan_cost(
+        &self,
+        grid: &ObstacleGrid,
+        ground_z_m: f64,
+        pred: &Prediction,
+        target: &Target,
+        route_m: f64,
+        keeps_out: bool,
+    ) -> f64 {
+        let mut cost = self.goal_cost(grid, ground_z_m, pred.rest, target) + 0.01 * route_m;
+        if !keeps_out {
+            cost += 100.0;
+        }
+        if pred.kind != RestKind::Reached {
+            cost += 1.0;
+        }
+        cost
     }
 
     /// For a passage, the last leg: a waypoint beyond it, on the far side from `origin`.
