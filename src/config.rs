@@ -895,6 +895,10 @@ pub struct PerceptionSection {
     /// (m); the lidar, below the camera, sees past edges what the camera sees as the object.
     pub visible_cell_px: u32,
     pub visible_depth_m: f64,
+    /// Depth edges: a surface whose returns all lie within this many pixels of the mask's border
+    /// is the neighbour the mask borders, not the object (skipped when the mask is deeper); 0 keeps
+    /// every surface. 2.
+    pub edge_band_px: u32,
     /// Sweeps stamped within this window before the image lift its detections, seconds.
     pub sweep_window_s: f64,
     /// Farthest lifted point from the camera, metres.
@@ -923,6 +927,7 @@ impl Default for PerceptionSection {
             surface_gap_m: p.surface_gap_m,
             visible_cell_px: p.visible_cell_px,
             visible_depth_m: p.visible_depth_m,
+            edge_band_px: p.edge_band_px,
             sweep_window_s: p.sweep_window_s,
             max_range_m: p.max_range_m,
             size_slack: p.size_slack,
@@ -946,6 +951,7 @@ impl PerceptionSection {
             surface_gap_m: self.surface_gap_m,
             visible_cell_px: self.visible_cell_px,
             visible_depth_m: self.visible_depth_m,
+            edge_band_px: self.edge_band_px,
             sweep_window_s: self.sweep_window_s,
             max_range_m: self.max_range_m,
             floor_clearance_m: lift.params().floor_clearance_m,

@@ -57,6 +57,12 @@ pub struct PerceptionParams {
     pub visible_cell_px: u32,
     /// See `visible_cell_px` (m).
     pub visible_depth_m: f64,
+    /// Depth edges: a surface whose returns all project within this many pixels of the mask's
+    /// border (chessboard distance; 1 is the border ring) is the neighbour the mask borders, not the
+    /// object: at a depth edge a nearer object's returns project a pixel or two into the mask (the
+    /// corner of a sofa beside a plant seen past it). Such a surface is skipped when the mask reaches
+    /// deeper than this; 0 keeps every surface.
+    pub edge_band_px: u32,
     /// A detection is lifted with the sweeps stamped within this window before the image (s): the
     /// returns seen from about where the image was taken, so what the object hides (the wall behind,
     /// seen from elsewhere) cannot join it. Fusion across frames gathers the other sides.
@@ -91,6 +97,7 @@ impl Default for PerceptionParams {
             surface_gap_m: 0.3,
             visible_cell_px: 16,
             visible_depth_m: 0.15,
+            edge_band_px: 2,
             sweep_window_s: 0.5,
             max_range_m: 10.0,
             floor_clearance_m: 0.05,
@@ -236,6 +243,74 @@ pub fn visible_from_camera(
     })
 }
 
+/// Every mask pixel's chessboard distance to the nearest pixel outside the mask (1 on its border
+/// ring; pixels beyond the mask's rectangle are outside), by the two-pass chamfer transform.
+struct BorderDistance {
+    x0: i64,
+    y0: i64,
+    width: usize,
+    height: usize,
+    d: Vec<u16>,
+    deepest: u16,
+}
+
+impl BorderDistance {
+    fn of(mask: &Mask) -> Self {
+        let (w, h) = (mask.width as usize, mask.height as usize);
+        let set = |r: usize, c: usize| mask.bits.get(r * w + c).copied().unwrap_or(false);
+        let mut d = vec![0u16; w * h];
+        let get = |d: &[u16], r: isize, c: isize| -> u16 {
+            if r < 0 || c < 0 || r as usize >= h || c as usize >= w {
+                0
+            } else {
+                d[r as usize * w + c as usize]
+            }
+        };
+        for r in 0..h {
+            for c in 0..w {
+                if set(r, c) {
+                    let (ri, ci) = (r as isize, c as isize);
+                    let m = get(&d, ri - 1, ci - 1)
+                        .min(get(&d, ri - 1, ci))
+                        .min(get(&d, ri - 1, ci + 1))
+                        .min(get(&d, ri, ci - 1));
+                    d[r * w + c] = m.saturating_add(1);
+                }
+            }
+        }
+        for r in (0..h).rev() {
+            for c in (0..w).rev() {
+                if set(r, c) {
+                    let (ri, ci) = (r as isize, c as isize);
+                    let m = get(&d, ri + 1, ci + 1)
+                        .min(get(&d, ri + 1, ci))
+                        .min(get(&d, ri + 1, ci - 1))
+                        .min(get(&d, ri, ci + 1));
+                    d[r * w + c] = d[r * w + c].min(m.saturating_add(1));
+                }
+            }
+        }
+        let deepest = d.iter().copied().max().unwrap_or(0);
+        BorderDistance {
+            x0: mask.x0 as i64,
+            y0: mask.y0 as i64,
+            width: w,
+            height: h,
+            d,
+            deepest,
+        }
+    }
+
+    /// The distance at image pixel (`x`, `y`); 0 outside the mask.
+    fn at(&self, x: i64, y: i64) -> u16 {
+        let (c, r) = (x - self.x0, y - self.y0);
+        if c < 0 || r < 0 || c as usize >= self.width || r as usize >= self.height {
+            return 0;
+        }
+        self.d[r as usize * self.width + c as usize]
+    }
+}
+
 /// Lift one detection: the accumulated scan's points projecting into its mask (the face seen from
 /// the sensor `pose` at the image's stamp), off the floor, split into surfaces along the range; the
 /// nearest surface with at least `min_surface_returns` is the object.
@@ -268,23 +343,32 @@ pub fn mask_lift(
                 (z_lo..=z_hi).contains(&f.point.z) && mask.contains(f.px.0 as i64, f.px.1 as i64)
             })
             .collect();
-    let mut pts: Vec<(f64, Vec3)> =
+    let border = BorderDistance::of(&mask);
+    let band = u16::try_from(params.edge_band_px).unwrap_or(u16::MAX);
+    let mut pts: Vec<(f64, Vec3, u16)> =
         visible_from_camera(&in_mask, params.visible_cell_px, params.visible_depth_m)
-            .map(|f| (f.range_m, f.point))
+            .map(|f| {
+                let depth = border.at(f.px.0 as i64, f.px.1 as i64);
+                (f.range_m, f.point, depth)
+            })
             .collect();
+    // A surface only on the mask's border band borders the object in the image (a depth edge).
+    let edge_only = |s: &[(f64, Vec3, u16)]| {
+        band > 0 && border.deepest > band && s.iter().all(|p| p.2 <= band)
+    };
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     let needed = params.min_surface_returns.max(1);
     // A surface also ends where it runs deeper than the class can be: a cup's returns cannot span
     // a metre of range, so the table top behind it is not the cup.
     let max_depth_m = priors.range_for(&det.label).max_m;
     let mut start = 0;
-    let mut surface: Option<&[(f64, Vec3)]> = None;
+    let mut surface: Option<&[(f64, Vec3, u16)]> = None;
     for i in 1..=pts.len() {
         let split = i == pts.len()
             || pts[i].0 - pts[i - 1].0 > params.surface_gap_m
             || pts[i].0 - pts[start].0 > max_depth_m;
         if split {
-            if i - start >= needed {
+            if i - start >= needed && !edge_only(&pts[start..i]) {
                 surface = Some(&pts[start..i]);
                 break;
             }
@@ -297,7 +381,7 @@ pub fn mask_lift(
             needed,
         });
     };
-    let support: Vec<Vec3> = surface.iter().map(|(_, p)| *p).collect();
+    let support: Vec<Vec3> = surface.iter().map(|(_, p, _)| *p).collect();
     let fitted = fit_box(&support);
     let size_m = fitted.size.x.max(fitted.size.y);
     let max_m = priors.range_for(&det.label).max_m * params.size_slack;
@@ -819,5 +903,70 @@ mod tests {
             ),
             Err(MaskReject::TooFewReturns { .. })
         ));
+    }
+
+    #[test]
+    fn border_distance_is_the_chessboard_distance_to_outside() {
+        // A 5 x 4 rectangle with its top-left pixel cleared.
+        let mut m = Mask::rect(10, 20, 5, 4);
+        m.bits[0] = false;
+        let b = BorderDistance::of(&m);
+        let row = |y: i64| (10..15).map(|x| b.at(x, y)).collect::<Vec<_>>();
+        assert_eq!(row(20), vec![0, 1, 1, 1, 1]);
+        assert_eq!(row(21), vec![1, 1, 2, 2, 1]);
+        assert_eq!(row(22), vec![1, 2, 2, 2, 1]);
+        assert_eq!(row(23), vec![1, 1, 1, 1, 1]);
+        assert_eq!(b.deepest, 2);
+        assert_eq!(b.at(9, 21), 0, "outside the rectangle");
+    }
+
+    #[test]
+    fn a_nearer_surface_on_the_mask_border_is_the_neighbour_not_the_object() {
+        let chair = OrientedBox::new(Vec3::new(3.0, 0.2, 0.45), Vec3::new(0.5, 0.5, 0.9), 0.2);
+        let mut map = scene_map(&chair);
+        let face = Gnomonic {
+            yaw_rad: 0.0,
+            fov_rad: 110f64.to_radians(),
+            size: 640,
+        };
+        let pose = Pose::new(0.0, 0.0, 0.75, 0.0);
+        let origin = pose.position() + Vec3::new(0.0, 0.0, 0.235);
+        let [x0, y0, x1, y1] = project(&face, origin, &chair);
+        let mut d = det("chair", 0.9, [x0, y0, x1, y1]);
+        let (mx, my) = (x0.floor() as u32, y0.floor() as u32);
+        d.mask = Some(Mask::rect(
+            mx,
+            my,
+            (x1.ceil() - x0.floor()) as u32,
+            (y1.ceil() - y0.floor()) as u32,
+        ));
+        // The edge of a nearer object beside the chair, 2 m away: its returns project into the
+        // mask's border column, one every 4 px down the mask.
+        let mut y = my as f64 + 4.5;
+        while y < y1 - 4.0 {
+            let dir = face.direction_of(mx as f64 + 0.5, y);
+            let p = origin + dir * (2.0 / dir.xy().norm());
+            map.insert([p.x as f32, p.y as f32, p.z as f32]);
+            y += 4.0;
+        }
+        let priors = SizePriors::builtin();
+        let p = PerceptionParams::default();
+        let lifted = mask_lift(&map, &face, &pose, 0.235, &d, &priors, &p).expect("lifted");
+        assert!(
+            (lifted.range_m - 3.05).abs() < 0.35,
+            "the chair, not the edge beside it: range {}",
+            lifted.range_m
+        );
+        // Without the rule the edge is the nearest surface with enough returns.
+        let off = PerceptionParams {
+            edge_band_px: 0,
+            ..PerceptionParams::default()
+        };
+        let edge = mask_lift(&map, &face, &pose, 0.235, &d, &priors, &off).expect("lifted");
+        assert!(
+            (edge.range_m - 2.0).abs() < 0.1,
+            "the edge's returns: range {}",
+            edge.range_m
+        );
     }
 }
