@@ -34,19 +34,20 @@
 //! `ABLATION_VERBOSE=1` prints (and draws) every drive, and
 //! `RUST_LOG=embodied_nav_mcp::mcp::session=debug` prints each drive's plans and legs.
 //!
-//! Figures (seed above, 2026-12-15, default model): 97 drives of 107 objects; cmu 94.8%, null
-//! 61.9% (+33.0 points, sign test 33-1, p < 0.0001); on the 89 crossing drives cmu 94.4%, null
-//! 59.6% (+34.8 points, 32-1). With `rollout_turn_from_rest` and `direct_rollout_count = 2` (both
-//! off by default): cmu 95.9%, 33-0, crossing +36.0 points. The earlier line-of-sight draw gave
+//! Figures (seed above, 2026-12-15, default model): 97 drives of 107 objects; cmu 95.9%, null
+//! 61.9% (+34.0 points, sign test 33-0, p < 0.0001); on the 89 crossing drives cmu 95.5%, null
+//! 59.6% (+36.0 points, 32-0). Without the turn from rest and the direct fallback
+//! (`rollout_turn_from_rest = false`, `direct_rollout_count = 0`): cmu 94.8%, 33-1, crossing +34.8
+//! points, the one null-only drive the kitchen counter below. The earlier line-of-sight draw gave
 //! 70 drives, cmu 97.1% / null 88.6%, crossing +7.5 points. Not driven: 10 objects that no
 //! sighting 1-4 m away measures - four in the laundry room, which holds no traversable point (so
 //! every sighting is in another room), a 1 cm bath mat, a ceiling light at 2.6 m, and (not
 //! checked one by one) a 2 cm laptop, a book on a shelf, a pillow on the sofa and the chair on the
-//! counter side of the dining table. The default cmu arm fails 5 drives, all to objects outside
-//! the traversable area: the kitchen counter (the route field closes the 0.45 m gap between a
-//! chair and the wall, which the null arm drives through; the direct fallback fixes it), the
-//! microwave and coffee machine on it from the next room, the laundry room's washing machine,
-//! and a rug under the bedroom's far wall.
+//! counter side of the dining table. The default cmu arm fails 4 drives, all to objects outside
+//! the traversable area, and the null arm fails them too: the microwave and coffee machine on the
+//! kitchen counter from the next room, the laundry room's washing machine, and a rug under the
+//! bedroom's far wall. Without the direct fallback it also fails the kitchen counter (the route
+//! field closes the 0.45 m gap between a chair and the wall, which the null arm drives through).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;

@@ -297,11 +297,10 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
 
 /// The target: within 0.3 m in 90% of waypoints (asserted on the full draw).
 const TARGET: f64 = 0.9;
-/// The CI-sized draw's regression floor, at what the default model reaches (18 of 21, 85.7%). The
-/// full draw (699 waypoints) reaches 89.99% (629), one waypoint under the 90%; with
-/// `rollout_turn_from_rest` (`PREDICTION_TURN=1`) 91.42% (639) and 19 of 21, but that costs the
-/// closest-to questions 16 -> 13 of 22, so it is off by default.
-const CI_FLOOR: f64 = 0.85;
+/// The CI-sized draw's regression floor. The default model reaches 19 of 21 (90.5%) there and
+/// 91.42% (639 of 699) on the full draw; without `rollout_turn_from_rest` (`PREDICTION_TURN=0`)
+/// 18 of 21 and 89.99% (629), so a model that loses the turn from rest fails here.
+const CI_FLOOR: f64 = 0.88;
 
 fn per_scene(default: usize) -> usize {
     std::env::var("PREDICTION_PER_SCENE")
@@ -316,7 +315,7 @@ fn predicted_resting_place_ci_draw_holds_the_regression_floor() {
 }
 
 #[test]
-#[ignore = "full draw (100 a scene, 7-10 min release); 89.99% by default, 91.42% with PREDICTION_TURN=1"]
+#[ignore = "full draw (100 a scene, 7-10 min release); 91.42% by default, 89.99% with PREDICTION_TURN=0"]
 fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
     prediction_draw(per_scene(100), TARGET);
 }

@@ -478,10 +478,15 @@ fn find_the_x_closest_to_the_y_clears_iou_point_one_in_most_questions() {
         wall.elapsed().as_secs_f64()
     );
     // The target is 60% (the paper's full loop: 22%); this build measures 14/22 (64%) and
-    // the floor guards it. Misses (see the per-question lines): a "lamp" question whose nearest
-    // lamp-like object is a wall lamp the detector calls "lamp"; a "table lamp" recorded as "lamp"
-    // before the question added the class; answers in a room the drives never see well (the office
-    // meeting room); anchors the detector never admits (credenza, printer stand); loose boxes.
+    // the floor guards it. The run is deterministic, but which frames the perception process sees
+    // follows the drives, so a change to the controller model moves a question or two either way
+    // (the default model without the turn from rest: 15). Misses (see the per-question lines): a
+    // "lamp" question whose nearest lamp-like object is a wall lamp the detector calls "lamp"; a
+    // "table lamp" whose nearest is a desk lamp; near ties (a chair 0.06 m nearer the trash can
+    // than the one published; an office chair 0.06 m nearer the water cooler, in the meeting room
+    // the drives never see well, as are the chairs by the vending machine); a "floor lamp"
+    // recorded as "lamp" and taken for the table lamp; anchors the detector rarely admits
+    // (credenza, printer stand).
     assert!(
         hits >= 14,
         "{hits}/{asked} clear IoU 0.1 (target 60%, floor 14/22)"

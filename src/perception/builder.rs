@@ -353,9 +353,8 @@ pub fn mask_lift(
             })
             .collect();
     // A surface only on the mask's border band borders the object in the image (a depth edge).
-    let edge_only = |s: &[(f64, Vec3, u16)]| {
-        band > 0 && border.deepest > band && s.iter().all(|p| p.2 <= band)
-    };
+    let edge_only =
+        |s: &[(f64, Vec3, u16)]| band > 0 && border.deepest > band && s.iter().all(|p| p.2 <= band);
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     let needed = params.min_surface_returns.max(1);
     // A surface also ends where it runs deeper than the class can be: a cup's returns cannot span
