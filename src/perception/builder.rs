@@ -243,72 +243,22 @@ pub fn visible_from_camera(
     })
 }
 
-/// Every mask pixel's chessboard distance to the nearest pixel outside the mask (1 on its border
-/// ring; pixels beyond the mask's rectangle are outside), by the two-pass chamfer transform.
-struct BorderDistance {
-    x0: i64,
-    y0: i64,
-    width: usize,
-    height: usize,
-    d: Vec<u16>,
-    deepest: u16,
+/// One return in a mask: its range from the camera, the point, and its pixel.
+type MaskReturn = (f64, Vec3, (f64, f64));
+
+/// Whether image pixel (`x`, `y`) lies within `band` pixels of the mask's border: some pixel at
+/// chessboard distance `band` or less is outside the mask (pixels beyond its rectangle are).
+fn within_band(mask: &Mask, x: i64, y: i64, band: i64) -> bool {
+    (-band..=band).any(|i| (-band..=band).any(|j| !mask.contains(x + i, y + j)))
 }
 
-impl BorderDistance {
-    fn of(mask: &Mask) -> Self {
-        let (w, h) = (mask.width as usize, mask.height as usize);
-        let set = |r: usize, c: usize| mask.bits.get(r * w + c).copied().unwrap_or(false);
-        let mut d = vec![0u16; w * h];
-        let get = |d: &[u16], r: isize, c: isize| -> u16 {
-            if r < 0 || c < 0 || r as usize >= h || c as usize >= w {
-                0
-            } else {
-                d[r as usize * w + c as usize]
-            }
-        };
-        for r in 0..h {
-            for c in 0..w {
-                if set(r, c) {
-                    let (ri, ci) = (r as isize, c as isize);
-                    let m = get(&d, ri - 1, ci - 1)
-                        .min(get(&d, ri - 1, ci))
-                        .min(get(&d, ri - 1, ci + 1))
-                        .min(get(&d, ri, ci - 1));
-                    d[r * w + c] = m.saturating_add(1);
-                }
-            }
-        }
-        for r in (0..h).rev() {
-            for c in (0..w).rev() {
-                if set(r, c) {
-                    let (ri, ci) = (r as isize, c as isize);
-                    let m = get(&d, ri + 1, ci + 1)
-                        .min(get(&d, ri + 1, ci))
-                        .min(get(&d, ri + 1, ci - 1))
-                        .min(get(&d, ri, ci + 1));
-                    d[r * w + c] = d[r * w + c].min(m.saturating_add(1));
-                }
-            }
-        }
-        let deepest = d.iter().copied().max().unwrap_or(0);
-        BorderDistance {
-            x0: mask.x0 as i64,
-            y0: mask.y0 as i64,
-            width: w,
-            height: h,
-            d,
-            deepest,
-        }
-    }
-
-    /// The distance at image pixel (`x`, `y`); 0 outside the mask.
-    fn at(&self, x: i64, y: i64) -> u16 {
-        let (c, r) = (x - self.x0, y - self.y0);
-        if c < 0 || r < 0 || c as usize >= self.width || r as usize >= self.height {
-            return 0;
-        }
-        self.d[r as usize * self.width + c as usize]
-    }
+/// Whether some mask pixel lies deeper than `band` pixels inside it.
+fn reaches_deeper(mask: &Mask, band: i64) -> bool {
+    let (x0, y0) = (mask.x0 as i64, mask.y0 as i64);
+    (band..mask.height as i64 - band).any(|r| {
+        (band..mask.width as i64 - band)
+            .any(|c| mask.contains(x0 + c, y0 + r) && !within_band(mask, x0 + c, y0 + r, band))
+    })
 }
 
 /// Lift one detection: the accumulated scan's points projecting into its mask (the face seen from
@@ -343,25 +293,26 @@ pub fn mask_lift(
                 (z_lo..=z_hi).contains(&f.point.z) && mask.contains(f.px.0 as i64, f.px.1 as i64)
             })
             .collect();
-    let border = BorderDistance::of(&mask);
-    let band = u16::try_from(params.edge_band_px).unwrap_or(u16::MAX);
-    let mut pts: Vec<(f64, Vec3, u16)> =
+    let mut pts: Vec<MaskReturn> =
         visible_from_camera(&in_mask, params.visible_cell_px, params.visible_depth_m)
-            .map(|f| {
-                let depth = border.at(f.px.0 as i64, f.px.1 as i64);
-                (f.range_m, f.point, depth)
-            })
+            .map(|f| (f.range_m, f.point, f.px))
             .collect();
     // A surface only on the mask's border band borders the object in the image (a depth edge).
-    let edge_only =
-        |s: &[(f64, Vec3, u16)]| band > 0 && border.deepest > band && s.iter().all(|p| p.2 <= band);
+    // Evaluated lazily: the band test stops at a surface's first interior return.
+    let band = i64::from(params.edge_band_px);
+    let edge_only = |s: &[MaskReturn]| {
+        band > 0
+            && s.iter()
+                .all(|(_, _, px)| within_band(&mask, px.0 as i64, px.1 as i64, band))
+            && reaches_deeper(&mask, band)
+    };
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     let needed = params.min_surface_returns.max(1);
     // A surface also ends where it runs deeper than the class can be: a cup's returns cannot span
     // a metre of range, so the table top behind it is not the cup.
     let max_depth_m = priors.range_for(&det.label).max_m;
     let mut start = 0;
-    let mut surface: Option<&[(f64, Vec3, u16)]> = None;
+    let mut surface: Option<&[MaskReturn]> = None;
     for i in 1..=pts.len() {
         let split = i == pts.len()
             || pts[i].0 - pts[i - 1].0 > params.surface_gap_m
@@ -905,18 +856,24 @@ mod tests {
     }
 
     #[test]
-    fn border_distance_is_the_chessboard_distance_to_outside() {
-        // A 5 x 4 rectangle with its top-left pixel cleared.
+    fn the_border_band_is_the_chessboard_distance_to_outside() {
+        // A 5 x 4 rectangle with its top-left pixel cleared: chessboard distances to outside
+        //   0 1 1 1 1
+        //   1 1 2 2 1
+        //   1 2 2 2 1
+        //   1 1 1 1 1
         let mut m = Mask::rect(10, 20, 5, 4);
         m.bits[0] = false;
-        let b = BorderDistance::of(&m);
-        let row = |y: i64| (10..15).map(|x| b.at(x, y)).collect::<Vec<_>>();
-        assert_eq!(row(20), vec![0, 1, 1, 1, 1]);
-        assert_eq!(row(21), vec![1, 1, 2, 2, 1]);
-        assert_eq!(row(22), vec![1, 2, 2, 2, 1]);
-        assert_eq!(row(23), vec![1, 1, 1, 1, 1]);
-        assert_eq!(b.deepest, 2);
-        assert_eq!(b.at(9, 21), 0, "outside the rectangle");
+        let deep = |x: i64, y: i64| !within_band(&m, x, y, 1);
+        let row = |y: i64| (10..15).map(|x| deep(x, y)).collect::<Vec<_>>();
+        assert_eq!(row(20), vec![false; 5]);
+        assert_eq!(row(21), vec![false, false, true, true, false]);
+        assert_eq!(row(22), vec![false, true, true, true, false]);
+        assert_eq!(row(23), vec![false; 5]);
+        assert!(reaches_deeper(&m, 1));
+        assert!(!reaches_deeper(&m, 2));
+        assert!(reaches_deeper(&Mask::rect(0, 0, 7, 7), 2));
+        assert!(!reaches_deeper(&Mask::rect(0, 0, 7, 4), 2), "a thin mask");
     }
 
     #[test]
