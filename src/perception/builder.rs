@@ -751,6 +751,21 @@ mod tests {
         map
     }
 
+    /// A chair 3 m ahead of the sensor at the origin, the scanned scene round it, the face looking
+    /// at it, the pose and the camera's origin.
+    fn chair_from_the_origin() -> (OrientedBox, ScanMap, Gnomonic, Pose, Vec3) {
+        let chair = OrientedBox::new(Vec3::new(3.0, 0.2, 0.45), Vec3::new(0.5, 0.5, 0.9), 0.2);
+        let map = scene_map(&chair);
+        let face = Gnomonic {
+            yaw_rad: 0.0,
+            fov_rad: 110f64.to_radians(),
+            size: 640,
+        };
+        let pose = Pose::new(0.0, 0.0, 0.75, 0.0);
+        let origin = pose.position() + Vec3::new(0.0, 0.0, 0.235);
+        (chair, map, face, pose, origin)
+    }
+
     fn project(face: &Gnomonic, origin: Vec3, b: &OrientedBox) -> [f64; 4] {
         let mut bb = [
             f64::INFINITY,
@@ -770,15 +785,7 @@ mod tests {
 
     #[test]
     fn a_flat_class_keeps_the_floor_inside_its_mask() {
-        let chair = OrientedBox::new(Vec3::new(3.0, 0.2, 0.45), Vec3::new(0.5, 0.5, 0.9), 0.2);
-        let map = scene_map(&chair);
-        let face = Gnomonic {
-            yaw_rad: 0.0,
-            fov_rad: 110f64.to_radians(),
-            size: 640,
-        };
-        let pose = Pose::new(0.0, 0.0, 0.75, 0.0);
-        let origin = pose.position() + Vec3::new(0.0, 0.0, 0.235);
+        let (_, map, face, pose, origin) = chair_from_the_origin();
         // A rug's patch of floor in front of the chair.
         let patch = OrientedBox::new(Vec3::new(1.5, 0.0, 0.01), Vec3::new(1.0, 1.0, 0.02), 0.0);
         let bbox_px = project(&face, origin, &patch);
@@ -820,15 +827,7 @@ mod tests {
 
     #[test]
     fn a_box_mask_lifts_the_object_not_the_wall_behind() {
-        let chair = OrientedBox::new(Vec3::new(3.0, 0.2, 0.45), Vec3::new(0.5, 0.5, 0.9), 0.2);
-        let map = scene_map(&chair);
-        let face = Gnomonic {
-            yaw_rad: 0.0,
-            fov_rad: 110f64.to_radians(),
-            size: 640,
-        };
-        let pose = Pose::new(0.0, 0.0, 0.75, 0.0);
-        let origin = pose.position() + Vec3::new(0.0, 0.0, 0.235);
+        let (chair, map, face, pose, origin) = chair_from_the_origin();
         let d = det("chair", 0.9, project(&face, origin, &chair));
         let p = PerceptionParams::default();
         let l =
@@ -878,15 +877,7 @@ mod tests {
 
     #[test]
     fn a_nearer_surface_on_the_mask_border_is_the_neighbour_not_the_object() {
-        let chair = OrientedBox::new(Vec3::new(3.0, 0.2, 0.45), Vec3::new(0.5, 0.5, 0.9), 0.2);
-        let mut map = scene_map(&chair);
-        let face = Gnomonic {
-            yaw_rad: 0.0,
-            fov_rad: 110f64.to_radians(),
-            size: 640,
-        };
-        let pose = Pose::new(0.0, 0.0, 0.75, 0.0);
-        let origin = pose.position() + Vec3::new(0.0, 0.0, 0.235);
+        let (chair, mut map, face, pose, origin) = chair_from_the_origin();
         let [x0, y0, x1, y1] = project(&face, origin, &chair);
         let mut d = det("chair", 0.9, [x0, y0, x1, y1]);
         let (mx, my) = (x0.floor() as u32, y0.floor() as u32);
