@@ -14,7 +14,7 @@ if [ -z "${EMBODIED_NAV_ORT_LIB:-}" ]; then
   eval "$(scripts/fetch_models.sh)"
 fi
 
-# The official Python MCP SDK for tests/mcp_python.rs, in a venv under target/. pip runs only when the venv
+# The official Python MCP SDK for tests/it/mcp_python.rs, in a venv under target/. pip runs only when the venv
 # is new or tests/python/requirements.txt changed (its hash is stamped in the venv); any failure stops here,
 # so CI never skips the Python interoperability test silently.
 py_venv="target/py-venv"

@@ -1,7 +1,7 @@
 """Run NanoDet-m (../shared/models/nanodet-m-coco80.onnx) with onnxruntime on dog.jpg and person.jpg,
 with the preprocessing and decode of ../shared/models/README.md (see detect_ref.py), and write
 fixtures/reference/nanodet_reference.json: labels, scores and boxes in original image pixels, which
-tests/onnx_detector.rs checks the Rust detector against (boxes within 2 px).
+tests/it/onnx_detector.rs checks the Rust detector against (boxes within 2 px).
 
 Usage: target/onnx-venv/bin/python scripts/onnx/nanodet_reference.py [SHARED_MODELS_DIR]
 """

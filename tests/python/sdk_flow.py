@@ -4,7 +4,7 @@
 Usage: sdk_flow.py BINARY SCENE_JSON
 
 Launches `BINARY serve --sim SCENE_JSON` over stdio with `stdio_client` + `ClientSession`, initialises,
-checks that exactly the ten tools are listed, then runs the flow of `tests/mcp_flow.rs`: ground "chair",
+checks that exactly the ten tools are listed, then runs the flow of `tests/it/mcp_flow.rs`: ground "chair",
 ground "table", nearest chair to the table, drive_to it, ground "chair" again from close by, publish.
 The published box is checked against the scene's ground truth, read here from the scene JSON itself:
 best 3D IoU with a chair > 0.25 and the robot's final pose within 1.25 m of that chair's footprint.
@@ -39,7 +39,7 @@ EXPECTED_TOOLS = {
     "orbit",
     "publish",
 }
-# Same thresholds as tests/mcp_flow.rs.
+# Same thresholds as tests/it/mcp_flow.rs.
 MIN_IOU = 0.25
 MAX_ARRIVAL_DISTANCE_M = 1.25
 # A drive on the simulator runs in simulated time but can take tens of wall seconds on 2 busy cores.

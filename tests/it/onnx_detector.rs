@@ -7,11 +7,12 @@
 //!
 //! Needs `EMBODIED_NAV_ORT_LIB` (scripts/test.sh sets it) and, for NanoDet,
 //! `EMBODIED_NAV_SHARED_MODELS`; a test skips with a message only when its variable is unset. ONNX
-//! Runtime allows one library per process, so every test here loads the same one, and the case of
-//! a library that is not ONNX Runtime runs in a child process of this binary.
+//! Runtime allows one library per process, so every test here (and every other suite of the `it`
+//! binary) loads the same one, and the case of a library that is not ONNX Runtime runs in a child
+//! process of this binary.
 //!
 //! The benchmark (NanoDet on four 416x416 faces) is `#[ignore]`d:
-//! `cargo test --release --test onnx_detector -- --ignored bench_nanodet --nocapture`.
+//! `cargo test --release --test it onnx_detector::bench_nanodet -- --ignored --nocapture`.
 
 use std::path::{Path, PathBuf};
 
@@ -489,7 +490,7 @@ fn a_library_that_is_not_onnx_runtime_is_refused() {
     let out = std::process::Command::new(exe)
         .args([
             "--exact",
-            "child_process_loads_a_non_onnx_runtime_library",
+            "onnx_detector::child_process_loads_a_non_onnx_runtime_library",
             "--include-ignored",
             "--nocapture",
         ])
@@ -527,7 +528,7 @@ fn child_process_loads_a_non_onnx_runtime_library() {
 }
 
 #[test]
-#[ignore = "benchmark: cargo test --release --test onnx_detector -- --ignored bench_nanodet --nocapture"]
+#[ignore = "benchmark: cargo test --release --test it onnx_detector::bench_nanodet -- --ignored --nocapture"]
 fn bench_nanodet_four_faces() {
     let (Some(lib), Some(shared)) = (ort_lib("bench_nanodet"), shared_models("bench_nanodet"))
     else {

@@ -28,7 +28,7 @@
 //! and requires cmu never worse than null; the full draw also requires 40 drives and +20 points
 //! on the drives whose spawn-to-target segment crosses an obstacle, and prints both paired sign
 //! tests and every drive the cmu arm fails:
-//! `cargo test --release --test motion_drive -- --ignored --nocapture ablation_full_draw`.
+//! `cargo test --release --test it motion_drive::ablation_full_draw -- --ignored --nocapture`.
 //! Diagnosis: `ABLATION_ONLY=apartment#32,hotel_room#5` runs just those drives,
 //! `ABLATION_DUMP=<dir>` draws each failing drive (both arms) top-down with the server's scan,
 //! `ABLATION_VERBOSE=1` prints (and draws) every drive, and

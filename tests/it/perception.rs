@@ -10,7 +10,7 @@
 //! Plus the vocabulary tests: an out-of-prior class is recorded during a drive only after
 //! `expand_vocab`, and `verify_present` recovers a small object the default floor missed.
 //!
-//! CI runs two scenes; `PERCEPTION_SCENES=all cargo test --release --test perception -- --nocapture`
+//! CI runs two scenes; `PERCEPTION_SCENES=all cargo test --release --test it perception:: -- --nocapture`
 //! runs every fixture.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -28,9 +28,7 @@ use embodied_nav_mcp::sim::platform::SimPlatform;
 use embodied_nav_mcp::sim::scene::Scene;
 use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
 
-#[path = "support/tour.rs"]
-mod tour;
-use tour::{drive, fixture, tour};
+use crate::support::tour::{drive, fixture, tour};
 
 /// What the detector saw, per processed frame: every visible object's largest area over the faces.
 #[derive(Debug, Default)]

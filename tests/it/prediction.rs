@@ -7,7 +7,7 @@
 //!
 //! CI size: 3 waypoints a scene (`PREDICTION_PER_SCENE` overrides), held to a regression floor.
 //! The full draw (100 a scene, held to the 90% target):
-//! `cargo test --release --test prediction -- --ignored --nocapture`.
+//! `cargo test --release --test it prediction:: -- --ignored --nocapture`.
 //! `PREDICTION_DYNAMICS=1` (or `0`) sets `rollout_follower_dynamics`, `PREDICTION_TURN=1` (or `0`)
 //! `rollout_turn_from_rest`; `PREDICTION_TRACE=scene#k,..`
 //! prints, for those waypoints, the model's rollout, the sim's controller state every 0.1 s, the

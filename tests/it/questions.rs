@@ -29,10 +29,7 @@ use embodied_nav_mcp::world::comparative::Extreme;
 use embodied_nav_mcp::world::graph::normalise_label;
 use serde::Deserialize;
 
-#[path = "support/tour.rs"]
-#[allow(dead_code)] // the helpers the perception test tours with are not all used here
-mod tour;
-use tour::fixture;
+use crate::support::tour::fixture;
 
 #[derive(Debug, Deserialize)]
 struct Question {

@@ -538,7 +538,7 @@ fn scene_schema_is_current() {
     let committed = std::fs::read_to_string(&path).unwrap_or_default();
     assert!(
         committed == text,
-        "schemas/scene.schema.json is stale: run UPDATE_SCHEMAS=1 cargo test --test scenes"
+        "schemas/scene.schema.json is stale: run UPDATE_SCHEMAS=1 cargo test --test it scenes::"
     );
 }
 

@@ -1,6 +1,6 @@
 //! Interoperability with the official Python MCP SDK (issue #4): runs `tests/python/sdk_flow.py`, which
 //! launches the real binary with `serve --sim fixtures/scenes/flat.json` through the SDK's `stdio_client`
-//! and `ClientSession`, runs the chair-closest-to-the-table flow of `tests/mcp_flow.rs` and checks the
+//! and `ClientSession`, runs the chair-closest-to-the-table flow of `tests/it/mcp_flow.rs` and checks the
 //! published box against the scene's ground truth itself.
 //!
 //! The interpreter is named by `EMBODIED_NAV_PYTHON` (a venv's python with the pinned `mcp` installed;

@@ -18,10 +18,7 @@ use embodied_nav_mcp::sim::scene_io::load_scene;
 use embodied_nav_mcp::sim::traversable::points_xy;
 use embodied_nav_mcp::sim::world::{SimWorld, TrajectorySample, WorldParams};
 
-#[path = "support/tour.rs"]
-#[allow(dead_code)] // this file uses the sight line only
-mod tour;
-use tour::sight_line;
+use crate::support::tour::sight_line;
 
 /// The simulator behind a shared handle, so the test can read the ground truth after the session
 /// has driven it.
@@ -331,7 +328,7 @@ fn motion_refuses_after_the_navigation_cutoff_and_think_time_is_charged() {
 /// vocabulary (no other object within 0.5 m of the footprint), at least 0.3 m across, in
 /// living_room and office; the robot spawns 1.8 m off one side facing the object and stands for
 /// 1.5 s, so the record starts from one view.
-/// Run: `cargo test --test motion_tools orbit -- --nocapture`.
+/// Run: `cargo test --test it motion_tools::orbit -- --nocapture`.
 #[test]
 fn orbit_refines_boxes_seen_from_one_side() {
     use embodied_nav_mcp::geometry::iou_3d;

@@ -4,12 +4,10 @@
 //! the robot's current pose; a drive reports progress to a client that records it (monotone, at
 //! most one notification per `[budget] progress_interval_s`).
 
-mod common;
-
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use common::*;
+use crate::common::*;
 use embodied_nav_mcp::eval::client::SpawnedServer;
 use rmcp::model::{
     CallToolRequest, CallToolRequestParams, ClientRequest, ProgressNotificationParam, ServerResult,

@@ -1,12 +1,10 @@
 //! Bad input over MCP (issue #4): every case is an `isError` result with a stable code and a hint,
 //! and the server keeps serving afterwards with nothing lost.
 
-mod common;
-
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use common::*;
+use crate::common::*;
 use serde_json::json;
 
 #[test]

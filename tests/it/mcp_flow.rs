@@ -2,9 +2,7 @@
 //! "the chair closest to the table", drives there and publishes; the published box is checked
 //! against the scene's ground truth.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use embodied_nav_mcp::geometry::iou_3d;
 use embodied_nav_mcp::mcp::tools::TOOL_NAMES;
 use embodied_nav_mcp::sim::scene_io::load_scene;

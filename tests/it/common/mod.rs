@@ -24,7 +24,7 @@ pub fn runtime() -> tokio::runtime::Runtime {
 }
 
 /// `serve --sim SCENE` plus extra arguments. Protocol tests charge no think time (`--think-time 0`)
-/// unless they pass their own; `tests/motion_tools.rs` tests the think time itself.
+/// unless they pass their own; `tests/it/motion_tools.rs` tests the think time itself.
 pub async fn serve_sim(scene: &str, extra: &[&str]) -> SpawnedServer {
     let mut args: Vec<String> = vec!["serve".into(), "--sim".into(), fixture(scene)];
     args.extend(extra.iter().map(|s| s.to_string()));

@@ -2,11 +2,9 @@
 //! `tools/list` of the binary, and the committed schemas' freshness. `UPDATE_SCHEMAS=1` rewrites the
 //! committed files from the code.
 
-mod common;
-
 use std::path::Path;
 
-use common::*;
+use crate::common::*;
 use embodied_nav_mcp::handle::HANDLE_PATTERN;
 use embodied_nav_mcp::mcp::schemas;
 use serde_json::{Value, json};
@@ -129,7 +127,7 @@ fn committed_schemas_are_fresh_and_have_no_metric_input() {
     }
     assert!(
         stale.is_empty(),
-        "stale schemas (run `cargo run -- schemas` or UPDATE_SCHEMAS=1 cargo test --test schemas): {stale:?}"
+        "stale schemas (run `cargo run -- schemas` or UPDATE_SCHEMAS=1 cargo test --test it schemas::): {stale:?}"
     );
     assert!(
         bad.is_empty(),
