@@ -1,10 +1,11 @@
 //! Motion: where to send the robot. [`model`] holds the `ControllerModel` seam (predict where the
 //! platform's own controller will bring the robot to rest for a waypoint) and [`model::NullModel`];
-//! [`cmu`] is the challenge stack's model, on the obstacle grid of [`occupancy`], the candidate
-//! waypoints of [`search`] and the routes and legs of [`legs`]; [`watch`] judges a drive from
-//! odometry alone (arrived, moved, stalled). Arrival is a distance test, never a model's judgement.
-//! [`explore`] chooses frontiers over the seen area; [`orbit`] lays out an arc of viewpoints round
-//! an object.
+//! [`cmu`] is the challenge stack's model (its rollout predicts the resting place for one waypoint,
+//! its drive planner chooses the waypoints to send), on the obstacle grid of [`occupancy`], the
+//! path set of [`pathset`], the candidate waypoints of [`search`] and the routes and legs of
+//! [`legs`]; [`watch`] judges a drive from odometry alone (arrived, moved, stalled). Arrival is a
+//! distance test, never a model's judgement. [`explore`] chooses frontiers over the seen area;
+//! [`orbit`] lays out an arc of viewpoints round an object.
 
 pub mod cmu;
 pub mod explore;

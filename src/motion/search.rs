@@ -1,8 +1,9 @@
-//! Candidate waypoints for an object goal and the score of a resting place. The candidates are
-//! bounded: the footprint's centre, rings at fixed distances beyond the footprint, and a grid over
-//! the footprint grown by a margin. A resting place is good when it is inside the arrival tolerance
-//! of the footprint, outside the footprint, near the preferred stand-off, and (so the robot faces
-//! the object with a clear view) not behind an obstacle from it.
+//! Candidate waypoints for an object goal and the score of a resting place, for the drive planner
+//! of [`super::cmu::CmuWaypointModel`] (`plan_on`). The candidates are bounded: the footprint's
+//! centre, rings at fixed distances beyond the footprint, and a grid over the footprint grown by a
+//! margin. A resting place is good when it is inside the arrival tolerance of the footprint,
+//! outside the footprint, near the preferred stand-off, and (so the robot faces the object with a
+//! clear view) not behind an obstacle from it.
 //!
 //! ```
 //! use embodied_nav_mcp::geometry::{OrientedBox, Vec2, Vec3};
