@@ -5,15 +5,16 @@
 //! Experimental Setup: score floor 0.4, NMS 0.5, mask IoU 0.8, at least 10 on-surface returns,
 //! a 0.3 m novel-viewpoint gate, a prior of 100 indoor classes).
 //!
-//! [`mask_lift`] and [`dedup_masks`] are pure; [`Perception`] holds the detector, the vocabulary
-//! and the tick state, and is driven by the session: in simulation in lockstep with platform time
-//! (every tick completes before time moves on, so nothing is skipped; ARCHITECTURE invariant 8).
+//! [`mask_lift`] is pure, on the mask geometry of [`super::mask`]; [`Perception`] holds the
+//! detector, the vocabulary and the tick state, and is driven by the session: in simulation in
+//! lockstep with platform time (every tick completes before time moves on, so nothing is skipped;
+//! ARCHITECTURE invariant 8).
 
 use std::collections::VecDeque;
 
 use serde::Serialize;
 
-use crate::contract::{Detection, Detector, DetectorError, Image, LabelMatcher, Mask, Segmenter};
+use crate::contract::{Detection, Detector, DetectorError, Image, LabelMatcher, Segmenter};
 use crate::geometry::camera::Gnomonic;
 use crate::geometry::{Bearing, Pose, Vec2, Vec3, ViewExtent, fit_box};
 use crate::handle::Handle;
@@ -22,6 +23,7 @@ use crate::world::state::{StampedImage, WorldState};
 
 use super::faces::{FaceParams, faces};
 use super::lift::{FrustumPoint, frustum_points, view_extent_between};
+use super::mask::{dedup_masks, detection_mask, reaches_deeper, within_band};
 use super::segment::segment_detections;
 use super::size_prior::SizePriors;
 use super::vocab::{Placement, Vocabulary, prior_classes};
@@ -155,65 +157,6 @@ pub enum MaskReject {
     ImpliedSize { size_m: f64, max_m: f64 },
 }
 
-/// The box shrunk by `fraction` of its size on each side, as a mask.
-pub fn eroded_box(bbox_px: [f64; 4], fraction: f64) -> Mask {
-    let [x0, y0, x1, y1] = bbox_px;
-    let (w, h) = ((x1 - x0).max(0.0), (y1 - y0).max(0.0));
-    let (ex, ey) = (w * fraction, h * fraction);
-    let (ax, ay) = ((x0 + ex).floor().max(0.0), (y0 + ey).floor().max(0.0));
-    let (bx, by) = (
-        (x1 - ex).ceil().max(ax + 1.0),
-        (y1 - ey).ceil().max(ay + 1.0),
-    );
-    Mask::rect(ax as u32, ay as u32, (bx - ax) as u32, (by - ay) as u32)
-}
-
-fn mask_of(d: &Detection, fraction: f64) -> Mask {
-    d.mask
-        .clone()
-        .unwrap_or_else(|| eroded_box(d.bbox_px, fraction))
-}
-
-/// Intersection over union of two masks.
-pub fn mask_iou(a: &Mask, b: &Mask) -> f64 {
-    let (x0, y0) = (a.x0.max(b.x0), a.y0.max(b.y0));
-    let (x1, y1) = (
-        (a.x0 + a.width).min(b.x0 + b.width),
-        (a.y0 + a.height).min(b.y0 + b.height),
-    );
-    let mut inter = 0usize;
-    for y in y0..y1.max(y0) {
-        for x in x0..x1.max(x0) {
-            if a.contains(x as i64, y as i64) && b.contains(x as i64, y as i64) {
-                inter += 1;
-            }
-        }
-    }
-    let union = a.area() + b.area() - inter;
-    if union == 0 {
-        0.0
-    } else {
-        inter as f64 / union as f64
-    }
-}
-
-/// Detections of one image with duplicates across classes removed: of two whose masks overlap by
-/// more than `max_iou`, the higher score stays (ties: the earlier).
-pub fn dedup_masks(mut dets: Vec<Detection>, max_iou: f64, erode: f64) -> Vec<Detection> {
-    dets.sort_by(|a, b| b.score.total_cmp(&a.score));
-    let masks: Vec<Mask> = dets.iter().map(|d| mask_of(d, erode)).collect();
-    let mut keep: Vec<usize> = Vec::new();
-    for i in 0..dets.len() {
-        if keep
-            .iter()
-            .all(|&k| mask_iou(&masks[k], &masks[i]) <= max_iou)
-        {
-            keep.push(i);
-        }
-    }
-    keep.into_iter().map(|i| dets[i].clone()).collect()
-}
-
 /// The points the camera can see: bucketed in cells of `cell_px` pixels, only those within
 /// `depth_m` of their cell's nearest return. The lidar sits below the camera (0.235 m on the
 /// challenge robot), so it sees past an object's lower edge what the camera sees as the object:
@@ -246,21 +189,6 @@ pub fn visible_from_camera(
 /// One return in a mask: its range from the camera, the point, and its pixel.
 type MaskReturn = (f64, Vec3, (f64, f64));
 
-/// Whether image pixel (`x`, `y`) lies within `band` pixels of the mask's border: some pixel at
-/// chessboard distance `band` or less is outside the mask (pixels beyond its rectangle are).
-fn within_band(mask: &Mask, x: i64, y: i64, band: i64) -> bool {
-    (-band..=band).any(|i| (-band..=band).any(|j| !mask.contains(x + i, y + j)))
-}
-
-/// Whether some mask pixel lies deeper than `band` pixels inside it.
-fn reaches_deeper(mask: &Mask, band: i64) -> bool {
-    let (x0, y0) = (mask.x0 as i64, mask.y0 as i64);
-    (band..mask.height as i64 - band).any(|r| {
-        (band..mask.width as i64 - band)
-            .any(|c| mask.contains(x0 + c, y0 + r) && !within_band(mask, x0 + c, y0 + r, band))
-    })
-}
-
 /// Lift one detection: the accumulated scan's points projecting into its mask (the face seen from
 /// the sensor `pose` at the image's stamp), off the floor, split into surfaces along the range; the
 /// nearest surface with at least `min_surface_returns` is the object.
@@ -274,7 +202,7 @@ pub fn mask_lift(
     params: &PerceptionParams,
 ) -> Result<MaskLift, MaskReject> {
     let origin = pose.position() + Vec3::new(0.0, 0.0, camera_offset_z_m);
-    let mask = mask_of(det, params.box_erode_fraction);
+    let mask = detection_mask(det, params.box_erode_fraction);
     let floor_m = pose.z - params.sensor_height_m;
     // A flat class (a rug) has its returns at the floor's height: for it the floor inside the mask
     // is the object, up to the class's height; for every other class the floor is discarded.
@@ -683,6 +611,7 @@ impl Perception {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::contract::Mask;
     use crate::geometry::OrientedBox;
     use crate::world::scan_map::{ScanMap, ScanMapParams};
 
@@ -693,27 +622,6 @@ mod tests {
             bbox_px,
             mask: None,
         }
-    }
-
-    #[test]
-    fn eroded_box_and_mask_iou() {
-        let m = eroded_box([100.0, 100.0, 200.0, 300.0], 0.1);
-        assert_eq!((m.x0, m.y0, m.width, m.height), (110, 120, 80, 160));
-        assert!(m.contains(110, 120) && !m.contains(109, 120) && !m.contains(190, 200));
-        assert!((mask_iou(&m, &m) - 1.0).abs() < 1e-12);
-        let other = Mask::rect(150, 120, 80, 160);
-        let iou = mask_iou(&m, &other);
-        assert!((iou - 40.0 / 120.0).abs() < 1e-9, "{iou}");
-    }
-
-    #[test]
-    fn duplicates_across_classes_keep_the_higher_score() {
-        let a = det("chair", 0.6, [10.0, 10.0, 110.0, 110.0]);
-        let b = det("armchair", 0.7, [11.0, 10.0, 111.0, 110.0]);
-        let c = det("table", 0.5, [200.0, 10.0, 300.0, 110.0]);
-        let kept = dedup_masks(vec![a, b, c], 0.8, 0.15);
-        let labels: Vec<&str> = kept.iter().map(|d| d.label.as_str()).collect();
-        assert_eq!(labels, vec!["armchair", "table"]);
     }
 
     /// A box's visible faces as accumulated returns, plus a wall behind it.
@@ -852,27 +760,6 @@ mod tests {
             ),
             Err(MaskReject::TooFewReturns { .. })
         ));
-    }
-
-    #[test]
-    fn the_border_band_is_the_chessboard_distance_to_outside() {
-        // A 5 x 4 rectangle with its top-left pixel cleared: chessboard distances to outside
-        //   0 1 1 1 1
-        //   1 1 2 2 1
-        //   1 2 2 2 1
-        //   1 1 1 1 1
-        let mut m = Mask::rect(10, 20, 5, 4);
-        m.bits[0] = false;
-        let deep = |x: i64, y: i64| !within_band(&m, x, y, 1);
-        let row = |y: i64| (10..15).map(|x| deep(x, y)).collect::<Vec<_>>();
-        assert_eq!(row(20), vec![false; 5]);
-        assert_eq!(row(21), vec![false, false, true, true, false]);
-        assert_eq!(row(22), vec![false, true, true, true, false]);
-        assert_eq!(row(23), vec![false; 5]);
-        assert!(reaches_deeper(&m, 1));
-        assert!(!reaches_deeper(&m, 2));
-        assert!(reaches_deeper(&Mask::rect(0, 0, 7, 7), 2));
-        assert!(!reaches_deeper(&Mask::rect(0, 0, 7, 4), 2), "a thin mask");
     }
 
     #[test]

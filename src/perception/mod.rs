@@ -2,14 +2,16 @@
 //! lift -> gate arithmetic (a 2D box on a gnomonic face -> a bearing -> the cone-median range from
 //! the accumulated scan -> three refusal gates -> a box fitted to the scan points); [`size_prior`]
 //! holds the noun size priors the implied-size gate checks against. [`builder`] is the 2 Hz
-//! perception process (detector -> [`segment`] (optional) -> mask lift -> fusion), [`onnx`] its
-//! models, [`matcher`] the label matchers, [`vocab`] the vocabulary. All pure (invariant 5), except
-//! [`vlm_client`], the HTTP [`grounder::Grounder`] that asks a VLM for boxes on [`faces`].
+//! perception process (detector -> [`segment`] (optional) -> mask lift -> fusion) over the mask
+//! geometry of [`mask`]; [`onnx`] its models, [`matcher`] the label matchers, [`vocab`] the
+//! vocabulary. All pure (invariant 5), except [`vlm_client`], the HTTP [`grounder::Grounder`]
+//! that asks a VLM for boxes on [`faces`].
 
 pub mod builder;
 pub mod faces;
 pub mod grounder;
 pub mod lift;
+pub mod mask;
 pub mod matcher;
 pub mod onnx;
 pub mod segment;
