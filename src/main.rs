@@ -37,7 +37,7 @@ enum Command {
     #[command(subcommand)]
     Sim(sim::cli::SimCommand),
     /// Benchmarks that print figures (render, lidar sweep, terrain update, episode).
-    Bench(sim::cli::BenchArgs),
+    Bench(sim::bench::BenchArgs),
 }
 
 #[derive(Args)]
@@ -167,21 +167,22 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
 }
 
 /// The simulator's figures, then the server's (on the flat: it has chairs in view at the spawn).
-fn bench(args: sim::cli::BenchArgs) -> anyhow::Result<()> {
-    let server_only = args.server_only;
-    if !server_only {
-        sim::cli::bench(args)?;
+/// The scenes are compiled in, so an installed binary runs this from any directory.
+fn bench(args: sim::bench::BenchArgs) -> anyhow::Result<()> {
+    if !args.server_only {
+        sim::bench::run(&args)?;
     }
-    let flat = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes/flat.json");
-    let scene = sim::scene_io::load_scene(&flat)?;
-    let v = eval::bench::run(&scene, &flat, 20)?;
+    let builtin = |name: &str| {
+        sim::builtin::BuiltinScene::named(name)
+            .ok_or_else(|| anyhow::anyhow!("no built-in scene {name}"))
+    };
+    let flat = builtin("flat")?;
+    let scene = flat.scene()?;
+    let v = eval::bench::run(&scene, flat.json, 20)?;
     let motion = eval::motion_bench::bench_motion(&scene, 20);
     // The perception frame at the apartment's busiest viewpoint (issue #5: 30 detections), detector
     // answers replayed.
-    let apt =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes/apartment.json");
-    let perception =
-        eval::perception_bench::perception_tick(&sim::scene_io::load_scene(&apt)?, 15)?;
+    let perception = eval::perception_bench::perception_tick(&builtin("apartment")?.scene()?, 15)?;
     println!(
         "{}",
         serde_json::json!({ "server": v, "motion": motion, "perception": perception })

@@ -5,6 +5,7 @@
 
 use std::time::Instant;
 
+use anyhow::Context;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::json;
@@ -173,11 +174,9 @@ pub fn round_trip_ms(
 }
 
 /// Print the server's figures (stderr table) and return them as JSON.
-pub fn run(
-    scene: &Scene,
-    scene_path: &std::path::Path,
-    reps: usize,
-) -> anyhow::Result<serde_json::Value> {
+/// `scene_json` is the scene's file text: the round trip hands it to `serve --sim` through a
+/// temporary file, so the figures need no source tree.
+pub fn run(scene: &Scene, scene_json: &str, reps: usize) -> anyhow::Result<serde_json::Value> {
     if cfg!(debug_assertions) {
         tracing::warn!("benchmarks of a debug build; use `cargo run --release -- bench`");
     }
@@ -192,7 +191,17 @@ pub fn run(
         "cone-median query"
     );
     let binary = std::env::current_exe()?;
-    let (p50, p90) = round_trip_ms(&binary, scene_path, 200)?;
+    let scene_path = std::env::temp_dir().join(format!(
+        "embodied-nav-bench-{}-{}.json",
+        std::process::id(),
+        scene.name
+    ));
+    std::fs::write(&scene_path, scene_json)
+        .with_context(|| format!("{}: cannot write", scene_path.display()))?;
+    let round_trip = round_trip_ms(&binary, &scene_path, 200);
+    // Best effort: a leftover file in the temporary folder is harmless.
+    let _ = std::fs::remove_file(&scene_path);
+    let (p50, p90) = round_trip?;
     eprintln!(
         "{:<28} p50    {p50:>8.3} ms   p90 {p90:.3} ms   target p50 < 1 ms",
         "MCP round trip (nearest)"

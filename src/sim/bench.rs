@@ -1,13 +1,16 @@
 //! `embodied-nav-mcp bench`: the simulator's speed figures, printed as a table on stderr and as one
 //! JSON object on stdout. Timings are wall-clock medians over repetitions on this machine; compare
-//! ratios between runs on the same machine, never absolute figures across machines.
+//! ratios between runs on the same machine, never absolute figures across machines. The default
+//! scene is compiled in ([`super::builtin`]), so an installed binary runs it from any directory.
 
-use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+use clap::Args;
 
 use crate::geometry::Pose;
 
-use super::cli::BenchArgs;
+use super::builtin::BUILTIN_SCENES;
+use super::drive::{EpisodeFigures, bench_episode};
 use super::lidar::{Lidar, LidarParams};
 use super::palette::Palette;
 use super::render::render_panorama;
@@ -15,6 +18,24 @@ use super::scene::Scene;
 use super::scene_io::load_scene;
 use super::terrain::{TerrainAnalysis, TerrainParams};
 use super::traversable;
+
+/// Arguments of `bench`.
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Scene to measure on (defaults to the built-in fixture scene with the most objects); the
+    /// server's figures always use the built-in `flat` and `apartment`.
+    #[arg(long)]
+    pub scene: Option<std::path::PathBuf>,
+    /// Repetitions per figure.
+    #[arg(long, default_value_t = 20)]
+    pub reps: usize,
+    /// Skip the 10-minute episode (the slowest figure).
+    #[arg(long)]
+    pub skip_episode: bool,
+    /// Only the server's figures (ground, cone query, MCP round trip).
+    #[arg(long)]
+    pub server_only: bool,
+}
 
 /// One measured figure.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -45,22 +66,19 @@ fn time_it<F: FnMut()>(name: &str, reps: usize, target_ms: Option<f64>, mut f: F
     }
 }
 
-/// The fixture scene with the most objects.
-fn largest_fixture() -> anyhow::Result<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes");
-    let mut best: Option<(usize, PathBuf)> = None;
-    for e in std::fs::read_dir(&dir)?.flatten() {
-        let p = e.path();
-        if p.extension().is_some_and(|x| x == "json") {
-            if let Ok(s) = load_scene(&p) {
-                if best.as_ref().is_none_or(|(n, _)| s.objects.len() > *n) {
-                    best = Some((s.objects.len(), p));
-                }
-            }
+/// The built-in fixture scene with the most objects, and how to name it.
+fn largest_builtin() -> anyhow::Result<(String, Scene)> {
+    let mut best: Option<(String, Scene)> = None;
+    for b in BUILTIN_SCENES {
+        let s = b.scene()?;
+        if best
+            .as_ref()
+            .is_none_or(|(_, kept)| s.objects.len() > kept.objects.len())
+        {
+            best = Some((b.origin(), s));
         }
     }
-    best.map(|(_, p)| p)
-        .ok_or_else(|| anyhow::anyhow!("no loadable scene in {}", dir.display()))
+    best.ok_or_else(|| anyhow::anyhow!("no built-in scene"))
 }
 
 /// Figures for one scene.
@@ -98,23 +116,21 @@ pub fn figures(scene: &Scene, reps: usize) -> Vec<Figure> {
 
 /// The 10-minute episode benchmark (issue #3): 20 waypoints, a render at every 2 Hz tick while the
 /// robot moves.
-pub fn episode(scene: &Scene, seed: u64) -> super::drive::EpisodeFigures {
-    super::drive::bench_episode(scene, seed)
+pub fn episode(scene: &Scene, seed: u64) -> EpisodeFigures {
+    bench_episode(scene, seed)
 }
 
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
-    let path = match &args.scene {
-        Some(p) => p.clone(),
-        None => largest_fixture()?,
+    let (shown, scene) = match &args.scene {
+        Some(p) => (p.display().to_string(), load_scene(p)?),
+        None => largest_builtin()?,
     };
-    let scene = load_scene(&path)?;
     if cfg!(debug_assertions) {
         tracing::warn!("benchmarks of a debug build; use `cargo run --release -- bench`");
     }
     let figs = figures(&scene, args.reps);
     eprintln!(
-        "scene {} ({} objects, {} structures)",
-        path.display(),
+        "scene {shown} ({} objects, {} structures)",
         scene.objects.len(),
         scene.structures.len()
     );
@@ -146,7 +162,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         );
     }
     let json = serde_json::json!({
-        "scene": path.display().to_string(),
+        "scene": shown,
         "objects": scene.objects.len(),
         "figures": figs,
         "episode": ep.map(|e| serde_json::json!({

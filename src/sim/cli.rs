@@ -1,14 +1,18 @@
-//! `embodied-nav-mcp sim ...` and the simulator's benchmarks. Each subcommand's arguments live with
-//! the module that implements it.
+//! `embodied-nav-mcp sim ...`. Each subcommand's arguments live with the module that implements it;
+//! `sim import`'s few lines of glue (read the files, import, save) live here, so that the importer
+//! stays a parser that the scene loader can use without a cycle. `bench` is [`super::bench`]'s.
 
-use clap::{Args, Subcommand};
+use anyhow::Context;
+use clap::Subcommand;
 
-use super::{drive, generate, import, render, topdown, vlm};
+use super::import::{ImportArgs, ImportError, import_object_list};
+use super::scene_io::{SceneError, save_scene};
+use super::{drive, generate, render, topdown, vlm};
 
 #[derive(Subcommand)]
 pub enum SimCommand {
     /// Convert a challenge `object_list.txt` (and optional attribute CSV) into a scene JSON.
-    Import(import::ImportArgs),
+    Import(ImportArgs),
     /// Make a scene procedurally, deterministically from a seed.
     Generate(generate::GenerateArgs),
     /// Render the 360 camera image at a sensor pose.
@@ -23,7 +27,7 @@ pub enum SimCommand {
 
 pub fn run(cmd: SimCommand) -> anyhow::Result<()> {
     match cmd {
-        SimCommand::Import(a) => import::run(&a),
+        SimCommand::Import(a) => import(&a),
         SimCommand::Generate(a) => generate::run(&a),
         SimCommand::Render(a) => render::run(&a),
         SimCommand::Topdown(a) => topdown::run(&a),
@@ -32,23 +36,38 @@ pub fn run(cmd: SimCommand) -> anyhow::Result<()> {
     }
 }
 
-/// Arguments of `bench`.
-#[derive(Args)]
-pub struct BenchArgs {
-    /// Scene to measure on (defaults to the largest fixture scene).
-    #[arg(long)]
-    pub scene: Option<std::path::PathBuf>,
-    /// Repetitions per figure.
-    #[arg(long, default_value_t = 20)]
-    pub reps: usize,
-    /// Skip the 10-minute episode (the slowest figure).
-    #[arg(long)]
-    pub skip_episode: bool,
-    /// Only the server's figures (ground, cone query, MCP round trip).
-    #[arg(long)]
-    pub server_only: bool,
-}
-
-pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
-    super::bench::run(&args)
+/// `sim import`: the list (and attribute file) in, a scene JSON out.
+fn import(args: &ImportArgs) -> anyhow::Result<()> {
+    let path = &args.object_list;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let attributes = match &args.attributes {
+        Some(p) => Some(
+            std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?,
+        ),
+        None => None,
+    };
+    let name = args.name.clone().unwrap_or_else(|| {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "imported".into())
+    });
+    let scene = import_object_list(&text, attributes.as_deref(), &name).map_err(|source| {
+        let shown = match (&source, &args.attributes) {
+            (ImportError::Attributes { .. }, Some(a)) => a.display().to_string(),
+            _ => path.display().to_string(),
+        };
+        SceneError::Import {
+            path: shown,
+            source,
+        }
+    })?;
+    save_scene(&args.out, &scene)?;
+    tracing::info!(
+        objects = scene.objects.len(),
+        structures = scene.structures.len(),
+        out = %args.out.display(),
+        "imported scene"
+    );
+    Ok(())
 }

@@ -31,14 +31,11 @@ use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::path::PathBuf;
 
-use anyhow::Context;
-
 use super::colours::{canonical_colour_word, colour_of_word};
 use super::scene::{
     MOUNTING_KEY, MOUNTING_WALL, Rgb, Scene, SceneObject, Spawn, Structure, StructureKind,
     footprint_gap_m,
 };
-use super::scene_io::{SceneError, save_scene};
 use crate::geometry::Vec2;
 
 /// A door is closed when its long horizontal axis is within this angle of its frame's (15 degrees).
@@ -71,7 +68,7 @@ pub const WALL_MOUNT_MIN_BOTTOM_M: f64 = 0.5;
 const MIN_PIECE_M: f64 = 0.01;
 
 /// Why an `object_list.txt` or its attribute file could not be imported. The caller adds the file
-/// name ([`SceneError::Import`]).
+/// name ([`SceneError::Import`](super::scene_io::SceneError::Import)).
 #[derive(Debug, thiserror::Error)]
 pub enum ImportError {
     #[error("line {line}: {message}")]
@@ -94,41 +91,6 @@ pub struct ImportArgs {
     /// Scene name (defaults to the list's file stem).
     #[arg(long)]
     pub name: Option<String>,
-}
-
-pub fn run(args: &ImportArgs) -> anyhow::Result<()> {
-    let path = &args.object_list;
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    let attributes = match &args.attributes {
-        Some(p) => Some(
-            std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?,
-        ),
-        None => None,
-    };
-    let name = args.name.clone().unwrap_or_else(|| {
-        path.file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "imported".into())
-    });
-    let scene = import_object_list(&text, attributes.as_deref(), &name).map_err(|source| {
-        let shown = match (&source, &args.attributes) {
-            (ImportError::Attributes { .. }, Some(a)) => a.display().to_string(),
-            _ => path.display().to_string(),
-        };
-        SceneError::Import {
-            path: shown,
-            source,
-        }
-    })?;
-    save_scene(&args.out, &scene)?;
-    tracing::info!(
-        objects = scene.objects.len(),
-        structures = scene.structures.len(),
-        out = %args.out.display(),
-        "imported scene"
-    );
-    Ok(())
 }
 
 /// One parsed line of `object_list.txt`.

@@ -13,9 +13,11 @@
 //! challenge's `object_list.txt`), [`generate`] (procedural scenes), [`palette`] and [`render`] (the
 //! 360 camera), [`lidar`], [`terrain`] (terrain analysis), [`traversable`], [`controller`] (waypoint
 //! converter, local planner, path follower), [`detector`] (the palette detector), [`world`] (robot, clock, sensor schedule), [`vlm`] (the
-//! simulated VLM over HTTP), [`topdown`] (maps), [`cli`].
+//! simulated VLM over HTTP), [`topdown`] (maps), [`builtin`] (the fixture scenes compiled in), [`cli`]
+//! and [`bench`].
 
 pub mod bench;
+pub mod builtin;
 pub mod cli;
 pub mod colours;
 pub mod controller;
