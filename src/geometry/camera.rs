@@ -1,4 +1,5 @@
-//! Camera models: the challenge's equirectangular projection and gnomonic (pinhole) faces cut from it.
+//! Camera models: the challenge's equirectangular projection and gnomonic (pinhole) faces cut from it,
+//! and the bearing (a ray from a camera by azimuth and elevation) that lifting works in.
 //!
 //! Directions are in the sensor-aligned camera frame: x forward, y left, z up, origin at the camera
 //! (0.235 m above the lidar on the challenge robot). The equirectangular projection is exactly the
@@ -9,7 +10,7 @@
 //! and the pixel holding a direction is `(floor(u) mod W, floor(v))`. Both axes use `W/(2 pi)` pixels
 //! per radian, so a 1920x640 image spans +-60 degrees of elevation.
 
-use super::vec::Vec3;
+use super::vec::{Vec3, wrap_angle};
 
 /// Height of the camera above the lidar on the challenge robot (`cameraOffsetZ`).
 pub const CAMERA_OFFSET_Z_M: f64 = 0.235;
@@ -76,6 +77,20 @@ pub fn direction(azimuth_rad: f64, elevation_rad: f64) -> Vec3 {
     Vec3::new(ce * ca, ce * sa, se)
 }
 
+/// A bearing in the map frame: a ray from `origin` (a camera) along azimuth and elevation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bearing {
+    pub origin: Vec3,
+    pub azimuth_rad: f64,
+    pub elevation_rad: f64,
+}
+
+impl Bearing {
+    pub fn direction(&self) -> Vec3 {
+        direction(self.azimuth_rad, self.elevation_rad)
+    }
+}
+
 /// A square pinhole face looking along azimuth `yaw_rad` (level, no pitch), cut from the panorama.
 /// Image x grows to the right, y downward; the principal point is the image centre.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -118,7 +133,7 @@ impl Gnomonic {
     pub fn ring(count: u32, fov_rad: f64, size: u32) -> Vec<Gnomonic> {
         (0..count)
             .map(|k| Gnomonic {
-                yaw_rad: super::wrap_angle(k as f64 * std::f64::consts::TAU / count as f64),
+                yaw_rad: wrap_angle(k as f64 * std::f64::consts::TAU / count as f64),
                 fov_rad,
                 size,
             })

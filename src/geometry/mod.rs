@@ -2,6 +2,10 @@
 //! footprint distances, 3D IoU, the camera models, and the metric definitions of
 //! `../shared/ARCHITECTURE.md` ("Metric definitions"). Nothing here does IO or keeps state.
 //!
+//! The domain types are the crate's own (f64, yaw-only); nalgebra (frames) and parry2d/3d-f64
+//! (shape queries) come in through one conversion module, `convert`. Imports run one way:
+//! `vec` <- `camera`; `vec` <- `obb` <- `metric`; `obb` <- `convert` <- `iou`.
+//!
 //! Frames follow the challenge: `map` is x forward at spawn, y left, z up; the `sensor` frame is the
 //! lidar at 0.75 m above the floor, yaw-only relative to `map` (roll and pitch are 0 on the platform).
 //!
@@ -12,13 +16,17 @@
 //! ```
 
 pub mod camera;
+mod convert;
+mod iou;
 pub mod metric;
 mod obb;
 mod vec;
 
+pub use camera::Bearing;
+pub use iou::iou_3d;
 pub use metric::{
     KeepOut, Passage, Segment2, footprint_distance, footprint_gap_m, footprints_overlap,
     object_distance, passage_segment,
 };
-pub use obb::{OrientedBox, ViewExtent, complete_box, fit_box, fit_box_trimmed, iou_3d};
-pub use vec::{Bearing, Pose, Vec2, Vec3, wrap_angle};
+pub use obb::{OrientedBox, ViewExtent, complete_box, fit_box, fit_box_trimmed};
+pub use vec::{Pose, Vec2, Vec3, wrap_angle};

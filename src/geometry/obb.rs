@@ -1,5 +1,5 @@
 //! Yaw-oriented boxes (the challenge's object boxes: centre, length along the heading, width, height,
-//! heading) and the 3D IoU of two of them.
+//! heading): containment, distances, the ray-box slab test, and fitting a box to lidar points.
 
 use serde::{Deserialize, Serialize};
 
@@ -379,75 +379,10 @@ pub(crate) fn slab(o: [f64; 3], d: [f64; 3], half: [f64; 3]) -> Option<f64> {
     }
 }
 
-/// Area of a simple polygon (counter-clockwise positive).
-fn polygon_area(p: &[Vec2]) -> f64 {
-    let n = p.len();
-    (0..n).map(|i| p[i].cross(p[(i + 1) % n])).sum::<f64>() / 2.0
-}
-
-/// Sutherland-Hodgman clip of `subject` by the convex counter-clockwise polygon `clip`.
-fn clip_convex(subject: &[Vec2], clip: &[Vec2]) -> Vec<Vec2> {
-    let mut out: Vec<Vec2> = subject.to_vec();
-    for i in 0..clip.len() {
-        if out.is_empty() {
-            break;
-        }
-        let (a, b) = (clip[i], clip[(i + 1) % clip.len()]);
-        let edge = b - a;
-        let inside = |p: Vec2| edge.cross(p - a) >= -1e-12;
-        let input = std::mem::take(&mut out);
-        for j in 0..input.len() {
-            let (p, q) = (input[j], input[(j + 1) % input.len()]);
-            let (pi, qi) = (inside(p), inside(q));
-            if pi {
-                out.push(p);
-            }
-            if pi != qi {
-                let d = q - p;
-                let denom = edge.cross(d);
-                if denom.abs() > 1e-15 {
-                    let t = edge.cross(a - p) / denom;
-                    out.push(p + d * t);
-                }
-            }
-        }
-    }
-    out
-}
-
-/// Footprint intersection area of two oriented boxes.
-pub fn footprint_intersection_area(a: &OrientedBox, b: &OrientedBox) -> f64 {
-    let clipped = clip_convex(&a.corners_xy(), &b.corners_xy());
-    if clipped.len() < 3 {
-        0.0
-    } else {
-        polygon_area(&clipped).abs()
-    }
-}
-
-/// 3D IoU of yaw-oriented boxes: footprint polygon intersection times height overlap, over the union.
-pub fn iou_3d(a: &OrientedBox, b: &OrientedBox) -> f64 {
-    let h = (a.z_max().min(b.z_max()) - a.z_min().max(b.z_min())).max(0.0);
-    if h <= 0.0 {
-        return 0.0;
-    }
-    let inter = footprint_intersection_area(a, b) * h;
-    let union = a.volume() + b.volume() - inter;
-    if union <= 0.0 {
-        0.0
-    } else {
-        (inter / union).clamp(0.0, 1.0)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::super::vec::wrap_angle;
     use super::*;
-
-    fn unit(x: f64, y: f64, yaw: f64) -> OrientedBox {
-        OrientedBox::new(Vec3::new(x, y, 0.5), Vec3::new(1.0, 1.0, 1.0), yaw)
-    }
 
     #[test]
     fn the_hull_holds_the_extreme_points_and_interior_points_change_no_fit() {
@@ -486,55 +421,6 @@ mod tests {
             (a.size.x - 2.0).abs() < 0.06 && (a.size.y - 1.0).abs() < 0.06,
             "{a:?}"
         );
-    }
-
-    #[test]
-    fn iou_of_identical_boxes_is_one_and_disjoint_zero() {
-        assert!((iou_3d(&unit(0.0, 0.0, 0.3), &unit(0.0, 0.0, 0.3)) - 1.0).abs() < 1e-9);
-        assert_eq!(iou_3d(&unit(0.0, 0.0, 0.0), &unit(3.0, 0.0, 0.0)), 0.0);
-    }
-
-    #[test]
-    fn iou_of_half_shifted_boxes_is_one_third() {
-        let v = iou_3d(&unit(0.0, 0.0, 0.0), &unit(0.5, 0.0, 0.0));
-        assert!((v - 1.0 / 3.0).abs() < 1e-9, "{v}");
-    }
-
-    #[test]
-    fn iou_is_invariant_to_a_quarter_turn_of_a_square() {
-        let v = iou_3d(
-            &unit(0.0, 0.0, 0.0),
-            &unit(0.0, 0.0, std::f64::consts::FRAC_PI_2),
-        );
-        assert!((v - 1.0).abs() < 1e-9);
-        // 45 degrees: intersection of a square and its rotated copy is a regular octagon.
-        let v = iou_3d(
-            &unit(0.0, 0.0, 0.0),
-            &unit(0.0, 0.0, std::f64::consts::FRAC_PI_4),
-        );
-        let octagon = 2.0 * (2.0f64.sqrt() - 1.0);
-        assert!((v - octagon / (2.0 - octagon)).abs() < 1e-9, "{v}");
-    }
-
-    #[test]
-    fn a_face_seen_head_on_gets_depth_away_from_the_viewer_and_the_image_height() {
-        // The front face of a 0.5 m chair at x = 3.75..4.25, seen from the origin.
-        let face = OrientedBox::new(
-            Vec3::new(3.75, 0.0, 0.5),
-            Vec3::new(0.5, 0.04, 0.6),
-            std::f64::consts::FRAC_PI_2,
-        );
-        let view = ViewExtent {
-            viewer: Vec2::new(0.0, 0.0),
-            z_min: 0.0,
-            z_max: 0.96,
-        };
-        let c = complete_box(&face, &view, 0.15, 1.0, 0.0);
-        let chair = OrientedBox::new(Vec3::new(4.0, 0.0, 0.48), Vec3::new(0.5, 0.5, 0.96), 0.0);
-        assert!(iou_3d(&c, &chair) > 0.8, "{c:?} iou {}", iou_3d(&c, &chair));
-        // A box with real depth keeps it.
-        let c2 = complete_box(&chair, &view, 0.15, 1.0, 0.0);
-        assert!((c2.size.x - 0.5).abs() < 1e-9 && (c2.size.y - 0.5).abs() < 1e-9);
     }
 
     #[test]

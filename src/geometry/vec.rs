@@ -162,20 +162,6 @@ impl Pose {
     }
 }
 
-/// A bearing in the map frame: a ray from `origin` (a camera) along azimuth and elevation.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Bearing {
-    pub origin: Vec3,
-    pub azimuth_rad: f64,
-    pub elevation_rad: f64,
-}
-
-impl Bearing {
-    pub fn direction(&self) -> Vec3 {
-        super::camera::direction(self.azimuth_rad, self.elevation_rad)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
