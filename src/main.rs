@@ -95,6 +95,8 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         Some(p) => Config::load(p)?,
         None => Config::default(),
     };
+    // The one environment read: the VLM key and model files the file left unset.
+    config.fill_from_env();
     if let Some(t) = args.think_time {
         anyhow::ensure!(
             t.is_finite() && t >= 0.0,
@@ -127,7 +129,7 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         let vlm_params = sim::vlm::VlmParams {
             seed: args.seed,
             imperfections: !args.exact_vlm,
-            face_fov_rad: config.faces.fov_deg.to_radians(),
+            face_fov_rad: config.faces.fov_rad,
             ..sim::vlm::VlmParams::default()
         };
         let (sim_vlm, client_config) = match &args.vlm_base_url {
@@ -194,8 +196,9 @@ fn main() -> std::process::ExitCode {
         .with_writer(std::io::stderr)
         .with_ansi(false)
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,rustdds=off")),
+            embodied_nav_mcp::config::log_filter_from_env()
+                .and_then(|f| tracing_subscriber::EnvFilter::try_new(f).ok())
+                .unwrap_or_else(|| tracing_subscriber::EnvFilter::new("info,rustdds=off")),
         )
         .init();
     let cli = Cli::parse();

@@ -1,24 +1,22 @@
 //! The MiniLM label matcher against the cosines measured in `../shared/models/README.md`, and the
-//! selection of a matcher (`matcher_from_env`). Skips, saying so, when the model files are not
+//! selection of a matcher (`choose_matcher`). Skips, saying so, when the model files are not
 //! named (`eval "$(scripts/fetch_models.sh)"` names them).
 
 use std::path::PathBuf;
 use std::time::Instant;
 
+use embodied_nav_mcp::config::{Config, MINILM_MODEL_ENV, MINILM_TOKENIZER_ENV};
 use embodied_nav_mcp::contract::LabelMatcher;
 use embodied_nav_mcp::perception::matcher::minilm::{MiniLmMatcher, MiniLmParams};
-use embodied_nav_mcp::perception::matcher::{
-    MINILM_MODEL_ENV, MINILM_TOKENIZER_ENV, MatcherSettings, matcher_from_env,
-};
+use embodied_nav_mcp::perception::matcher::{MatcherSettings, choose_matcher};
 
 fn model_files() -> Option<(PathBuf, PathBuf)> {
-    let model = std::env::var_os(MINILM_MODEL_ENV).map(PathBuf::from);
-    let tokenizer = std::env::var_os(MINILM_TOKENIZER_ENV).map(PathBuf::from);
-    match (model, tokenizer) {
+    let found = Config::from_env().matcher;
+    match (found.model_path, found.tokenizer_path) {
         (Some(m), Some(t)) => Some((m, t)),
         _ => {
             eprintln!(
-                "SKIP: {MINILM_MODEL_ENV} and {MINILM_TOKENIZER_ENV} unset; \
+                "SKIP: {MINILM_MODEL_ENV} and {MINILM_TOKENIZER_ENV} unset and no model cache; \
                  run eval \"$(scripts/fetch_models.sh)\" to test the MiniLM matcher"
             );
             None
@@ -28,7 +26,12 @@ fn model_files() -> Option<(PathBuf, PathBuf)> {
 
 fn load() -> Option<MiniLmMatcher> {
     let (m, t) = model_files()?;
-    match MiniLmMatcher::load(&m, &t, None, MiniLmParams::default()) {
+    match MiniLmMatcher::load(
+        &m,
+        &t,
+        Config::from_env().detector.ort_library.as_deref(),
+        MiniLmParams::default(),
+    ) {
         Ok(x) => Some(x),
         Err(e) => panic!("the model files are named but MiniLM does not load: {e}"),
     }
@@ -102,20 +105,20 @@ fn minilm_best_match_picks_the_class_and_is_cached() {
 }
 
 #[test]
-fn matcher_from_env_picks_minilm_with_files_and_lexical_without() {
+fn choose_matcher_picks_minilm_with_files_and_lexical_without() {
     let missing = MatcherSettings {
         model_path: Some(PathBuf::from("/nonexistent/minilm.onnx")),
         tokenizer_path: Some(PathBuf::from("/nonexistent/tokenizer.json")),
         ..MatcherSettings::default()
     };
-    let fallback = matcher_from_env(&missing);
+    let fallback = choose_matcher(&missing);
     assert_eq!(fallback.name(), "lexical");
     assert!(fallback.same("couches", "sofa"));
     assert_eq!(fallback.threshold(), 0.85);
     if model_files().is_none() {
         return;
     }
-    let m = matcher_from_env(&MatcherSettings::default());
+    let m = choose_matcher(&Config::from_env().matcher_settings());
     assert_eq!(m.name(), "minilm");
     assert_eq!(m.threshold(), 0.7);
     assert!(m.same("sofa", "couch"));
@@ -154,7 +157,7 @@ fn fixture_labels() -> Vec<String> {
 #[test]
 fn fixture_labels_meet_the_prior_vocabulary_through_both_matchers() {
     let prior = prior();
-    let lexical = matcher_from_env(&MatcherSettings {
+    let lexical = choose_matcher(&MatcherSettings {
         model_path: Some(PathBuf::from("/nonexistent")),
         ..MatcherSettings::default()
     });
@@ -238,12 +241,12 @@ fn palette_detector_with_the_real_matchers_reports_prior_classes() {
         })
         .collect();
     let prior = prior();
-    let mut matchers = vec![matcher_from_env(&MatcherSettings {
+    let mut matchers = vec![choose_matcher(&MatcherSettings {
         model_path: Some(PathBuf::from("/nonexistent")),
         ..MatcherSettings::default()
     })];
     if model_files().is_some() {
-        matchers.push(matcher_from_env(&MatcherSettings::default()));
+        matchers.push(choose_matcher(&Config::from_env().matcher_settings()));
     }
     for matcher in matchers {
         let mut d =

@@ -41,7 +41,7 @@ fn median_lift_error_is_under_a_quarter_metre() {
         let vlm = SimVlm::start(
             scene.clone(),
             VlmParams {
-                face_fov_rad: config.faces.fov_deg.to_radians(),
+                face_fov_rad: config.faces.fov_rad,
                 ..VlmParams::default()
             },
         )

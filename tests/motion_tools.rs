@@ -243,7 +243,7 @@ fn explore_finds_an_object_not_visible_from_spawn() {
         .cloned()
         .expect("a class the spawn cannot see");
     let objects = &classes[&class];
-    let mut config = Config::default();
+    let mut config = Config::from_env();
     config.budget.think_time_s = Some(SIM_THINK_TIME_S);
     let mut s = SimSession::new(5)
         .build(scene.clone(), config, Box::new(NullModel))
@@ -336,7 +336,7 @@ fn motion_refuses_after_the_navigation_cutoff_and_think_time_is_charged() {
 fn orbit_refines_boxes_seen_from_one_side() {
     use embodied_nav_mcp::geometry::iou_3d;
     use embodied_nav_mcp::perception::builder::Perception;
-    use embodied_nav_mcp::perception::matcher::matcher_from_env;
+    use embodied_nav_mcp::perception::matcher::choose_matcher;
     use embodied_nav_mcp::perception::vocab::prior_classes;
     use embodied_nav_mcp::sim::detector::{PaletteDetector, PaletteDetectorParams};
     use embodied_nav_mcp::sim::scene::footprints_overlap;
@@ -348,7 +348,7 @@ fn orbit_refines_boxes_seen_from_one_side() {
         .expect("runtime");
     let mut config = Config::default();
     config.output.attach_images = false;
-    let matcher = matcher_from_env(&config.matcher.settings());
+    let matcher = choose_matcher(&Config::from_env().matcher_settings());
     let prior = prior_classes();
     let mut pairs: Vec<(f64, f64)> = Vec::new();
     for name in ["living_room.json", "office.json"] {
@@ -399,9 +399,8 @@ fn orbit_refines_boxes_seen_from_one_side() {
                 PaletteDetectorParams::default(),
                 o.id as u64,
             );
-            let perception =
-                Perception::new(Box::new(detector), config.perception.params(&config.lift))
-                    .expect("perception starts");
+            let perception = Perception::new(Box::new(detector), config.perception_params())
+                .expect("perception starts");
             let (s, _sim) = session(sc, config.clone());
             let mut s = s.with_perception(Some(perception), matcher.clone());
             for _ in 0..15 {

@@ -15,12 +15,13 @@
 
 use std::path::{Path, PathBuf};
 
+use embodied_nav_mcp::config::ORT_LIB_ENV;
 use embodied_nav_mcp::contract::detect::Segmenter;
 use embodied_nav_mcp::contract::detect::{Detection, Detector, DetectorError};
 use embodied_nav_mcp::contract::sensors::Image;
 use embodied_nav_mcp::perception::onnx::classes::same_class;
 use embodied_nav_mcp::perception::onnx::layout::LayoutKind;
-use embodied_nav_mcp::perception::onnx::runtime::{self, ORT_LIB_ENV};
+use embodied_nav_mcp::perception::onnx::runtime;
 use embodied_nav_mcp::perception::onnx::{
     OnnxDetector, OnnxDetectorParams, SamParams, SamResize, SamSegmenter, TableEmbedder,
     bench_nanodet,

@@ -22,7 +22,7 @@ use embodied_nav_mcp::geometry::{OrientedBox, Vec3, iou_3d};
 use embodied_nav_mcp::mcp::session::Session;
 use embodied_nav_mcp::motion::model::NullModel;
 use embodied_nav_mcp::perception::builder::Perception;
-use embodied_nav_mcp::perception::matcher::matcher_from_env;
+use embodied_nav_mcp::perception::matcher::choose_matcher;
 use embodied_nav_mcp::sim::detector::{PaletteDetector, PaletteDetectorParams};
 use embodied_nav_mcp::sim::platform::SimPlatform;
 use embodied_nav_mcp::sim::scene::Scene;
@@ -76,7 +76,9 @@ impl Detector for Recording {
 }
 
 fn matcher(config: &Config) -> SharedMatcher {
-    matcher_from_env(&config.matcher.settings())
+    let mut config = config.clone();
+    config.fill_from_env();
+    choose_matcher(&config.matcher_settings())
 }
 
 /// A session on `scene` with a recording palette detector.
@@ -92,8 +94,8 @@ fn session(
         inner: PaletteDetector::new(scene, m.clone(), params, seed),
         seen: seen.clone(),
     };
-    let perception = Perception::new(Box::new(det), config.perception.params(&config.lift))
-        .expect("perception starts");
+    let perception =
+        Perception::new(Box::new(det), config.perception_params()).expect("perception starts");
     let world = SimWorld::new(
         scene.clone(),
         WorldParams {
@@ -418,7 +420,7 @@ fn expand_vocab_before_a_drive_records_a_class_outside_the_prior() {
     let vlm = SimVlm::start(
         scene.clone(),
         VlmParams {
-            face_fov_rad: config.faces.fov_deg.to_radians(),
+            face_fov_rad: config.faces.fov_rad,
             ..VlmParams::default()
         },
     )

@@ -20,11 +20,11 @@
 
 use std::path::PathBuf;
 
-use embodied_nav_mcp::config::MotionSection;
 use embodied_nav_mcp::contract::Pose2D;
 use embodied_nav_mcp::geometry::{Segment2, Vec2};
 use embodied_nav_mcp::motion::cmu::CmuWaypointModel;
 use embodied_nav_mcp::motion::model::ControllerModel;
+use embodied_nav_mcp::motion::params::MotionParams;
 use embodied_nav_mcp::sim::scene::Scene;
 use embodied_nav_mcp::sim::scene_io::load_scene;
 use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
@@ -322,7 +322,7 @@ fn predicted_resting_place_is_within_03_m_of_the_simulators_in_90_percent() {
 
 /// Draw `per_scene` waypoints a scene, drive each, and require `required` within 0.3 m.
 fn prediction_draw(per_scene: usize, required: f64) {
-    let mut params = MotionSection::default();
+    let mut params = MotionParams::default();
     if let Ok(v) = std::env::var("PREDICTION_DYNAMICS") {
         params.rollout_follower_dynamics = v == "1";
     }

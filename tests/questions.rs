@@ -353,12 +353,12 @@ fn run_scene<'a>(
 ) -> Vec<(&'a Question, Outcome)> {
     let scene_wall = Instant::now();
     let scene = fixture(name);
-    let mut config = Config::default();
+    let mut config = Config::from_env();
     config.output.attach_images = false;
     let vlm = SimVlm::start(
         scene.clone(),
         VlmParams {
-            face_fov_rad: config.faces.fov_deg.to_radians(),
+            face_fov_rad: config.faces.fov_rad,
             seed: 3,
             ..VlmParams::default()
         },

@@ -42,7 +42,7 @@ pub fn ground_cost_ms(scene: &Scene, reps: usize) -> f64 {
         return f64::NAN;
     };
     let config = Config::default();
-    let params = config.lift.params();
+    let params = config.lift;
     let priors = SizePriors::builtin();
     let fp = FaceParams::default();
     let pose: Pose = frame.pose;

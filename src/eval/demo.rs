@@ -2,14 +2,18 @@
 //! subprocess, speaks MCP to it like an agent answering "find the chair closest to the table"
 //! (ground -> ground -> nearest -> drive_to -> publish), prints every call and result as the model
 //! sees them, and draws what happened top-down.
+//!
+//! It runs from any folder: its default scene (`fixtures/scenes/flat.json`) is compiled in, and it
+//! writes its picture where `--out` says (default `demo.png` in the current folder), with the
+//! server's trace beside it (and the built-in scene, which that trace is a run of).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use serde_json::{Value, json};
 
 use crate::geometry::{OrientedBox, Vec2, Vec3};
-use crate::sim::scene_io::load_scene;
+use crate::sim::scene_io::{load_scene, parse_scene_json};
 use crate::sim::topdown::{TopdownOverlay, draw};
 
 use super::client::{SpawnedServer, image_count, result_text};
@@ -17,21 +21,21 @@ use super::client::{SpawnedServer, image_count, result_text};
 /// Arguments of `demo`.
 #[derive(clap::Args, Debug)]
 pub struct DemoArgs {
-    /// Scene to run on.
-    #[arg(long, default_value = "fixtures/scenes/flat.json")]
-    pub scene: PathBuf,
+    /// Scene to run on; unset: the built-in flat (`fixtures/scenes/flat.json`, compiled in).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
     /// What to find.
     #[arg(long, default_value = "chair")]
     pub target: String,
     /// What it is closest to.
     #[arg(long, default_value = "table")]
     pub anchor: String,
-    /// Where to write the top-down picture of the run.
+    /// Where to write the top-down picture of the run (PNG).
     #[arg(long, default_value = "demo.png")]
     pub out: PathBuf,
-    /// Where to keep the server's trace (JSON lines).
-    #[arg(long, default_value = "demo-trace.jsonl")]
-    pub trace: PathBuf,
+    /// Where to keep the server's trace (JSON lines); unset: beside `--out`, as `STEM-trace.jsonl`.
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
 }
@@ -73,9 +77,36 @@ fn handles_of(r: &rmcp::model::CallToolResult, field: &str) -> Vec<String> {
     rows.into_iter().map(|(_, h)| h).collect()
 }
 
+/// The demo's default scene, compiled in so that an installed binary needs no source tree.
+const BUILT_IN_SCENE_JSON: &str = include_str!("../../fixtures/scenes/flat.json");
+
+/// `out`'s sibling `STEM-suffix` (`demo.png` -> `demo-trace.jsonl`).
+fn beside(out: &Path, suffix: &str) -> PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "demo".into());
+    out.with_file_name(format!("{stem}-{suffix}"))
+}
+
 pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     let binary = std::env::current_exe().context("locating this binary")?;
-    let scene = load_scene(&args.scene)?;
+    let trace_path = args
+        .trace
+        .clone()
+        .unwrap_or_else(|| beside(&args.out, "trace.jsonl"));
+    // `serve --sim` takes a file: the built-in scene is written beside the picture, where it also
+    // documents what the trace is a run of.
+    let (scene, scene_path) = match &args.scene {
+        Some(path) => (load_scene(path)?, path.clone()),
+        None => {
+            let scene = parse_scene_json(BUILT_IN_SCENE_JSON, "the built-in flat scene")?;
+            let path = beside(&args.out, "scene.json");
+            std::fs::write(&path, BUILT_IN_SCENE_JSON)
+                .with_context(|| format!("writing {}", path.display()))?;
+            (scene, path)
+        }
+    };
     let question = format!("Find the {} closest to the {}.", args.target, args.anchor);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -85,9 +116,9 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         let server_args: Vec<String> = vec![
             "serve".into(),
             "--sim".into(),
-            args.scene.display().to_string(),
+            scene_path.display().to_string(),
             "--trace".into(),
-            args.trace.display().to_string(),
+            trace_path.display().to_string(),
             "--question".into(),
             question.clone(),
             "--seed".into(),
@@ -146,8 +177,8 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     })?;
 
     // The picture: the scene, the path driven (from the trace), the waypoints, the published box.
-    let text = std::fs::read_to_string(&args.trace)
-        .with_context(|| format!("reading {}", args.trace.display()))?;
+    let text = std::fs::read_to_string(&trace_path)
+        .with_context(|| format!("reading {}", trace_path.display()))?;
     let mut overlay = TopdownOverlay::default();
     for line in text.lines() {
         let Ok(ev) = serde_json::from_str::<Value>(line) else {
@@ -184,9 +215,13 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     draw(&scene, &overlay)
         .save(&args.out)
         .with_context(|| format!("writing {}", args.out.display()))?;
-    eprintln!(
-        "wrote {} (the path driven, the waypoint sent, the published box in blue)",
+    println!(
+        "\npicture: {} (the path driven, the waypoint sent, the published box in blue)",
         args.out.display()
     );
+    println!("trace: {}", trace_path.display());
+    if args.scene.is_none() {
+        println!("scene: {}", scene_path.display());
+    }
     Ok(())
 }

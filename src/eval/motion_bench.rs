@@ -9,10 +9,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::json;
 
-use crate::config::MotionSection;
 use crate::geometry::Vec2;
 use crate::motion::cmu::CmuWaypointModel;
 use crate::motion::model::Target;
+use crate::motion::params::MotionParams;
 use crate::motion::pathset::{PathSet, PathSetParams};
 use crate::sim::scene::Scene;
 use crate::sim::world::{SimWorld, WorldParams};
@@ -34,7 +34,7 @@ pub fn bench_motion(scene: &Scene, reps: usize) -> serde_json::Value {
     let Some((_, pose)) = world.pose() else {
         return json!({ "error": "no odometry" });
     };
-    let model = CmuWaypointModel::new(MotionSection::default());
+    let model = CmuWaypointModel::new(MotionParams::default());
     let t0 = Instant::now();
     let grid = model.grid(&world, &pose);
     let grid_ms = t0.elapsed().as_secs_f64() * 1e3;

@@ -67,7 +67,7 @@ pub fn perception_tick(scene: &Scene, reps: usize) -> anyhow::Result<serde_json:
     let config = Config::default();
     let fp = FaceParams {
         count: config.faces.count,
-        fov_rad: config.faces.fov_deg.to_radians(),
+        fov_rad: config.faces.fov_rad,
         size_px: config.faces.size_px,
     };
     // The traversable area once, so each viewpoint's world starts at once.
@@ -150,7 +150,7 @@ pub fn perception_tick(scene: &Scene, reps: usize) -> anyhow::Result<serde_json:
             faces: recorded,
             next: 0,
         }),
-        config.perception.params(&config.lift),
+        config.perception_params(),
     )?;
     let priors = SizePriors::builtin();
     let cam_z = config.lift.camera_offset_z_m;

@@ -9,7 +9,7 @@ use crate::mcp::session::Session;
 use crate::mcp::trace::Trace;
 use crate::motion::model::ControllerModel;
 use crate::perception::builder::Perception;
-use crate::perception::matcher::matcher_from_env;
+use crate::perception::matcher::choose_matcher;
 use crate::sim::detector::{PaletteDetector, PaletteDetectorParams};
 use crate::sim::platform::SimPlatform;
 use crate::sim::scene::Scene;
@@ -22,7 +22,8 @@ pub struct SimSession {
     pub detector: PaletteDetectorParams,
     pub world: WorldParams,
     pub trace: Option<Trace>,
-    /// The matcher; `None`: [`matcher_from_env`] on the config's `[matcher]` section.
+    /// The matcher; `None`: [`choose_matcher`] on the config's matcher settings (its model files
+    /// as the config names them: `serve` fills them from the environment first).
     pub matcher: Option<SharedMatcher>,
 }
 
@@ -49,7 +50,7 @@ impl SimSession {
     ) -> anyhow::Result<Session> {
         let matcher = self
             .matcher
-            .unwrap_or_else(|| matcher_from_env(&config.matcher.settings()));
+            .unwrap_or_else(|| choose_matcher(&config.matcher_settings()));
         let perception = if config.perception.enabled {
             // `[detector] model` names an ONNX model: it looks at the rendered faces instead of the
             // palette detector (a real detector on the simulator's flat colours, for trying a model).
@@ -73,7 +74,7 @@ impl SimSession {
                     as Box<dyn crate::contract::Segmenter>),
                 None => None,
             };
-            let params = config.perception.params(&config.lift);
+            let params = config.perception_params();
             Some(Perception::new(detector, params)?.with_segmenter(segmenter))
         } else {
             None

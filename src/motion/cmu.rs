@@ -29,7 +29,6 @@
 //! is predicted to rest well it also rolls out the best goals as one direct waypoint
 //! (`direct_rollout_count`), since the route field closes gaps the planner passes.
 
-use crate::config::MotionSection;
 use crate::contract::Pose2D;
 use crate::geometry::{KeepOut, Pose, Segment2, Vec2};
 use crate::world::state::WorldState;
@@ -39,6 +38,7 @@ use super::model::{
     ControllerModel, DrivePlan, Leg, Plan, Prediction, RestKind, Target, segment_enters,
 };
 use super::occupancy::{GridParams, ObstacleGrid};
+use super::params::MotionParams;
 use super::pathset::{PathSet, PathSetParams};
 use super::search::{CandidateParams, candidates, rest_cost, view_blocked};
 use std::sync::{Arc, OnceLock};
@@ -46,7 +46,7 @@ use std::sync::{Arc, OnceLock};
 /// The challenge stack's controller model.
 #[derive(Debug, Clone, Default)]
 pub struct CmuWaypointModel {
-    pub params: MotionSection,
+    pub params: MotionParams,
     /// The planner's path set, built on first use for non-default parameters.
     path_set: OnceLock<Arc<PathSet>>,
 }
@@ -60,7 +60,7 @@ struct Scored {
 }
 
 impl CmuWaypointModel {
-    pub fn new(params: MotionSection) -> Self {
+    pub fn new(params: MotionParams) -> Self {
         Self {
             params,
             path_set: OnceLock::new(),
@@ -76,7 +76,8 @@ impl CmuWaypointModel {
             max_obstacle_height_m: m.max_obstacle_height_m,
             sensor_height_m: m.sensor_height_m,
             min_points: m.grid_min_points,
-            ..GridParams::default()
+            voxel_m: m.grid_voxel_m,
+            terrain_half_extent_m: m.terrain_half_extent_m,
         }
     }
 
@@ -85,7 +86,7 @@ impl CmuWaypointModel {
             min_clearance_m: self.params.squeezed_clearance_m,
             clearance_m: self.params.clearance_m,
             obstacle_cost: self.params.route_obstacle_cost,
-            off_area_cost: 3.0,
+            off_area_cost: self.params.route_off_area_cost,
             keep_out_margin_m: self.params.keep_out_margin_m,
             max_off_area_m: self.params.route_max_off_area_m,
         }
@@ -699,12 +700,12 @@ impl Follower {
         }
     }
 
-    fn accel_step(m: &MotionSection) -> f64 {
+    fn accel_step(m: &MotionParams) -> f64 {
         m.max_accel_mps2 * m.follower_period_s
     }
 
     /// Integrate one control period with speed state and yaw rate.
-    fn integrate(&mut self, yaw_rate_rps: f64, m: &MotionSection) {
+    fn integrate(&mut self, yaw_rate_rps: f64, m: &MotionParams) {
         let dt = m.follower_period_s;
         // Speeds within one acceleration step are output as 0.
         let v = if self.speed_mps.abs() <= Self::accel_step(m) {
@@ -718,7 +719,7 @@ impl Follower {
     }
 
     /// Decelerate to a stop without turning (a one-point path, or `/speed` 0 after arrival).
-    fn coast(&mut self, m: &MotionSection) {
+    fn coast(&mut self, m: &MotionParams) {
         let step = Self::accel_step(m);
         for _ in 0..1000 {
             if self.speed_mps.abs() <= step {
@@ -731,7 +732,7 @@ impl Follower {
     }
 
     /// Track `pts` (map frame, from the robot's position when planned) for `substeps` periods.
-    fn follow(&mut self, pts: &[Vec2], substeps: usize, m: &MotionSection) {
+    fn follow(&mut self, pts: &[Vec2], substeps: usize, m: &MotionParams) {
         use std::f64::consts::{FRAC_PI_2, PI};
         let step = Self::accel_step(m);
         let max_yaw = m.max_yaw_rate_deg_s.to_radians();
@@ -780,7 +781,7 @@ impl Follower {
 /// One cycle of turning in place towards a heading `diff_rad` off `yaw_rad` (held fixed in the map
 /// over the cycle): the follower's yaw rate, `yawRateGain` x the error up to `maxYawRate`,
 /// integrated over its control periods.
-fn turn_in_place(yaw_rad: f64, diff_rad: f64, m: &MotionSection) -> f64 {
+fn turn_in_place(yaw_rad: f64, diff_rad: f64, m: &MotionParams) -> f64 {
     let max_yaw = m.max_yaw_rate_deg_s.to_radians();
     let dt = m.follower_period_s.max(1e-4);
     let periods = (m.rollout_cycle_s / dt).round().max(1.0) as usize;
@@ -872,9 +873,9 @@ mod tests {
         let world = open_floor();
         let pose = Pose::new(0.0, 0.0, 0.0, 0.0);
         let w = Vec2::new(0.4, -1.8); // 77 deg right of the heading
-        let turning = CmuWaypointModel::new(MotionSection {
+        let turning = CmuWaypointModel::new(MotionParams {
             rollout_turn_from_rest: true,
-            ..MotionSection::default()
+            ..MotionParams::default()
         });
         let grid = turning.grid(&world, &pose);
         let p = turning.predict_with(&world, &grid, &pose, w);
@@ -887,9 +888,9 @@ mod tests {
         let target = p.converter_target.expect("accepted");
         assert!(p.rest.distance(target) < 0.2, "rests at its target");
 
-        let driving_off = CmuWaypointModel::new(MotionSection {
+        let driving_off = CmuWaypointModel::new(MotionParams {
             rollout_turn_from_rest: false,
-            ..MotionSection::default()
+            ..MotionParams::default()
         });
         let q = driving_off.predict_with(&world, &grid, &pose, w);
         assert!(

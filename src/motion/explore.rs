@@ -28,30 +28,51 @@ use std::collections::{BinaryHeap, VecDeque};
 
 use crate::geometry::{KeepOut, Vec2};
 
-/// Thresholds of exploration. Defaults: the coverage criterion of issue #6 (5 m, line of sight at
-/// sensor height) and the converter's leg length (cmu-platform.md: waypoints within ~2-3 m).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Thresholds of exploration; the configuration's `[explore]` section. Defaults: the coverage
+/// criterion of issue #6 (5 m, line of sight at sensor height) and the converter's leg length
+/// (cmu-platform.md: waypoints within ~2-3 m); the rest are ours.
+#[derive(
+    Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+#[serde(default, deny_unknown_fields)]
 pub struct ExploreParams {
-    /// Edge of a coverage cell (m).
+    /// Edge of a coverage cell (m). 0.25: ours.
     pub cell_m: f64,
-    /// A cell within this horizontal distance of a pose, in line of sight, is seen (m).
+    /// A cell within this horizontal distance of a pose, in line of sight, is seen (m). 5: issue
+    /// #6's coverage criterion.
     pub view_range_m: f64,
     /// Terrain returns this high above ground or higher occlude the sensor-height line of sight (m):
-    /// a little under the 0.75 m sensor height.
+    /// a little under the 0.75 m sensor height (`vehicleHeight`). 0.5.
     pub occluder_min_m: f64,
     /// ... and at most this high (m): above it, a return (a wall-mounted TV) leaves the ray free.
+    /// 1.0: ours.
     pub occluder_max_m: f64,
-    /// Frontier clusters smaller than this many cells are noise, not frontiers.
+    /// Frontier clusters smaller than this many cells are noise, not frontiers. 3: ours.
     pub frontier_min_cells: usize,
-    /// Legs of a path are at most this long (m): the converter re-plans within 2.5 m of the robot.
+    /// Legs of a path are at most this long (m): the converter re-plans within 2.5 m of the robot
+    /// (`searchDisThre 2.5`).
     pub leg_m: f64,
     /// Added to every path length in the score, so a frontier under the robot's feet does not win
-    /// by division by almost nothing (m).
+    /// by division by almost nothing (m). 1.0: ours.
     pub travel_cost_offset_m: f64,
-    /// A frontier expected to add less than this much seen area is not worth the drive (m^2).
+    /// A frontier expected to add less than this much seen area is not worth the drive (m^2). 1.0:
+    /// ours.
     pub min_gain_m2: f64,
     /// A goal that failed (stalled, unreachable) excludes frontier goals within this radius (m).
+    /// 1.0: ours.
     pub failed_goal_radius_m: f64,
+    /// Frontier visits per explore call (the step budget). 3: ours.
+    pub max_steps: u32,
+    /// Platform time one explore call may use (s). 120: ours.
+    pub call_budget_s: f64,
+    /// Coverage plateau: the call stops when the last visit added less than this (m^2). 0.5: ours.
+    pub plateau_gain_m2: f64,
+    /// Refresh the coverage after moving this far (m): the camera and lidar see all round. 0.25:
+    /// one coverage cell.
+    pub observe_step_m: f64,
+    /// Arrival at an intermediate leg of a path (m): the next leg is sent from this close. 1.0:
+    /// ours.
+    pub leg_tolerance_m: f64,
 }
 
 impl Default for ExploreParams {
@@ -66,6 +87,11 @@ impl Default for ExploreParams {
             travel_cost_offset_m: 1.0,
             min_gain_m2: 1.0,
             failed_goal_radius_m: 1.0,
+            max_steps: 3,
+            call_budget_s: 120.0,
+            plateau_gain_m2: 0.5,
+            observe_step_m: 0.25,
+            leg_tolerance_m: 1.0,
         }
     }
 }

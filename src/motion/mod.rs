@@ -4,7 +4,7 @@
 //! waypoints of [`search`] and the routes and legs of [`legs`]; [`watch`] judges a drive from
 //! odometry alone (arrived, moved, stalled). Arrival is a distance test, never a model's judgement.
 //! [`explore`] chooses frontiers over the seen area; [`orbit`] lays out an arc of viewpoints round
-//! an object.
+//! an object. [`params`] is the `[motion]` section the controller model is built from.
 
 pub mod cmu;
 pub mod explore;
@@ -12,15 +12,16 @@ pub mod legs;
 pub mod model;
 pub mod occupancy;
 pub mod orbit;
+pub mod params;
 pub mod pathset;
 pub mod search;
 pub mod watch;
 
 /// The controller model the configuration selects (`[motion] controller_model`): ablation arms are
 /// configuration, never code forks.
-pub fn controller_model(params: &crate::config::MotionSection) -> Box<dyn model::ControllerModel> {
+pub fn controller_model(params: &params::MotionParams) -> Box<dyn model::ControllerModel> {
     match params.controller_model {
-        crate::config::ControllerArm::Cmu => Box::new(cmu::CmuWaypointModel::new(params.clone())),
-        crate::config::ControllerArm::Null => Box::new(model::NullModel),
+        params::ControllerArm::Cmu => Box::new(cmu::CmuWaypointModel::new(params.clone())),
+        params::ControllerArm::Null => Box::new(model::NullModel),
     }
 }

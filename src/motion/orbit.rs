@@ -19,8 +19,11 @@
 
 use crate::geometry::{OrientedBox, Vec2, wrap_angle};
 
-/// The arc's shape.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The arc's shape and how it is driven; the configuration's `[orbit]` section. Defaults are ours.
+#[derive(
+    Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+#[serde(default, deny_unknown_fields)]
 pub struct OrbitParams {
     /// Viewpoints on the full circle, the robot's own included (6: one every 60 degrees, so every
     /// face of a box is seen head-on from at least one).
@@ -29,7 +32,16 @@ pub struct OrbitParams {
     /// 90 degree camera face and the robot clear of its planner's 0.34 m clearance.
     pub radius_m: f64,
     /// At least this far from the footprint itself (m), for objects larger than the radius allows.
+    /// 0.8: ours.
     pub min_clearance_m: f64,
+    /// A viewpoint is skipped when the controller model predicts a rest farther than this from it
+    /// (m). 1.0: ours.
+    pub max_predicted_error_m: f64,
+    /// Arrival at a viewpoint (m). 0.6: ours.
+    pub viewpoint_tolerance_m: f64,
+    /// A viewpoint off the traversable area moves to the nearest traversable point within this (m).
+    /// 1.2: ours.
+    pub viewpoint_search_m: f64,
 }
 
 impl Default for OrbitParams {
@@ -38,6 +50,9 @@ impl Default for OrbitParams {
             count: 6,
             radius_m: 2.0,
             min_clearance_m: 0.8,
+            max_predicted_error_m: 1.0,
+            viewpoint_tolerance_m: 0.6,
+            viewpoint_search_m: 1.2,
         }
     }
 }

@@ -6,7 +6,48 @@ use std::collections::VecDeque;
 
 use crate::geometry::{OrientedBox, Vec2};
 
-/// Thresholds of a drive.
+/// How drives are judged and paced; the configuration's `[drive]` section. A drive's
+/// [`WatchParams`] are these, in nanoseconds, with the goal's tolerance.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct DriveParams {
+    /// Arrival: footprint distance from the sensor to the object (m). 1.25: the paper's tolerance.
+    pub arrival_tolerance_m: f64,
+    /// `stalled` when the robot made less than `stall_progress_m` in this much platform time (s).
+    /// 8: ours.
+    pub stall_window_s: f64,
+    /// See `stall_window_s` (m). 0.1: ours.
+    pub stall_progress_m: f64,
+    /// `moved` when a drive has used this much platform time without arriving (s). 90: ours.
+    pub step_budget_s: f64,
+    /// How often a drive checks odometry (s of platform time). 0.1: ours.
+    pub poll_s: f64,
+    /// An unmeasured handle: step this far along its bearing (m). 1.5: ours.
+    pub unmeasured_step_m: f64,
+    /// Arrival at a point (a passage's midpoint), metres. 0.5: ours.
+    pub point_tolerance_m: f64,
+    /// Inside the tolerance, let the robot settle this long at most (or to half the tolerance, or
+    /// until it rests), so it ends where its controller parks it rather than at the boundary (s).
+    /// 3: ours.
+    pub settle_s: f64,
+}
+
+impl Default for DriveParams {
+    fn default() -> Self {
+        Self {
+            arrival_tolerance_m: 1.25,
+            stall_window_s: 8.0,
+            stall_progress_m: 0.1,
+            step_budget_s: 90.0,
+            poll_s: 0.1,
+            unmeasured_step_m: 1.5,
+            point_tolerance_m: 0.5,
+            settle_s: 3.0,
+        }
+    }
+}
+
+/// Thresholds of one drive, in platform nanoseconds (from [`DriveParams`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WatchParams {
     pub arrival_tolerance_m: f64,

@@ -21,15 +21,19 @@ use crate::world::graph::{Observation, Provenance};
 use crate::world::state::{StampedImage, WorldState};
 
 use super::faces::{FaceParams, faces};
-use super::lift::{FrustumPoint, frustum_points, view_extent_between};
+use super::lift::{FrustumPoint, LiftParams, frustum_points, view_extent_between};
 use super::segment::segment_detections;
 use super::size_prior::SizePriors;
 use super::vocab::{Placement, Vocabulary, prior_classes};
 
-/// Thresholds of the perception process. Defaults are the paper's where it gives one.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Thresholds of the perception process; the configuration's `[perception]` section. Defaults are
+/// the paper's (Experimental Setup) where it gives one, else ours.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(default, deny_unknown_fields)]
 pub struct PerceptionParams {
-    /// Tick period in platform time (s): 2 Hz.
+    /// Run the perception process at all; off, the graph grows only by `ground`. On.
+    pub enabled: bool,
+    /// Tick period in platform time (s). 0.5: the paper's 2 Hz perception loop.
     pub tick_s: f64,
     /// Detector score floor for admission (paper: 0.4).
     pub admission_score: f64,
@@ -40,52 +44,59 @@ pub struct PerceptionParams {
     pub mask_iou: f64,
     /// Fewest returns on the object's surface for an observation (paper: 10).
     pub min_surface_returns: usize,
-    /// The same for `verify_present`'s re-check, which also lifts with the accumulated scan.
+    /// The same for `verify_present`'s re-check, which also lifts with the accumulated scan. 4: ours.
     pub verify_min_returns: usize,
     /// A frame from within this distance of the last processed pose adds nothing new (paper: 0.3 m).
     pub novel_viewpoint_m: f64,
     /// Without a segmentation mask the box is eroded by this fraction of its width and height on
-    /// each side, so its corners (background) select no points.
+    /// each side, so its corners (background) select no points. 0.15: ours.
     pub box_erode_fraction: f64,
     /// A gap along the range larger than this splits a mask's points into surfaces; the nearest
-    /// surface with enough returns is the object, the rest is what lies behind it (m).
+    /// surface with enough returns is the object, the rest is what lies behind it (m). 0.3: ours.
     pub surface_gap_m: f64,
     /// Visibility from the camera: the mask's points are bucketed in cells of this many pixels, and
     /// only those within `visible_depth_m` of their cell's nearest return are kept. The lidar sits
     /// below the camera, so it sees past an object's edge what the camera sees as the object: without
-    /// this, the desk behind a chair joins the chair.
+    /// this, the desk behind a chair joins the chair. 16 px: ours.
     pub visible_cell_px: u32,
-    /// See `visible_cell_px` (m).
+    /// See `visible_cell_px` (m). 0.15: ours.
     pub visible_depth_m: f64,
     /// Depth edges: a surface whose returns all project within this many pixels of the mask's
     /// border (chessboard distance; 1 is the border ring) is the neighbour the mask borders, not the
     /// object: at a depth edge a nearer object's returns project a pixel or two into the mask (the
     /// corner of a sofa beside a plant seen past it). Such a surface is skipped when the mask reaches
-    /// deeper than this; 0 keeps every surface.
+    /// deeper than this; 0 keeps every surface. 2 px: ours.
     pub edge_band_px: u32,
     /// A detection is lifted with the sweeps stamped within this window before the image (s): the
     /// returns seen from about where the image was taken, so what the object hides (the wall behind,
-    /// seen from elsewhere) cannot join it. Fusion across frames gathers the other sides.
+    /// seen from elsewhere) cannot join it. Fusion across frames gathers the other sides. 0.5: ours,
+    /// one perception tick.
     pub sweep_window_s: f64,
     /// Points farther than this from the camera are not lifted: beyond it a detection is too small
-    /// to measure reliably (m).
+    /// to measure reliably (m). 10: ours.
     pub max_range_m: f64,
-    /// Points less than this above the floor are floor (m).
+    /// Points less than this above the floor are floor (m): `[lift] floor_clearance_m`, not a key of
+    /// its own (filled by [`PerceptionParams::with_lift`]).
+    #[serde(skip)]
     pub floor_clearance_m: f64,
-    /// Sensor height above the floor (m): the floor lies at `sensor z - this`.
+    /// Sensor height above the floor (m): the floor lies at `sensor z - this`. `[lift]
+    /// sensor_height_m`, not a key of its own (filled by [`PerceptionParams::with_lift`]).
+    #[serde(skip)]
     pub sensor_height_m: f64,
     /// A lifted cluster larger than the class's prior maximum times this is mask bleed, not the
-    /// object.
+    /// object. 2.0: as the lift's `size_slack`.
     pub size_slack: f64,
-    /// Run the graph's merge pass every this many processed frames.
+    /// Run the graph's merge pass every this many processed frames. 10: ours.
     pub merge_every: u32,
-    /// Processed frames kept for `verify_present` to re-check.
+    /// Processed frames kept for `verify_present` to re-check. 6: ours.
     pub recent_frames: usize,
 }
 
 impl Default for PerceptionParams {
     fn default() -> Self {
+        let lift = LiftParams::default();
         Self {
+            enabled: true,
             tick_s: 0.5,
             admission_score: 0.4,
             verify_score: 0.15,
@@ -100,11 +111,23 @@ impl Default for PerceptionParams {
             edge_band_px: 2,
             sweep_window_s: 0.5,
             max_range_m: 10.0,
-            floor_clearance_m: 0.05,
-            sensor_height_m: 0.75,
             size_slack: 2.0,
             merge_every: 10,
+            floor_clearance_m: lift.floor_clearance_m,
+            sensor_height_m: lift.sensor_height_m,
             recent_frames: 6,
+        }
+    }
+}
+
+impl PerceptionParams {
+    /// These thresholds with the floor taken from the lift's (`[lift] floor_clearance_m` and
+    /// `sensor_height_m`): one floor for `ground` and the perception process.
+    pub fn with_lift(self, lift: &LiftParams) -> Self {
+        Self {
+            floor_clearance_m: lift.floor_clearance_m,
+            sensor_height_m: lift.sensor_height_m,
+            ..self
         }
     }
 }

@@ -42,14 +42,20 @@ use std::sync::{Arc, Mutex};
 
 use crate::geometry::camera::{Equirect, Gnomonic, ResampleMap};
 
-/// How the panorama is cut.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// How the panorama is cut; the configuration's `[faces]` section (`fov_deg` in the file).
+#[derive(
+    Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+#[serde(default, deny_unknown_fields)]
 pub struct FaceParams {
     /// Number of faces, at `360 / count` degree spacing starting forward (azimuth 0, then left).
     /// 4: the paper's four-face gnomonic projection (Experiments, detector setup).
     pub count: u32,
-    /// Horizontal (= vertical) field of view of a face (rad). 110 degrees: with 4 faces, 20 degrees
-    /// of overlap, so an object up to 20 degrees wide that straddles a seam is whole in one face.
+    /// Horizontal (= vertical) field of view of a face (rad; degrees in the file, `fov_deg`). 110
+    /// degrees: with 4 faces, 20 degrees of overlap, so an object up to 20 degrees wide that
+    /// straddles a seam is whole in one face.
+    #[serde(rename = "fov_deg", with = "crate::perception::degrees")]
+    #[schemars(with = "f64")]
     pub fov_rad: f64,
     /// Side of a square face (px). 640: the panorama's height, so a face keeps roughly the
     /// panorama's resolution at its centre (224 px/rad vs. the panorama's 306 px/rad).

@@ -13,43 +13,59 @@
 //!
 //! A gated lift keeps its bearing, so the caller can still make an unmeasured handle of it.
 
-use crate::geometry::camera::Gnomonic;
+use crate::geometry::camera::{CAMERA_OFFSET_Z_M, Gnomonic};
 use crate::geometry::{Bearing, OrientedBox, Pose, Vec3, ViewExtent, complete_box, fit_box};
 use crate::world::scan_map::{ConeQuery, ScanMap};
 
 use super::size_prior::SizePriors;
 
-/// Thresholds of the lift. The paper names the gates but not their numbers; these defaults are
-/// ours and documented here.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Thresholds of the lift; the configuration's `[lift]` section (angles in degrees there, `_deg`).
+/// The paper names the gates but not their numbers; these defaults are ours unless a field cites
+/// the platform.
+#[derive(
+    Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+#[serde(default, deny_unknown_fields)]
 pub struct LiftParams {
-    /// Half-angle of the range cone about the box-centre bearing (rad). 1.5 degrees: narrow enough to
-    /// stay on a chair at 8 m (0.2 m radius), wide enough to span the VLP-16's 2 degree ring spacing
-    /// together with returns accumulated from other poses.
+    /// Half-angle of the range cone about the box-centre bearing (rad; `cone_half_angle_deg` in the
+    /// file). 1.5 degrees: narrow enough to stay on a chair at 8 m (0.2 m radius), wide enough to
+    /// span the VLP-16's 2 degree ring spacing together with returns accumulated from other poses.
+    #[serde(rename = "cone_half_angle_deg", with = "super::degrees")]
+    #[schemars(with = "f64")]
     pub cone_half_angle_rad: f64,
-    /// Fewest cone returns for a median (the empty-cone gate).
+    /// Fewest cone returns for a median (the empty-cone gate). 5: ours.
     pub min_cone_returns: usize,
-    /// Lowest bearing elevation accepted (rad): the VLP-16's lowest ring, -15 degrees.
+    /// Lowest bearing elevation accepted (rad; `elevation_floor_deg` in the file): the VLP-16's
+    /// lowest ring, -15 degrees (platform fact).
+    #[serde(rename = "elevation_floor_deg", with = "super::degrees")]
+    #[schemars(with = "f64")]
     pub elevation_floor_rad: f64,
-    /// The implied-size gate accepts a largest dimension in [min / slack, max * slack].
+    /// The implied-size gate accepts a largest dimension in [min / slack, max * slack] of the noun's
+    /// size prior. 2.0: ours.
     pub size_slack: f64,
-    /// Farthest return considered (m).
+    /// Farthest return considered (m). 30: ours (the VLP-16 itself reaches 100 m).
     pub max_range_m: f64,
     /// Points within this distance of the cone median (along the range) belong to the object when
-    /// fitting its box (m).
+    /// fitting its box (m). 0.6: ours.
     pub depth_window_m: f64,
     /// Points less than this above the floor are floor: never a range sample nor part of a box (m).
+    /// 0.05: ours, above the VLP-16's +-3 cm range noise.
     pub floor_clearance_m: f64,
-    /// Height of the sensor above the floor (m): the floor lies at `sensor z - this` (0.75 m).
+    /// Height of the sensor above the floor (m): the floor lies at `sensor z - this`. 0.75: the
+    /// challenge's `vehicleHeight` (platform fact).
     pub sensor_height_m: f64,
-    /// A gap along the range larger than this splits the cone's returns into surfaces (m).
+    /// Height of the camera above the lidar (m). 0.235: the challenge's `cameraOffsetZ` (platform
+    /// fact; `geometry::camera::CAMERA_OFFSET_Z_M`).
+    pub camera_offset_z_m: f64,
+    /// A gap along the range larger than this splits the cone's returns into surfaces (m). 0.3:
+    /// ours.
     pub surface_gap_m: f64,
-    /// Fewest frustum points for a fitted box.
+    /// Fewest frustum points for a fitted box. 4: the fewest that span a box.
     pub min_fit_points: usize,
     /// A fitted box thinner than this along the line of sight is a face seen head-on: it is given
-    /// depth (`geometry::complete_box`) until another view measures it (m).
+    /// depth (`geometry::complete_box`) until another view measures it (m). 0.15: ours.
     pub min_depth_m: f64,
-    /// The most depth such a completion adds (m).
+    /// The most depth such a completion adds (m). 1.0: ours.
     pub max_completed_depth_m: f64,
 }
 
@@ -64,6 +80,7 @@ impl Default for LiftParams {
             depth_window_m: 0.6,
             floor_clearance_m: 0.05,
             sensor_height_m: 0.75,
+            camera_offset_z_m: CAMERA_OFFSET_Z_M,
             surface_gap_m: 0.3,
             min_fit_points: 4,
             min_depth_m: 0.15,

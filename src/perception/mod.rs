@@ -7,6 +7,7 @@
 //! [`vlm_client`], the HTTP [`grounder::Grounder`] that asks a VLM for boxes on [`faces`].
 
 pub mod builder;
+pub mod degrees;
 pub mod faces;
 pub mod grounder;
 pub mod lift;

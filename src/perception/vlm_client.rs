@@ -14,9 +14,9 @@
 //! errors, 429 and 5xx are retried up to [`VlmConfig::max_retries`] times with exponential backoff;
 //! other 4xx never are. Every failure is a [`GroundError`] with a stable code.
 //!
-//! The API key is read once, at construction, from the environment variable
-//! [`VlmConfig::api_key_env`] names; it is sent as a sensitive header and never appears in `Debug`
-//! output, logs or error excerpts.
+//! The API key comes in [`VlmConfig::api_key`], read by the configuration (`crate::config` reads
+//! the variable `[vlm] api_key_env` names; nothing here reads the environment); it is sent as a
+//! sensitive header and never appears in `Debug` output, logs or error excerpts.
 //!
 //! ```no_run
 //! use embodied_nav_mcp::perception::vlm_client::{VlmClient, VlmConfig, VlmDialect};
@@ -64,8 +64,8 @@ impl VlmDialect {
     }
 }
 
-/// How to reach the VLM. Holds the *name* of the key's environment variable, never the key, so
-/// deriving `Debug` is safe.
+/// How to reach the VLM. The key is an [`ApiKey`], whose `Debug` is redacted, so deriving `Debug`
+/// is safe.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VlmConfig {
     pub dialect: VlmDialect,
@@ -73,8 +73,11 @@ pub struct VlmConfig {
     /// `/chat/completions` is appended), `https://api.anthropic.com` for Anthropic (`/v1/messages`).
     pub base_url: String,
     pub model: String,
-    /// Name of the environment variable holding the API key; `None`: send no key (local servers).
+    /// Name of the environment variable holding the API key (for messages: the configuration
+    /// reads it); `None`: send no key (local servers).
     pub api_key_env: Option<String>,
+    /// The key itself; required when `api_key_env` names a variable.
+    pub api_key: Option<ApiKey>,
     /// Limit on one HTTP attempt, connection to last body byte. 60 s: a large VLM on one GPU
     /// answers a 640x640 face in seconds; a minute means it is stuck or queued.
     pub timeout: Duration,
@@ -96,6 +99,7 @@ impl VlmConfig {
             base_url: base_url.into(),
             model: model.into(),
             api_key_env: None,
+            api_key: None,
             timeout: Duration::from_secs(60),
             max_retries: 2,
             initial_backoff: Duration::from_millis(500),
@@ -154,9 +158,17 @@ pub enum VlmConfigError {
     Client(String),
 }
 
-/// The key, kept out of every `Debug` and `Display`.
-#[derive(Clone)]
-struct ApiKey(String);
+/// An API key, kept out of every `Debug` and `Display`.
+#[derive(Clone, PartialEq)]
+pub struct ApiKey(String);
+
+impl ApiKey {
+    /// The key, trimmed; `None` when nothing is left.
+    pub fn new(key: &str) -> Option<ApiKey> {
+        let key = key.trim();
+        (!key.is_empty()).then(|| ApiKey(key.to_string()))
+    }
+}
 
 impl fmt::Debug for ApiKey {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -185,27 +197,17 @@ impl fmt::Debug for VlmClient {
 }
 
 impl VlmClient {
-    /// A client reading its key from the process environment.
+    /// A client with the key in `config` (an error when `api_key_env` names a variable and no key
+    /// came with it).
     pub fn new(config: VlmConfig) -> Result<Self, VlmConfigError> {
-        Self::with_env(config, |var| std::env::var(var).ok())
-    }
-
-    /// A client reading its key through `lookup` (variable name -> value); tests use this instead
-    /// of mutating the process environment.
-    pub fn with_env(
-        config: VlmConfig,
-        lookup: impl Fn(&str) -> Option<String>,
-    ) -> Result<Self, VlmConfigError> {
         if config.timeout.is_zero() {
             return Err(VlmConfigError::ZeroTimeout);
         }
         let endpoint = config.endpoint()?;
-        let api_key = match &config.api_key_env {
-            None => None,
-            Some(var) => match lookup(var).map(|k| k.trim().to_string()) {
-                Some(key) if !key.is_empty() => Some(ApiKey(key)),
-                _ => return Err(VlmConfigError::MissingApiKey { var: var.clone() }),
-            },
+        let api_key = match (&config.api_key_env, &config.api_key) {
+            (None, _) => None,
+            (Some(_), Some(key)) => Some(key.clone()),
+            (Some(var), None) => return Err(VlmConfigError::MissingApiKey { var: var.clone() }),
         };
         let headers = dialect_headers(&config, api_key.as_ref())?;
         let mut builder = reqwest::Client::builder()
@@ -224,6 +226,18 @@ impl VlmClient {
             headers,
             api_key,
         })
+    }
+
+    /// A client whose key is looked up through `lookup` (variable name -> value) under the name
+    /// `api_key_env` gives: the tests' stand-in for the configuration's environment read.
+    pub fn with_env(
+        mut config: VlmConfig,
+        lookup: impl Fn(&str) -> Option<String>,
+    ) -> Result<Self, VlmConfigError> {
+        if let Some(var) = &config.api_key_env {
+            config.api_key = lookup(var).as_deref().and_then(ApiKey::new);
+        }
+        Self::new(config)
     }
 
     pub fn config(&self) -> &VlmConfig {

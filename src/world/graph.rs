@@ -38,39 +38,46 @@ pub enum Provenance {
     Orbit,
 }
 
-/// Fusion thresholds. Defaults follow the open-vocabulary mapping literature: ConceptGraphs merges
-/// at a spatial-overlap ratio of about 0.1 to 0.2 together with semantic agreement; we take 3D IoU
-/// 0.1 or a centroid within 0.5 m, with the labels agreeing.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Fusion thresholds; the configuration's `[graph]` section. Defaults follow the open-vocabulary
+/// mapping literature: ConceptGraphs merges at a spatial-overlap ratio of about 0.1 to 0.2 together
+/// with semantic agreement; we take 3D IoU 0.1 or a centroid within 0.5 m, with the labels agreeing.
+#[derive(
+    Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+#[serde(default, deny_unknown_fields)]
 pub struct FusionParams {
+    /// An observation joins a record it overlaps by at least this 3D IoU (ConceptGraphs-style: 0.1).
     pub min_iou: f64,
+    /// ... or whose centroid lies within this (m). 0.5: ours.
     pub max_centroid_m: f64,
-    /// Supporting points are voxel-downsampled at this edge (m) ...
+    /// Supporting points are voxel-downsampled at this edge (m). 0.03: the VLP-16's +-3 cm range
+    /// noise.
     pub support_voxel_m: f64,
-    /// ... and capped at this many (oldest dropped first).
+    /// ... and capped at this many (oldest dropped first). 4000: ours, a memory bound.
     pub max_support_points: usize,
     /// Single-view completion (`geometry::complete_box`): thinner than this along the line of sight
-    /// counts as a face seen head-on (m) ...
+    /// counts as a face seen head-on (m). 0.15: as the lift's `min_depth_m`.
     pub min_depth_m: f64,
-    /// ... and is given at most this much depth (m).
+    /// ... and is given at most this much depth (m). 1.0: as the lift's `max_completed_depth_m`.
     pub max_completed_depth_m: f64,
-    /// Floor height for completion (m; map frame z of the floor).
+    /// Floor height for completion: a completed box never reaches below this map-frame z (m). 0:
+    /// the map frame's floor plane.
     pub floor_z_m: f64,
     /// A record's box runs between these quantiles of its support along each axis, not its
     /// extremes (`geometry::fit_box_trimmed`): range noise (VLP-16: +-3 cm) and the odd return
-    /// off a neighbour or the wall behind lie in the tails, and min/max fits stretched the boxes
-    /// of the CI draw by half a metre (issue #5, graph quality).
+    /// off a neighbour or the wall behind lie in the tails. 0.02: ours (docs/experiments.md,
+    /// "Settings").
     pub trim_fraction: f64,
-    /// Supports with fewer points than this are fitted by their extremes (too few to trim).
+    /// Supports with fewer points than this are fitted by their extremes (too few to trim). 50: ours.
     pub min_trim_points: usize,
     /// The merge pass also joins two records of one label whose footprints lie within this of
     /// each other (m) when the box around both is no larger than the class can be
     /// ([`ObjectRecord::max_size_m`]): one object seen in parts from views that never overlap
-    /// (a long sideboard's two ends), which trimmed boxes no longer make touch.
+    /// (a long sideboard's two ends), which trimmed boxes no longer make touch. 0.1: ours.
     pub merge_gap_m: f64,
     /// ... and whose heights overlap by at least this fraction of the shorter one: parts of one
     /// object share its vertical extent, while an object standing on another (a TV on its
-    /// cabinet) only touches it.
+    /// cabinet) only touches it. 0.5: ours.
     pub merge_min_height_overlap: f64,
     /// An update or merge may not pool supports whose box (trimmed fit of the points alone, not
     /// the completion) is longer than the class can be ([`ObjectRecord::max_size_m`]) or deeper

@@ -66,7 +66,7 @@ impl Session {
         }
         self.trace("vlm_boxes", json!({ "phrase": phrase, "per_face": per_face.iter().map(Vec::len).collect::<Vec<_>>() }));
 
-        let params = self.config.lift.params();
+        let params = self.config.lift;
         let cam_z = self.config.lift.camera_offset_z_m;
         let mut order: Vec<Handle> = Vec::new();
         let mut info: BTreeMap<Handle, Sighting> = BTreeMap::new();

@@ -109,7 +109,7 @@ impl Session {
         trace: Option<Trace>,
     ) -> Self {
         let params = StateParams {
-            fusion: config.graph.params(),
+            fusion: config.graph,
             ..StateParams::default()
         };
         let mut s = Session {
@@ -336,7 +336,7 @@ impl Session {
     pub(crate) fn face_params(&self) -> FaceParams {
         FaceParams {
             count: self.config.faces.count,
-            fov_rad: self.config.faces.fov_deg.to_radians(),
+            fov_rad: self.config.faces.fov_rad,
             size_px: self.config.faces.size_px,
         }
     }

@@ -180,7 +180,7 @@ impl Session {
             if self.world.traversable.is_empty() {
                 return;
             }
-            let params = self.config.explore.params();
+            let params = self.config.explore;
             self.motion.coverage = Some(CoverageMap::new(
                 self.world.traversable.points().copied(),
                 params,
@@ -347,7 +347,7 @@ impl Session {
         self.fold_coverage(true);
         let before_m2 = self.seen_m2();
         let known: BTreeSet<Handle> = self.world.graph.records().map(|r| r.handle).collect();
-        let e = self.config.explore.clone();
+        let e = self.config.explore;
         let budget_end_ns = start_ns + (e.call_budget_s * 1e9) as u64;
         let mut failed: Vec<Vec2> = Vec::new();
         let mut steps = 0u32;
@@ -491,8 +491,8 @@ impl Session {
         };
         let (start_ns, pose) = self.require_pose()?;
         let obs_before = r.observations;
-        let views = viewpoints(&before, pose.xy(), &self.config.orbit.params());
-        let o = self.config.orbit.clone();
+        let views = viewpoints(&before, pose.xy(), &self.config.orbit);
+        let o = self.config.orbit;
         let total = views.len() as f64;
         let mut out = Vec::new();
         for (k, v) in views.iter().enumerate() {

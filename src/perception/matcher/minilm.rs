@@ -93,7 +93,8 @@ impl std::fmt::Debug for MiniLmMatcher {
 }
 
 impl MiniLmMatcher {
-    /// Load the model and tokenizer; ONNX Runtime from `ort_library` or `$EMBODIED_NAV_ORT_LIB`.
+    /// Load the model and tokenizer; ONNX Runtime from `ort_library` (`None`: the one this process
+    /// already loaded).
     /// Checks the layout and embeds one phrase, so a matcher that loads works.
     pub fn load(
         model: &Path,

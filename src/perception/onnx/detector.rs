@@ -97,7 +97,7 @@ pub struct OnnxDetectorParams {
     /// Per-class NMS: suppress boxes overlapping a better one of their class above this IoU
     /// (paper: 0.5).
     pub nms_iou: f64,
-    /// `libonnxruntime.so`; `None` reads `EMBODIED_NAV_ORT_LIB`.
+    /// `libonnxruntime.so`; `None`: the one this process already loaded (else an error).
     pub ort_library: Option<PathBuf>,
     /// ONNX Runtime intra-op threads (the server shares its cores with the simulator and the MCP
     /// loop, so not all of them).

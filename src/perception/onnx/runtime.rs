@@ -3,10 +3,10 @@
 //!
 //! Nothing is downloaded at build or run time: the library comes from the PyPI `onnxruntime` wheel,
 //! fetched and unpacked by `scripts/fetch_models.sh` (see `../shared/models/README.md`). Its path is
-//! the caller's configured one (`[detector] ort_library`), else the `EMBODIED_NAV_ORT_LIB`
-//! environment variable. A missing file, a file that is not a shared library, a library that is
-//! not ONNX Runtime, or one older than 1.31 (the `api-31` feature) is a
-//! [`DetectorError::Runtime`], never a panic.
+//! the caller's, found by the configuration (`[detector] ort_library`, else the variable or the
+//! model cache folder that `crate::config` documents); nothing here reads the environment. A
+//! missing file, a file that is not a shared library, a library that is not ONNX Runtime, or one
+//! older than 1.31 (the `api-31` feature) is a [`DetectorError::Runtime`], never a panic.
 //!
 //! `ort` allows one environment per process and loads the library once, so the first successful
 //! load wins: later calls naming the same file (or none) get that environment, and a call naming a
@@ -25,9 +25,6 @@ use ort::value::{TensorElementType, TensorRef};
 use super::layout::TensorInfo;
 use crate::contract::detect::DetectorError;
 
-/// The environment variable naming `libonnxruntime.so`.
-pub const ORT_LIB_ENV: &str = "EMBODIED_NAV_ORT_LIB";
-
 /// The first four bytes of an ELF file (Linux shared libraries).
 const ELF_MAGIC: [u8; 4] = [0x7f, b'E', b'L', b'F'];
 
@@ -35,21 +32,11 @@ const ELF_MAGIC: [u8; 4] = [0x7f, b'E', b'L', b'F'];
 static RUNTIME: OnceLock<(Environment, PathBuf)> = OnceLock::new();
 static INIT: Mutex<()> = Mutex::new(());
 
-/// The library path: `configured`, else `$EMBODIED_NAV_ORT_LIB`.
-pub fn library_path(configured: Option<&Path>) -> Option<PathBuf> {
-    configured
-        .map(Path::to_path_buf)
-        .or_else(|| std::env::var_os(ORT_LIB_ENV).map(PathBuf::from))
-}
-
 /// The checks that need no loading: a path is named, the file exists, and it is an ELF shared
 /// object. `dlopen` of anything else fails with a less helpful message.
 pub fn check_library_file(configured: Option<&Path>) -> Result<PathBuf, DetectorError> {
-    let Some(path) = library_path(configured) else {
-        return Err(DetectorError::Runtime(format!(
-            "no ONNX Runtime library named: set [detector] ort_library or {ORT_LIB_ENV} \
-             (scripts/fetch_models.sh unpacks one from the PyPI onnxruntime wheel)"
-        )));
+    let Some(path) = configured.map(Path::to_path_buf) else {
+        return Err(no_library_named());
     };
     if !path.is_file() {
         return Err(DetectorError::Runtime(format!(
@@ -69,7 +56,16 @@ pub fn check_library_file(configured: Option<&Path>) -> Result<PathBuf, Detector
     Ok(path)
 }
 
-/// Load ONNX Runtime from `configured` (or the environment variable) the first time; later calls
+/// The error for a load with no library named and none loaded yet.
+fn no_library_named() -> DetectorError {
+    DetectorError::Runtime(
+        "no ONNX Runtime library named: set [detector] ort_library or EMBODIED_NAV_ORT_LIB, or run \
+         scripts/fetch_models.sh (from a clone of the repository) to fill the model cache folder"
+            .into(),
+    )
+}
+
+/// Load ONNX Runtime from `configured` the first time; later calls naming the same file (or none)
 /// return the loaded library's path. Returns the path it was loaded from.
 pub fn ensure_runtime(configured: Option<&Path>) -> Result<PathBuf, DetectorError> {
     environment(configured).map(|(_, path)| path)
@@ -78,6 +74,14 @@ pub fn ensure_runtime(configured: Option<&Path>) -> Result<PathBuf, DetectorErro
 /// The process's ONNX Runtime environment (loading the library on the first call), for building
 /// sessions, with the library's path.
 pub fn environment(configured: Option<&Path>) -> Result<(Environment, PathBuf), DetectorError> {
+    if configured.is_none() {
+        // No library named: the one this process already loaded, if any.
+        let _guard = INIT.lock().unwrap_or_else(|p| p.into_inner());
+        return RUNTIME
+            .get()
+            .map(|(env, loaded)| (env.clone(), loaded.clone()))
+            .ok_or_else(no_library_named);
+    }
     let path = check_library_file(configured)?;
     let _guard = INIT.lock().unwrap_or_else(|p| p.into_inner());
     if let Some((env, loaded)) = RUNTIME.get() {

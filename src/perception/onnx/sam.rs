@@ -59,7 +59,7 @@ pub struct SamParams {
     /// A mask covering less than this fraction of its box is no object found: the loop falls back
     /// to the eroded box.
     pub min_box_fraction: f64,
-    /// `libonnxruntime.so`; `None` reads `EMBODIED_NAV_ORT_LIB`.
+    /// `libonnxruntime.so`; `None`: the one this process already loaded (else an error).
     pub ort_library: Option<PathBuf>,
     pub intra_op_threads: usize,
 }
