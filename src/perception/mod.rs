@@ -8,6 +8,7 @@
 //! that asks a VLM for boxes on [`faces`].
 
 pub mod builder;
+pub mod degrees;
 pub mod faces;
 pub mod grounder;
 pub mod lift;

@@ -4,7 +4,7 @@
 //! slows near the path's end and drives backwards for a path behind (`twoWayDrive`). Written from
 //! the platform facts; it shares no code with `sim::controller` (invariant 6).
 
-use crate::config::MotionSection;
+use crate::motion::params::MotionParams;
 use crate::geometry::{Vec2, wrap_angle};
 
 /// The path follower's state in the rollout (cmu-platform.md 2.3): pose, signed speed, drive
@@ -30,12 +30,12 @@ impl Follower {
         }
     }
 
-    fn accel_step(m: &MotionSection) -> f64 {
+    fn accel_step(m: &MotionParams) -> f64 {
         m.max_accel_mps2 * m.follower_period_s
     }
 
     /// Integrate one control period with speed state and yaw rate.
-    fn integrate(&mut self, yaw_rate_rps: f64, m: &MotionSection) {
+    fn integrate(&mut self, yaw_rate_rps: f64, m: &MotionParams) {
         let dt = m.follower_period_s;
         // Speeds within one acceleration step are output as 0.
         let v = if self.speed_mps.abs() <= Self::accel_step(m) {
@@ -49,7 +49,7 @@ impl Follower {
     }
 
     /// Decelerate to a stop without turning (a one-point path, or `/speed` 0 after arrival).
-    pub(super) fn coast(&mut self, m: &MotionSection) {
+    pub(super) fn coast(&mut self, m: &MotionParams) {
         let step = Self::accel_step(m);
         for _ in 0..1000 {
             if self.speed_mps.abs() <= step {
@@ -62,7 +62,7 @@ impl Follower {
     }
 
     /// Track `pts` (map frame, from the robot's position when planned) for `substeps` periods.
-    pub(super) fn follow(&mut self, pts: &[Vec2], substeps: usize, m: &MotionSection) {
+    pub(super) fn follow(&mut self, pts: &[Vec2], substeps: usize, m: &MotionParams) {
         use std::f64::consts::{FRAC_PI_2, PI};
         let step = Self::accel_step(m);
         let max_yaw = m.max_yaw_rate_deg_s.to_radians();
@@ -111,7 +111,7 @@ impl Follower {
 /// One cycle of turning in place towards a heading `diff_rad` off `yaw_rad` (held fixed in the map
 /// over the cycle): the follower's yaw rate, `yawRateGain` x the error up to `maxYawRate`,
 /// integrated over its control periods.
-pub(super) fn turn_in_place(yaw_rad: f64, diff_rad: f64, m: &MotionSection) -> f64 {
+pub(super) fn turn_in_place(yaw_rad: f64, diff_rad: f64, m: &MotionParams) -> f64 {
     let max_yaw = m.max_yaw_rate_deg_s.to_radians();
     let dt = m.follower_period_s.max(1e-4);
     let periods = (m.rollout_cycle_s / dt).round().max(1.0) as usize;

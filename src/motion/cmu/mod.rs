@@ -38,7 +38,7 @@ mod follower;
 mod planner;
 mod rollout;
 
-use crate::config::MotionSection;
+use crate::motion::params::MotionParams;
 use crate::contract::Pose2D;
 use crate::geometry::{KeepOut, Pose, Vec2};
 use crate::world::state::WorldState;
@@ -53,13 +53,13 @@ use std::sync::{Arc, OnceLock};
 /// The challenge stack's controller model.
 #[derive(Debug, Clone, Default)]
 pub struct CmuWaypointModel {
-    pub params: MotionSection,
+    pub params: MotionParams,
     /// The planner's path set, built on first use for non-default parameters.
     path_set: OnceLock<Arc<PathSet>>,
 }
 
 impl CmuWaypointModel {
-    pub fn new(params: MotionSection) -> Self {
+    pub fn new(params: MotionParams) -> Self {
         Self {
             params,
             path_set: OnceLock::new(),
@@ -75,7 +75,8 @@ impl CmuWaypointModel {
             max_obstacle_height_m: m.max_obstacle_height_m,
             sensor_height_m: m.sensor_height_m,
             min_points: m.grid_min_points,
-            ..GridParams::default()
+            voxel_m: m.grid_voxel_m,
+            terrain_half_extent_m: m.terrain_half_extent_m,
         }
     }
 
@@ -84,7 +85,7 @@ impl CmuWaypointModel {
             min_clearance_m: self.params.squeezed_clearance_m,
             clearance_m: self.params.clearance_m,
             obstacle_cost: self.params.route_obstacle_cost,
-            off_area_cost: 3.0,
+            off_area_cost: self.params.route_off_area_cost,
             keep_out_margin_m: self.params.keep_out_margin_m,
             max_off_area_m: self.params.route_max_off_area_m,
         }

@@ -8,7 +8,7 @@
 //! `Kinematic` (turned to the chosen path at once, a step a cycle) or `FollowerDynamics` (the path
 //! follower of `follower.rs`).
 
-use crate::config::MotionSection;
+use crate::motion::params::MotionParams;
 use crate::geometry::{Pose, Vec2, wrap_angle};
 use crate::world::state::WorldState;
 
@@ -249,7 +249,7 @@ trait Vehicle {
 
     /// The reach latch: `/speed` 0. Whether the robot moved on while stopping (its position
     /// joins the path).
-    fn halt(&mut self, m: &MotionSection) -> bool;
+    fn halt(&mut self, m: &MotionParams) -> bool;
 
     /// One cycle: the planner's choice of path among `obstacles` towards `target` (`first_plan`:
     /// no cycle has run yet), then the robot's motion until the next plan.
@@ -259,11 +259,11 @@ trait Vehicle {
         obstacles: &[(Vec2, u32)],
         target: Vec2,
         first_plan: bool,
-        m: &MotionSection,
+        m: &MotionParams,
     ) -> Cycle;
 
     /// Dithering: a robot that moved less than `.1` m over the last `.0` cycles.
-    fn dither_window(&self, m: &MotionSection) -> (usize, f64);
+    fn dither_window(&self, m: &MotionParams) -> (usize, f64);
 }
 
 /// The kinematic rollout's robot: turned to the chosen free heading at once and moved one
@@ -281,7 +281,7 @@ struct Kinematic {
 }
 
 impl Kinematic {
-    fn new(p: Vec2, yaw_rad: f64, m: &MotionSection) -> Self {
+    fn new(p: Vec2, yaw_rad: f64, m: &MotionParams) -> Self {
         Self {
             p,
             yaw_rad,
@@ -303,7 +303,7 @@ impl Vehicle for Kinematic {
         self.p
     }
 
-    fn halt(&mut self, _m: &MotionSection) -> bool {
+    fn halt(&mut self, _m: &MotionParams) -> bool {
         false
     }
 
@@ -313,7 +313,7 @@ impl Vehicle for Kinematic {
         obstacles: &[(Vec2, u32)],
         target: Vec2,
         _first_plan: bool,
-        m: &MotionSection,
+        m: &MotionParams,
     ) -> Cycle {
         let p = self.p;
         let d = p.distance(target);
@@ -362,7 +362,7 @@ impl Vehicle for Kinematic {
         Cycle::Drove
     }
 
-    fn dither_window(&self, _m: &MotionSection) -> (usize, f64) {
+    fn dither_window(&self, _m: &MotionParams) -> (usize, f64) {
         (25, 0.3)
     }
 }
@@ -380,7 +380,7 @@ struct FollowerDynamics {
 }
 
 impl FollowerDynamics {
-    fn new(p: Vec2, yaw_rad: f64, m: &MotionSection) -> Self {
+    fn new(p: Vec2, yaw_rad: f64, m: &MotionParams) -> Self {
         Self {
             follower: Follower::new(p, yaw_rad),
             substeps: (m.rollout_cycle_s / m.follower_period_s.max(1e-4))
@@ -400,7 +400,7 @@ impl Vehicle for FollowerDynamics {
         self.follower.p
     }
 
-    fn halt(&mut self, m: &MotionSection) -> bool {
+    fn halt(&mut self, m: &MotionParams) -> bool {
         // Reached: `/speed` 0, the robot coasts to a stop.
         self.follower.coast(m);
         true
@@ -412,7 +412,7 @@ impl Vehicle for FollowerDynamics {
         obstacles: &[(Vec2, u32)],
         target: Vec2,
         first_plan: bool,
-        m: &MotionSection,
+        m: &MotionParams,
     ) -> Cycle {
         let p = self.follower.p;
         // The robot rests parked (`/speed` 0 after arrival) when the waypoint comes: the first
@@ -449,7 +449,7 @@ impl Vehicle for FollowerDynamics {
         Cycle::Drove
     }
 
-    fn dither_window(&self, m: &MotionSection) -> (usize, f64) {
+    fn dither_window(&self, m: &MotionParams) -> (usize, f64) {
         let cycles = (m.rollout_stall_s / m.rollout_cycle_s.max(1e-3)).ceil() as usize;
         (cycles, m.rollout_stall_m)
     }
@@ -487,9 +487,9 @@ mod tests {
         let world = open_floor();
         let pose = Pose::new(0.0, 0.0, 0.0, 0.0);
         let w = Vec2::new(0.4, -1.8); // 77 deg right of the heading
-        let turning = CmuWaypointModel::new(MotionSection {
+        let turning = CmuWaypointModel::new(MotionParams {
             rollout_turn_from_rest: true,
-            ..MotionSection::default()
+            ..MotionParams::default()
         });
         let grid = turning.grid(&world, &pose);
         let p = turning.predict_with(&world, &grid, &pose, w);
@@ -502,9 +502,9 @@ mod tests {
         let target = p.converter_target.expect("accepted");
         assert!(p.rest.distance(target) < 0.2, "rests at its target");
 
-        let driving_off = CmuWaypointModel::new(MotionSection {
+        let driving_off = CmuWaypointModel::new(MotionParams {
             rollout_turn_from_rest: false,
-            ..MotionSection::default()
+            ..MotionParams::default()
         });
         let q = driving_off.predict_with(&world, &grid, &pose, w);
         assert!(
