@@ -10,7 +10,7 @@ use clap::{Args, Parser, Subcommand};
 
 use embodied_nav_mcp::config::Config;
 use embodied_nav_mcp::mcp::server::NavServer;
-use embodied_nav_mcp::mcp::trace::Trace;
+use embodied_nav_mcp::nav::trace::Trace;
 use embodied_nav_mcp::perception::vlm_client::VlmClient;
 use embodied_nav_mcp::{eval, sim};
 
@@ -158,8 +158,8 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             wiring.detector = sim::detector::PaletteDetectorParams::exact();
         }
         let model = embodied_nav_mcp::motion::controller_model(&config.motion);
-        let session = wiring.build(scene, config, model)?;
-        let server = NavServer::new(session, Arc::new(client), args.question.clone());
+        let navigator = wiring.build(scene, config, model)?;
+        let server = NavServer::new(navigator, Arc::new(client), args.question.clone());
         embodied_nav_mcp::mcp::serve_stdio(server).await?;
         drop(sim_vlm);
         Ok(())

@@ -8,8 +8,9 @@ use std::sync::Arc;
 use embodied_nav_mcp::config::Config;
 use embodied_nav_mcp::geometry::camera::direction;
 use embodied_nav_mcp::geometry::{OrientedBox, Vec3};
-use embodied_nav_mcp::mcp::session::Session;
+use embodied_nav_mcp::mcp::results::GroundResult;
 use embodied_nav_mcp::motion::model::NullModel;
+use embodied_nav_mcp::nav::Navigator;
 use embodied_nav_mcp::perception::vlm_client::VlmClient;
 use embodied_nav_mcp::sim::platform::SimPlatform;
 use embodied_nav_mcp::sim::scene_io::load_scene;
@@ -75,7 +76,7 @@ fn median_lift_error_is_under_a_quarter_metre() {
             s.spawn.x = x;
             s.spawn.y = y;
             let world = SimWorld::new(s, WorldParams::default());
-            let mut session = Session::new(
+            let mut session = Navigator::new(
                 config.clone(),
                 Box::new(SimPlatform::new(world)),
                 Box::new(NullModel),
@@ -85,7 +86,8 @@ fn median_lift_error_is_under_a_quarter_metre() {
                 let Ok(out) = runtime.block_on(session.ground(label, client.as_ref())) else {
                     continue;
                 };
-                let r = out.result;
+                // The ranges and bearings as a model reads them (rounded in the result).
+                let r = GroundResult::from(&out);
                 for c in r.candidates.iter().filter(|c| c.measured) {
                     let Some(range) = c.range_m else { continue };
                     let az = r.robot.yaw_deg.to_radians() + c.bearing_deg.to_radians();

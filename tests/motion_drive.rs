@@ -1,4 +1,4 @@
-//! Issue #6, "Done when" 2 and 3: `drive_to` through the `Session` (in process, on a
+//! Issue #6, "Done when" 2 and 3: `drive_to` through the `Navigator` (in process, on a
 //! `SimPlatform`, no MCP) with `controller_model = cmu` against `= null` (the paper's "w/o platform
 //! model" arm), a keep-out corridor on the direct route, and the bounded step toward an
 //! unmeasured handle.
@@ -32,7 +32,7 @@
 //! Diagnosis: `ABLATION_ONLY=apartment#32,hotel_room#5` runs just those drives,
 //! `ABLATION_DUMP=<dir>` draws each failing drive (both arms) top-down with the server's scan,
 //! `ABLATION_VERBOSE=1` prints (and draws) every drive, and
-//! `RUST_LOG=embodied_nav_mcp::mcp::session=debug` prints each drive's plans and legs.
+//! `RUST_LOG=embodied_nav_mcp::motion::executor=debug` prints each drive's plans and legs.
 //!
 //! Figures (seed above, 2026-12-15, default model): 97 drives of 107 objects; cmu 95.9%, null
 //! 61.9% (+34.0 points, sign test 33-0, p < 0.0001); on the 89 crossing drives cmu 95.5%, null
@@ -55,8 +55,9 @@ use std::path::PathBuf;
 use embodied_nav_mcp::config::{Config, ControllerArm};
 use embodied_nav_mcp::contract::{Marker, Platform, PlatformError, Pose2D, SensorFrame};
 use embodied_nav_mcp::geometry::{Bearing, KeepOut, OrientedBox, Segment2, Vec2, Vec3};
-use embodied_nav_mcp::mcp::session::{NoControl, Session};
+use embodied_nav_mcp::mcp::results::DriveResult;
 use embodied_nav_mcp::motion::controller_model;
+use embodied_nav_mcp::nav::{Navigator, NoControl};
 use embodied_nav_mcp::sim::platform::SimPlatform;
 use embodied_nav_mcp::sim::scene::{Rgb, Scene, SceneObject, Spawn, Structure, StructureKind};
 use embodied_nav_mcp::sim::scene_io::load_scene;
@@ -68,23 +69,23 @@ use rand_chacha::ChaCha8Rng;
 
 const SEED: u64 = 0x6472_6976;
 
-fn session(scene: Scene, arm: ControllerArm) -> Session {
+fn session(scene: Scene, arm: ControllerArm) -> Navigator {
     let mut config = Config::default();
     config.motion.controller_model = arm;
     let model = controller_model(&config.motion);
     let world = SimWorld::new(scene, WorldParams::default());
-    let mut s = Session::new(config, Box::new(SimPlatform::new(world)), model, None);
-    s.platform.advance(1_000_000_000);
+    let mut s = Navigator::new(config, Box::new(SimPlatform::new(world)), model, None);
+    s.platform_mut().advance(1_000_000_000);
     s.sync();
     s
 }
 
 /// Seed the graph with the server's own lidar returns inside `b`; `None` if it saw too few.
-fn measure(s: &mut Session, label: &str, b: &OrientedBox) -> Option<String> {
+fn measure(s: &mut Navigator, label: &str, b: &OrientedBox) -> Option<String> {
     let g = b.grown_xy(0.05);
     let (c, r) = (b.centre.xy(), b.size.x.hypot(b.size.y));
     let support: Vec<Vec3> = s
-        .world
+        .world()
         .scan_map
         .points_in(c.x - r, c.y - r, c.x + r, c.y + r)
         .map(|p| Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
@@ -94,7 +95,7 @@ fn measure(s: &mut Session, label: &str, b: &OrientedBox) -> Option<String> {
         return None;
     }
     let now = s.now_ns();
-    let h = s.world.graph.observe(Observation::measured(
+    let h = s.observe(Observation::measured(
         label,
         0.9,
         support,
@@ -204,7 +205,7 @@ fn draw() -> (Vec<Drive>, usize) {
 }
 
 /// A session on `scene` with the robot at `at`, facing `toward`, after a second of sensing.
-fn session_at(scene: &Scene, at: Vec2, toward: Vec2, arm: ControllerArm) -> Session {
+fn session_at(scene: &Scene, at: Vec2, toward: Vec2, arm: ControllerArm) -> Navigator {
     let mut scene = scene.clone();
     scene.spawn = Spawn {
         x: at.x,
@@ -218,7 +219,7 @@ fn session_at(scene: &Scene, at: Vec2, toward: Vec2, arm: ControllerArm) -> Sess
 /// clock is first run, unseen, past the session's (the server's odometry is monotone), then a
 /// second of sensing. The server's world state (graph, accumulated scan) is kept, as after an
 /// earlier view in the same run.
-fn relocate(s: &mut Session, scene: &Scene, at: Vec2, toward: Vec2) {
+fn relocate(s: &mut Navigator, scene: &Scene, at: Vec2, toward: Vec2) {
     let mut scene = scene.clone();
     scene.spawn = Spawn {
         x: at.x,
@@ -228,10 +229,10 @@ fn relocate(s: &mut Session, scene: &Scene, at: Vec2, toward: Vec2) {
     let mut world = SimWorld::new(scene, WorldParams::default());
     world.step_until(s.now_ns() + 100_000_000);
     drop(world.drain_frames());
-    s.platform = Box::new(Recording {
+    s.replace_platform(Box::new(Recording {
         inner: SimPlatform::new(world),
-    });
-    s.platform.advance(1_000_000_000);
+    }));
+    s.platform_mut().advance(1_000_000_000);
     s.sync();
 }
 
@@ -272,21 +273,21 @@ thread_local! {
 
 /// With `ABLATION_DUMP=<dir>`: a top-down PNG of one arm's drive (the server's accumulated scan
 /// as dots, the trajectory since the spawn, the waypoints sent, the end, the target outlined).
-fn dump(d: &Drive, s: &Session, arm: ControllerArm, since_ns: u64) {
+fn dump(d: &Drive, s: &Navigator, arm: ControllerArm, since_ns: u64) {
     let Some(dir) = std::env::var_os("ABLATION_DUMP") else {
         return;
     };
     let o = &d.scene.objects[d.object];
     let (lo, hi) = (-50.0, 50.0);
     let points: Vec<Vec2> = s
-        .world
+        .world()
         .scan_map
         .points_in(lo, lo, hi, hi)
         .filter(|p| p[2] > 0.15 && p[2] < 1.25)
         .map(|p| Vec2::new(p[0] as f64, p[1] as f64))
         .collect();
     let trajectory: Vec<Vec2> = s
-        .world
+        .world()
         .poses_between(since_ns, u64::MAX)
         .map(|(_, p)| p.xy())
         .collect();
@@ -338,8 +339,10 @@ fn run(d: &Drive, seen_from: Vec2, arm: ControllerArm) -> Option<Outcome> {
     relocate(&mut s, &d.scene, d.spawn, b.centre.xy());
     let since_ns = s.now_ns();
     DUMP_WAYPOINTS.with(|w| w.borrow_mut().clear());
-    let r = s.drive_to(&h, &[], &mut NoControl).ok()?;
-    let end = s.world.pose()?.1.xy();
+    // The figures as the drive_to result reports them (rounded), so the ablation's draw is the
+    // model's reading.
+    let r = DriveResult::from(&s.drive_to(&h, &[], &mut NoControl).ok()?);
+    let end = s.world().pose()?.1.xy();
     let distance_m = b.distance_xy(end);
     if distance_m > 1.25 || std::env::var_os("ABLATION_VERBOSE").is_some() {
         dump(d, &s, arm, since_ns);
@@ -409,7 +412,7 @@ impl Tally {
 
 /// `full`: the issue's whole "Done when", including +20 points on the crossing drives.
 fn ablation(stride: usize, full: bool) {
-    // `RUST_LOG=embodied_nav_mcp::mcp::session=debug` prints each drive's plans and legs.
+    // `RUST_LOG=embodied_nav_mcp::motion::executor=debug` prints each drive's plans and legs.
     let _ = tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
         .with_writer(std::io::stderr)
@@ -580,17 +583,17 @@ fn keep_out_drive(avoid: bool) -> (bool, bool) {
     let a = measure(&mut s, "cabinet", &boxes[0]).expect("cabinet a seen");
     let b = measure(&mut s, "cabinet", &boxes[1]).expect("cabinet b seen");
     let t = measure(&mut s, "table", &boxes[2]).expect("table seen through the gap");
-    let psg = s.between(&a, &b).expect("a passage").passage;
+    let psg = s.between(&a, &b).expect("a passage").passage.to_string();
     let corridor = {
         let p = embodied_nav_mcp::geometry::passage_segment(&boxes[0], &boxes[1]);
-        KeepOut::corridor(&p, s.config.geometry.corridor_half_width_m)
+        KeepOut::corridor(&p, s.config().geometry.corridor_half_width_m)
     };
     let avoid_list = if avoid { vec![psg] } else { Vec::new() };
     let r = s
         .drive_to(&t, &avoid_list, &mut NoControl)
         .expect("drive_to runs");
     let entered = s.platform_sim().iter().any(|p| corridor.contains(*p));
-    let end = s.world.pose().expect("pose").1.xy();
+    let end = s.world().pose().expect("pose").1.xy();
     eprintln!(
         "keep-out (avoid = {avoid}): {:?}, {} waypoints, end ({:.2}, {:.2}), entered corridor: {entered}",
         r.status, r.waypoints_sent, end.x, end.y
@@ -602,10 +605,10 @@ fn keep_out_drive(avoid: bool) -> (bool, bool) {
 trait SimTrajectory {
     fn platform_sim(&self) -> Vec<Vec2>;
 }
-impl SimTrajectory for Session {
+impl SimTrajectory for Navigator {
     fn platform_sim(&self) -> Vec<Vec2> {
         // The server's own odometry history: every pose it received.
-        self.world
+        self.world()
             .poses_between(0, u64::MAX)
             .map(|(_, p)| p.xy())
             .collect()
@@ -631,7 +634,7 @@ fn with_avoid_the_robot_reaches_the_goal_outside_the_corridor_and_without_it_goe
 #[test]
 fn an_unmeasured_handle_is_a_bounded_step_along_its_bearing_through_the_model() {
     let mut s = session(gap_room(), ControllerArm::Cmu);
-    let (_, pose) = s.world.pose().expect("pose");
+    let (_, pose) = s.world().pose().expect("pose");
     let bearing = Bearing {
         origin: Vec3::new(pose.x, pose.y, 0.985),
         azimuth_rad: 0.0,
@@ -639,8 +642,6 @@ fn an_unmeasured_handle_is_a_bounded_step_along_its_bearing_through_the_model() 
     };
     let now = s.now_ns();
     let h = s
-        .world
-        .graph
         .observe(Observation::unmeasured(
             "lamp",
             0.8,
@@ -651,12 +652,12 @@ fn an_unmeasured_handle_is_a_bounded_step_along_its_bearing_through_the_model() 
         .to_string();
     let r = s.drive_to(&h, &[], &mut NoControl).expect("drive_to runs");
     assert!(r.note.contains("unmeasured"), "{}", r.note);
-    let end = s.world.pose().expect("pose").1.xy();
+    let end = s.world().pose().expect("pose").1.xy();
     let step = end.distance(pose.xy());
     assert!((1.0..=1.8).contains(&step), "stepped {step:.2} m");
     assert!(
         end.x > 1.0 && end.y.abs() < 0.4,
         "along the bearing: {end:?}"
     );
-    assert!(r.prediction_error_m < 0.5, "{r:?}");
+    assert!(r.prediction_error_m() < 0.5, "{r:?}");
 }

@@ -8,9 +8,9 @@ use std::sync::{Arc, Mutex};
 use embodied_nav_mcp::config::{Config, SIM_THINK_TIME_S};
 use embodied_nav_mcp::contract::{Marker, Platform, PlatformError, Pose2D, SensorFrame};
 use embodied_nav_mcp::geometry::{Vec2, Vec3};
-use embodied_nav_mcp::mcp::results::ExploreStop;
-use embodied_nav_mcp::mcp::session::{NoControl, Session};
+use embodied_nav_mcp::mcp::results::{ExploreResult, ExploreStop};
 use embodied_nav_mcp::motion::model::NullModel;
+use embodied_nav_mcp::nav::{Navigator, NoControl};
 use embodied_nav_mcp::sim::platform::SimPlatform;
 use embodied_nav_mcp::sim::raycast::{AngularRaster, RayOrigin, cast};
 use embodied_nav_mcp::sim::scene::Scene;
@@ -63,10 +63,10 @@ fn scene(name: &str) -> Scene {
     load_scene(&p).expect("fixture scene")
 }
 
-fn session(scene: Scene, config: Config) -> (Session, Arc<Mutex<SimPlatform>>) {
+fn session(scene: Scene, config: Config) -> (Navigator, Arc<Mutex<SimPlatform>>) {
     let world = SimWorld::new(scene, WorldParams::default());
     let sim = Arc::new(Mutex::new(SimPlatform::new(world)));
-    let s = Session::new(
+    let s = Navigator::new(
         config,
         Box::new(Shared(sim.clone())),
         Box::new(NullModel),
@@ -149,7 +149,8 @@ fn explore_covers_the_apartment_within_the_navigation_cutoff() {
         if s.check_navigation_cutoff().is_err() {
             break;
         }
-        let r = s.explore(&[], &mut NoControl).expect("explore");
+        // Read as the explore result reports it (rounded), as a client would.
+        let r = ExploreResult::from(&s.explore(&[], &mut NoControl).expect("explore"));
         calls += 1;
         stops.push(r.stopped);
         eprintln!(
@@ -249,7 +250,7 @@ fn explore_finds_an_object_not_visible_from_spawn() {
         .build(scene.clone(), config, Box::new(NullModel))
         .expect("session");
     let known_at_start: Vec<String> = s
-        .world
+        .world()
         .graph
         .records()
         .filter(|r| normalise_label(&r.label) == class)
@@ -263,7 +264,8 @@ fn explore_finds_an_object_not_visible_from_spawn() {
     let mut found = None;
     for call in 0..6 {
         s.charge_think_time();
-        let r = s.explore(&[], &mut NoControl).expect("explore");
+        // Read as the explore result reports it (rounded), as a client would.
+        let r = ExploreResult::from(&s.explore(&[], &mut NoControl).expect("explore"));
         eprintln!(
             "explore {call} for {class}: {:?}, {} new ({:?}), {:.0} s",
             r.stopped,
@@ -283,7 +285,7 @@ fn explore_finds_an_object_not_visible_from_spawn() {
     let r = found.expect("explore ended");
     assert_eq!(r.stopped, ExploreStop::Found, "{class}: {}", r.note);
     let hit = r.new.iter().filter(|n| n.matches_question).find(|n| {
-        s.world
+        s.world()
             .graph
             .resolve(&n.handle)
             .ok()
@@ -314,12 +316,12 @@ fn motion_refuses_after_the_navigation_cutoff_and_think_time_is_charged() {
     assert!(s.check_navigation_cutoff().is_ok());
     s.charge_think_time();
     let e = s.explore(&[], &mut NoControl).expect_err("past the cutoff");
-    assert_eq!(e.code, "navigation_cutoff");
-    assert!(e.hint.contains("publish"), "{}", e.hint);
+    assert_eq!(e.code(), "navigation_cutoff");
+    assert!(e.hint().contains("publish"), "{}", e.hint());
     assert!(s.check_question_budget().is_ok());
     s.charge_think_time();
     assert_eq!(
-        s.check_question_budget().map_err(|r| r.code),
+        s.check_question_budget().map_err(|r| r.code()),
         Err("question_budget_spent")
     );
 }
@@ -405,14 +407,14 @@ fn orbit_refines_boxes_seen_from_one_side() {
             let (s, _sim) = session(sc, config.clone());
             let mut s = s.with_perception(Some(perception), matcher.clone());
             for _ in 0..15 {
-                s.platform.advance(100_000_000);
+                s.platform_mut().advance(100_000_000);
                 s.sync();
             }
             let Some((handle, before)) = s
-                .world
+                .world()
                 .graph
                 .records()
-                .filter(|r| s.world.graph.labels_agree(&r.label, &o.label))
+                .filter(|r| s.world().graph.labels_agree(&r.label, &o.label))
                 .filter_map(|r| {
                     let bb = r.bbox?;
                     let d = bb.centre.xy().distance(c);
@@ -428,7 +430,7 @@ fn orbit_refines_boxes_seen_from_one_side() {
                 .block_on(s.orbit(&handle.to_string(), None, &mut NoControl))
                 .expect("orbit");
             let after = s
-                .world
+                .world()
                 .graph
                 .get(handle)
                 .and_then(|r| r.bbox)

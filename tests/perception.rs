@@ -19,8 +19,9 @@ use std::sync::{Arc, Mutex};
 use embodied_nav_mcp::config::Config;
 use embodied_nav_mcp::contract::{Detection, Detector, DetectorError, Image, SharedMatcher};
 use embodied_nav_mcp::geometry::{OrientedBox, Vec3, iou_3d};
-use embodied_nav_mcp::mcp::session::Session;
+use embodied_nav_mcp::mcp::results::{GroundResult, VerifyResult};
 use embodied_nav_mcp::motion::model::NullModel;
+use embodied_nav_mcp::nav::Navigator;
 use embodied_nav_mcp::perception::builder::Perception;
 use embodied_nav_mcp::perception::matcher::matcher_from_env;
 use embodied_nav_mcp::sim::detector::{PaletteDetector, PaletteDetectorParams};
@@ -85,7 +86,7 @@ fn session(
     config: Config,
     params: PaletteDetectorParams,
     seed: u64,
-) -> (Session, Arc<Mutex<Seen>>) {
+) -> (Navigator, Arc<Mutex<Seen>>) {
     let m = matcher(&config);
     let seen = Arc::new(Mutex::new(Seen::default()));
     let det = Recording {
@@ -101,7 +102,7 @@ fn session(
             ..WorldParams::default()
         },
     );
-    let s = Session::new(
+    let s = Navigator::new(
         config,
         Box::new(SimPlatform::new(world)),
         Box::new(NullModel),
@@ -124,7 +125,7 @@ struct Score {
 
 /// Assign each measured record to the ground-truth object its box overlaps most (or whose
 /// footprint holds its centre), then count.
-fn score(s: &Session, scene: &Scene, seen: &Seen) -> Score {
+fn score(s: &Navigator, scene: &Scene, seen: &Seen) -> Score {
     let mut frames_big: BTreeMap<u32, (usize, Option<String>)> = BTreeMap::new();
     for frame in seen.frames.values() {
         for (id, (area, class)) in frame {
@@ -141,7 +142,7 @@ fn score(s: &Session, scene: &Scene, seen: &Seen) -> Score {
         .collect();
     let mut by_object: BTreeMap<u32, Vec<(String, OrientedBox)>> = BTreeMap::new();
     let mut sc = Score::default();
-    for r in s.world.graph.records() {
+    for r in s.world().graph.records() {
         let Some(b) = r.bbox else { continue };
         sc.records += 1;
         let best = boxes
@@ -194,7 +195,7 @@ fn score(s: &Session, scene: &Scene, seen: &Seen) -> Score {
             // What happened to the miss: two records, or none assigned to it (and then whether a
             // record of its class lies on it but scored against a neighbour).
             let near: Vec<String> = s
-                .world
+                .world()
                 .graph
                 .records()
                 .filter(|r| r.label == *class)
@@ -299,7 +300,7 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
         drive(&mut s, &stops);
         let seen = seen.lock().unwrap_or_else(|p| p.into_inner());
         let mut sc = score(&s, &scene, &seen);
-        let stats = s.perception.as_ref().map(|p| p.stats).unwrap_or_default();
+        let stats = s.perception().map(|p| p.stats).unwrap_or_default();
         eprintln!(
             "{name}: eligible {} exactly-one {} ({:.0}%), records {} duplicates {} ({:.1}%), median IoU {:.3} over {}, outside vocab {}, unassigned records {}; {:?}",
             sc.eligible,
@@ -450,8 +451,8 @@ fn expand_vocab_before_a_drive_records_a_class_outside_the_prior() {
                 continue;
             }
             let earlier: Vec<OrientedBox> = match runtime.block_on(s.ground(x, &client)) {
-                Ok(out) => out
-                    .result
+                // The boxes as the ground result reports them (rounded), as a client reads them.
+                Ok(out) => GroundResult::from(&out)
                     .earlier_seen
                     .iter()
                     .filter_map(|e| e.bbox.as_ref())
@@ -525,12 +526,12 @@ fn verify_present_recovers_a_small_object_under_the_default_floor() {
     let recent: Vec<&BTreeMap<u32, (usize, Option<String>)>> =
         frames.values().rev().take(6).collect();
     let records: Vec<(String, OrientedBox)> = s
-        .world
+        .world()
         .graph
         .records()
         .filter_map(|r| r.bbox.map(|b| (r.label.clone(), b)))
         .collect();
-    let here = s.world.pose().map(|(_, p)| p.xy()).unwrap_or_default();
+    let here = s.world().pose().map(|(_, p)| p.xy()).unwrap_or_default();
     let mut candidates: Vec<(f64, u32, String, OrientedBox)> = Vec::new();
     for o in &scene.objects {
         let Some((area, Some(class))) = recent.iter().find_map(|f| f.get(&o.id).cloned()) else {
@@ -559,10 +560,10 @@ fn verify_present_recovers_a_small_object_under_the_default_floor() {
             continue;
         }
         tried.push(class.clone());
-        let r = s.verify_present(class).expect("verify_present");
+        let r = VerifyResult::from(&s.verify_present(class).expect("verify_present"));
         assert!(r.threshold < 0.4, "the class's floor is lowered: {r:?}");
         let got = r.observed.iter().any(|h| {
-            s.world
+            s.world()
                 .graph
                 .resolve(h)
                 .ok()
@@ -597,10 +598,10 @@ fn diagnose_single_view_boxes() {
     let scene = fixture(&std::env::var("PERCEPTION_SCENES").unwrap_or("office".into()));
     let (mut s, _seen) = session(&scene, Config::default(), PaletteDetectorParams::exact(), 7);
     for _ in 0..10 {
-        s.platform.advance(100_000_000);
+        s.platform_mut().advance(100_000_000);
         s.sync();
     }
-    for r in s.world.graph.records() {
+    for r in s.world().graph.records() {
         let Some(b) = r.bbox else { continue };
         let best = scene
             .objects
@@ -651,7 +652,7 @@ fn diagnose_support() {
     let stops = tour(&scene, 4.0, 6);
     drive(&mut s, &stops);
     let mut rows = Vec::new();
-    for r in s.world.graph.records() {
+    for r in s.world().graph.records() {
         let Some(b) = r.bbox else { continue };
         let Some((o, iou)) = scene
             .objects
@@ -791,7 +792,7 @@ fn diagnose_returns() {
     );
     let stops = tour(&scene, 4.0, 6);
     drive(&mut s, &stops);
-    let pts: Vec<[f32; 3]> = s.world.scan_map.points().copied().collect();
+    let pts: Vec<[f32; 3]> = s.world().scan_map.points().copied().collect();
     for o in &scene.objects {
         let mut b = o.bbox().grown_xy(0.03);
         b.size.z += 0.06;

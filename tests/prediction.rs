@@ -2,7 +2,7 @@
 //! simulator's controller stops, on every fixture scene. Waypoints are drawn from a seed in three
 //! kinds (a third each): inside an object's box, in free traversable space, and behind an obstacle
 //! from the robot's pose. The prediction is made from the server's own `WorldState`, built only
-//! from the frames the platform produced (as `Session` builds it), never from the scene; the
+//! from the frames the platform produced (as `Navigator` builds it), never from the scene; the
 //! scene is used only to draw the waypoints. The robot drives on from where it rested.
 //!
 //! CI size: 3 waypoints a scene (`PREDICTION_PER_SCENE` overrides), held to a regression floor.

@@ -1,4 +1,4 @@
-//! Object reference end to end, driven through the session's tools by the test as an agent would
+//! Object reference end to end, driven through the navigator's tools by the test as an agent would
 //! (issue #5, "Done when"): for each hand-written "find the X closest to the Y" question in
 //! `fixtures/questions/closest.json`, on one robot per scene that answers the scene's questions in
 //! turn (`begin_question` between them: the graph keeps what earlier questions' drives saw, the
@@ -19,9 +19,12 @@ use std::time::Instant;
 use embodied_nav_mcp::config::Config;
 use embodied_nav_mcp::eval::wiring::SimSession;
 use embodied_nav_mcp::geometry::{OrientedBox, Vec3, iou_3d};
-use embodied_nav_mcp::mcp::results::{ExploreStop, GroundResult};
-use embodied_nav_mcp::mcp::session::{NoControl, Session};
+use embodied_nav_mcp::mcp::results::{
+    ComparativeResult, DriveResult, ExploreResult, ExploreStop, GroundResult, PublishResult,
+    VerifyResult, graph_json,
+};
 use embodied_nav_mcp::motion::controller_model;
+use embodied_nav_mcp::nav::{Navigator, NoControl};
 use embodied_nav_mcp::perception::vlm_client::VlmClient;
 use embodied_nav_mcp::sim::scene::Scene;
 use embodied_nav_mcp::sim::vlm::{SimVlm, VlmParams};
@@ -109,8 +112,8 @@ fn measured_handles(r: &GroundResult, phrase: &str) -> Vec<String> {
 }
 
 /// Observation counts by handle, from the `nav://graph` resource an MCP client reads.
-fn observations(s: &Session) -> BTreeMap<String, u64> {
-    let g = s.graph_json();
+fn observations(s: &Navigator) -> BTreeMap<String, u64> {
+    let g = graph_json(s);
     g["objects"]
         .as_array()
         .map(|v| {
@@ -132,7 +135,7 @@ fn observations(s: &Session) -> BTreeMap<String, u64> {
 const MIN_OBSERVATIONS: u64 = 3;
 
 /// The handles an agent believes, from [`measured_handles`].
-fn believed(s: &Session, seen: Vec<String>) -> Vec<String> {
+fn believed(s: &Navigator, seen: Vec<String>) -> Vec<String> {
     let obs = observations(s);
     let count = |h: &String| obs.get(h).copied().unwrap_or(0);
     let kept: Vec<String> = seen
@@ -172,7 +175,7 @@ struct Outcome {
 
 /// The anchor the agent takes: the first measured `ground` handle for Y that is not a candidate X.
 fn ground_anchor(
-    s: &mut Session,
+    s: &mut Navigator,
     rt: &tokio::runtime::Runtime,
     client: &VlmClient,
     q: &Question,
@@ -181,9 +184,10 @@ fn ground_anchor(
 ) -> Option<String> {
     let y = timed(&mut spent.ground_s, || {
         rt.block_on(s.ground(&q.anchor, client))
+            .map(|o| GroundResult::from(&o))
     })
     .ok()?;
-    let handles: Vec<String> = measured_handles(&y.result, &q.anchor)
+    let handles: Vec<String> = measured_handles(&y, &q.anchor)
         .into_iter()
         .filter(|h| !exclude.contains(h))
         .collect();
@@ -199,7 +203,7 @@ fn ground_anchor(
 /// One question through the tools, as the module doc says. Returns the IoU of the published box
 /// with the answer, or why there was none.
 fn ask(
-    s: &mut Session,
+    s: &mut Navigator,
     rt: &tokio::runtime::Runtime,
     client: &VlmClient,
     scene: &Scene,
@@ -207,15 +211,18 @@ fn ask(
     explore_calls: &mut u32,
     spent: &mut Spent,
 ) -> Result<(f64, String), String> {
-    s.begin_question().map_err(|e| e.code.to_string())?;
+    s.begin_question().map_err(|e| e.code().to_string())?;
     s.expand_vocab(&q.target)
-        .map_err(|e| format!("expand {}: {}", q.target, e.code))?;
+        .map_err(|e| format!("expand {}: {}", q.target, e.code()))?;
     s.expand_vocab(&q.anchor)
-        .map_err(|e| format!("expand {}: {}", q.anchor, e.code))?;
+        .map_err(|e| format!("expand {}: {}", q.anchor, e.code()))?;
     let mut anchor = ground_anchor(s, rt, client, q, &[], spent);
     while anchor.is_none() && *explore_calls < 12 {
-        let r = timed(&mut spent.explore_s, || s.explore(&[], &mut NoControl))
-            .map_err(|e| format!("explore: {}", e.code))?;
+        let r = timed(&mut spent.explore_s, || {
+            s.explore(&[], &mut NoControl)
+                .map(|o| ExploreResult::from(&o))
+        })
+        .map_err(|e| format!("explore: {}", e.code()))?;
         *explore_calls += 1;
         if r.stopped == ExploreStop::Found {
             anchor = ground_anchor(s, rt, client, q, &[], spent);
@@ -228,7 +235,8 @@ fn ask(
         // Explored and still not seen: the detector may have scored it under its floor.
         let v = s
             .verify_present(&q.anchor)
-            .map_err(|e| format!("verify_present: {}", e.code))?;
+            .map(|o| VerifyResult::from(&o))
+            .map_err(|e| format!("verify_present: {}", e.code()))?;
         if v.found && v.measured {
             anchor = v.handle;
         }
@@ -237,74 +245,86 @@ fn ask(
     // Look round the anchor from close by: the robot's own view of what stands near it.
     let d = timed(&mut spent.drive_s, || {
         s.drive_to(&anchor, &[], &mut NoControl)
+            .map(|o| DriveResult::from(&o))
     })
-    .map_err(|e| format!("drive_to: {}", e.code))?;
+    .map_err(|e| format!("drive_to: {}", e.code()))?;
     let d = format!(
         "{:?} {:.0} s {} waypoints",
         d.status, d.elapsed_s, d.waypoints_sent
     );
     let x = timed(&mut spent.ground_s, || {
         rt.block_on(s.ground(&q.target, client))
+            .map(|o| GroundResult::from(&o))
     })
-    .map_err(|e| format!("ground {}: {}", q.target, e.code))?;
-    let candidates = believed(s, measured_handles(&x.result, &q.target));
+    .map_err(|e| format!("ground {}: {}", q.target, e.code()))?;
+    let candidates = believed(s, measured_handles(&x, &q.target));
     // The anchor's record may have merged into another since: ground Y again from here.
     let anchor = ground_anchor(s, rt, client, q, &candidates, spent).unwrap_or(anchor);
     let mut n = s
         .comparative(&candidates, &anchor, Extreme::Nearest)
-        .map_err(|e| format!("nearest: {}", e.code))?;
+        .map(|o| ComparativeResult::from(&o))
+        .map_err(|e| format!("nearest: {}", e.code()))?;
     if n.distance_m > LOOK_AGAIN_M {
         // The nearest X is far from the Y: more of them may stand round it, out of this view.
         // Explore once (it stops at the first new X or Y) and ask again.
-        timed(&mut spent.explore_s, || s.explore(&[], &mut NoControl))
-            .map_err(|e| format!("explore: {}", e.code))?;
+        timed(&mut spent.explore_s, || {
+            s.explore(&[], &mut NoControl)
+                .map(|o| ExploreResult::from(&o))
+        })
+        .map_err(|e| format!("explore: {}", e.code()))?;
         *explore_calls += 1;
         let x = timed(&mut spent.ground_s, || {
             rt.block_on(s.ground(&q.target, client))
+                .map(|o| GroundResult::from(&o))
         })
-        .map_err(|e| format!("ground {}: {}", q.target, e.code))?;
-        let mut again = believed(s, measured_handles(&x.result, &q.target));
+        .map_err(|e| format!("ground {}: {}", q.target, e.code()))?;
+        let mut again = believed(s, measured_handles(&x, &q.target));
         let anchor_now = ground_anchor(s, rt, client, q, &again, spent).unwrap_or(anchor.clone());
         n = s
             .comparative(&again, &anchor_now, Extreme::Nearest)
-            .map_err(|e| format!("nearest: {}", e.code))?;
+            .map(|o| ComparativeResult::from(&o))
+            .map_err(|e| format!("nearest: {}", e.code()))?;
         if n.distance_m > LOOK_AGAIN_M {
             // Still none near it: one small enough to sit under the detector's floor may stand
             // in view. verify_present re-checks the recent frames at a lowered floor.
             let v = s
                 .verify_present(&q.target)
-                .map_err(|e| format!("verify_present: {}", e.code))?;
+                .map(|o| VerifyResult::from(&o))
+                .map_err(|e| format!("verify_present: {}", e.code()))?;
             if let (true, true, Some(h)) = (v.found, v.measured, v.handle) {
                 // A re-check's box comes from one far view; from close by the perception process
                 // measures it again at the lowered floor.
                 timed(&mut spent.drive_s, || s.drive_to(&h, &[], &mut NoControl))
-                    .map_err(|e| format!("drive_to: {}", e.code))?;
+                    .map_err(|e| format!("drive_to: {}", e.code()))?;
                 let x = timed(&mut spent.ground_s, || {
                     rt.block_on(s.ground(&q.target, client))
+                        .map(|o| GroundResult::from(&o))
                 })
-                .map_err(|e| format!("ground {}: {}", q.target, e.code))?;
-                again = believed(s, measured_handles(&x.result, &q.target));
+                .map_err(|e| format!("ground {}: {}", q.target, e.code()))?;
+                again = believed(s, measured_handles(&x, &q.target));
                 if !again.contains(&h) {
                     again.push(h);
                 }
                 n = s
                     .comparative(&again, &anchor_now, Extreme::Nearest)
-                    .map_err(|e| format!("nearest: {}", e.code))?;
+                    .map(|o| ComparativeResult::from(&o))
+                    .map_err(|e| format!("nearest: {}", e.code()))?;
             }
         }
     }
     let p = s
         .publish_object(&n.handle)
-        .map_err(|e| format!("publish: {}", e.code))?;
+        .map(|o| PublishResult::from(&o))
+        .map_err(|e| format!("publish: {}", e.code()))?;
     let b = p.bbox.as_ref().ok_or("no box published")?;
     let published = box_of(b);
     let (true_anchor, answer) = truth(scene, q);
-    let anchor_box = s.world.graph.resolve(&anchor).ok().and_then(|r| r.bbox);
+    let anchor_box = s.world().graph.resolve(&anchor).ok().and_then(|r| r.bbox);
     let ranking: Vec<String> = n
         .ranking
         .iter()
         .map(|r| {
-            let rec = s.world.graph.resolve(&r.handle).ok();
+            let rec = s.world().graph.resolve(&r.handle).ok();
             let c = rec.and_then(|x| x.bbox).map(|b| b.centre);
             format!(
                 "{} {:?} {:?} x{} at ({:.2}, {:.2}) {:.2} m",
@@ -328,7 +348,7 @@ fn ask(
         answer.centre.x,
         answer.centre.y,
         anchor,
-        s.world
+        s.world()
             .graph
             .resolve(&anchor)
             .map(|r| r.label.clone())

@@ -1,13 +1,13 @@
-//! Building a session on the embedded simulator: the platform, the palette detector behind the
+//! Building a navigator on the embedded simulator: the platform, the palette detector behind the
 //! perception process, and one label matcher shared by the detector and the server (the detector
 //! honours the vocabulary through the same definition the server places classes with). Used by
 //! `serve --sim`, the demo, benchmarks and the tests that run episodes in process.
 
 use crate::config::Config;
 use crate::contract::SharedMatcher;
-use crate::mcp::session::Session;
-use crate::mcp::trace::Trace;
 use crate::motion::model::ControllerModel;
+use crate::nav::Navigator;
+use crate::nav::trace::Trace;
 use crate::perception::builder::Perception;
 use crate::perception::matcher::matcher_from_env;
 use crate::sim::detector::{PaletteDetector, PaletteDetectorParams};
@@ -40,13 +40,13 @@ impl SimSession {
         }
     }
 
-    /// The session, with the perception process when `[perception] enabled`.
+    /// The navigator, with the perception process when `[perception] enabled`.
     pub fn build(
         self,
         scene: Scene,
         config: Config,
         model: Box<dyn ControllerModel>,
-    ) -> anyhow::Result<Session> {
+    ) -> anyhow::Result<Navigator> {
         let matcher = self
             .matcher
             .unwrap_or_else(|| matcher_from_env(&config.matcher.settings()));
@@ -79,8 +79,9 @@ impl SimSession {
             None
         };
         let world = SimWorld::new(scene, self.world);
-        let session = Session::new(config, Box::new(SimPlatform::new(world)), model, self.trace)
-            .with_perception(perception, matcher);
-        Ok(session)
+        let navigator =
+            Navigator::new(config, Box::new(SimPlatform::new(world)), model, self.trace)
+                .with_perception(perception, matcher);
+        Ok(navigator)
     }
 }

@@ -1,11 +1,14 @@
 //! Refusals: every way a tool can decline, as an `isError` result with a stable snake_case `code`,
 //! a `message` saying what happened, and a `hint` the model can act on (ARCHITECTURE invariant 3).
+//! The navigation core's errors carry their code and hint (`crate::nav::NavError`); this file adds
+//! the refusals of the face itself (bad arguments, tools not built) and the `isError` shape.
 
 use rmcp::model::{CallToolResult, ContentBlock};
 use schemars::JsonSchema;
 use serde::Serialize;
 
 use crate::handle::HandleError;
+use crate::nav::NavError;
 
 /// A tool's refusal.
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
@@ -42,25 +45,14 @@ impl Refusal {
     }
 }
 
+impl From<NavError> for Refusal {
+    fn from(e: NavError) -> Self {
+        Refusal::new(e.code(), e.to_string(), e.hint())
+    }
+}
+
 impl From<HandleError> for Refusal {
     fn from(e: HandleError) -> Self {
-        let hint = match &e {
-            HandleError::Malformed(_) => {
-                "Use a handle exactly as a result gave it (obj_N or psg_N); call ground with a phrase to get object handles."
-            }
-            HandleError::Unknown(_) => {
-                "Only handles this server returned are valid; call ground to find the object and use the handle it returns."
-            }
-            HandleError::Stale(_) => {
-                "That handle belonged to an earlier question; call ground again to get a current handle."
-            }
-            HandleError::WrongKind { want_kind, .. } if *want_kind == "object" => {
-                "This argument takes an object handle (obj_N) from ground, nearest or farthest."
-            }
-            HandleError::WrongKind { .. } => {
-                "This argument takes a passage handle (psg_N) from between."
-            }
-        };
-        Refusal::new(e.code(), e.to_string(), hint)
+        Refusal::from(NavError::from(e))
     }
 }

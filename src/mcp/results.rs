@@ -1,11 +1,24 @@
 //! Tool results: what the model reads. Structured (each has an output schema) with a text copy.
 //! Results may carry measurements the server made (ranges, bearings, boxes): the model can read a
 //! number, never author one.
+//!
+//! Each result is shaped from the navigation core's outcome (`crate::nav::outcome`) by a `From`
+//! impl at the end of this file: handles as text, metres rounded to the millimetre or centimetre,
+//! angles to a tenth of a degree, platform time in seconds. The rounding is part of the tool
+//! contract (`tests/mcp_flow.rs`, `tests/mcp_python.rs` read these fields).
 
 use schemars::JsonSchema;
 use serde::Serialize;
+use serde_json::json;
 
-use crate::geometry::OrientedBox;
+use crate::geometry::{OrientedBox, Pose};
+use crate::handle::Handle;
+use crate::nav::Navigator;
+use crate::nav::outcome::{
+    Comparison, Drive, Exploration, Grounding, Orbit, PassageMinted, Published, Verification,
+    VocabularyExpanded,
+};
+use crate::nav::{ExploreStop as CoreExploreStop, outcome};
 
 /// An oriented box in the map frame.
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
@@ -302,4 +315,291 @@ pub struct OrbitResult {
     pub pose: RobotPose,
     pub elapsed_s: f64,
     pub note: String,
+}
+
+// ---- shaping the core's outcomes ----------------------------------------------------------------
+
+fn round(v: f64, k: f64) -> f64 {
+    (v * k).round() / k
+}
+
+/// Platform time in seconds, rounded by `k` (10: tenths, 100: hundredths).
+fn seconds(ns: u64, k: f64) -> f64 {
+    round(ns as f64 / 1e9, k)
+}
+
+impl From<&Pose> for RobotPose {
+    fn from(p: &Pose) -> Self {
+        RobotPose {
+            x: round(p.x, 1000.0),
+            y: round(p.y, 1000.0),
+            yaw_deg: round(p.yaw_rad.to_degrees(), 10.0),
+        }
+    }
+}
+
+impl From<&Grounding> for GroundResult {
+    fn from(g: &Grounding) -> Self {
+        GroundResult {
+            phrase: g.phrase.clone(),
+            candidates: g
+                .candidates
+                .iter()
+                .map(|c| Candidate {
+                    handle: c.handle.to_string(),
+                    label: c.label.clone(),
+                    confidence: round(c.confidence, 1000.0),
+                    measured: c.measured,
+                    range_m: c.range_m.map(|r| round(r, 100.0)),
+                    bearing_deg: round(c.bearing_rad.to_degrees(), 10.0),
+                    elevation_deg: round(c.elevation_rad.to_degrees(), 10.0),
+                    bbox: c.bbox.as_ref().map(BoxOut::from),
+                    gate: c.gate.map(str::to_string),
+                    face: c.face,
+                })
+                .collect(),
+            earlier_seen: g
+                .earlier_seen
+                .iter()
+                .map(|r| EarlierSeen {
+                    handle: r.handle.to_string(),
+                    label: r.label.clone(),
+                    measured: r.measured,
+                    bbox: r.bbox.as_ref().map(BoxOut::from),
+                    distance_m: r.distance_m.map(|d| round(d, 100.0)),
+                    last_seen_s_ago: seconds(r.last_seen_ago_ns, 10.0),
+                })
+                .collect(),
+            robot: RobotPose::from(&g.robot),
+        }
+    }
+}
+
+impl From<&Comparison> for ComparativeResult {
+    fn from(c: &Comparison) -> Self {
+        let mut ranking: Vec<Ranked> = c
+            .ranking
+            .iter()
+            .map(|(h, d)| Ranked {
+                handle: h.to_string(),
+                distance_m: round(*d, 1000.0),
+            })
+            .collect();
+        // Ties at the millimetre go by handle text, so the order is what the model reads.
+        ranking.sort_by(|x, y| {
+            x.distance_m
+                .total_cmp(&y.distance_m)
+                .then(x.handle.cmp(&y.handle))
+        });
+        ComparativeResult {
+            handle: c.handle.to_string(),
+            label: c.label.clone(),
+            anchor: c.anchor.to_string(),
+            distance_m: round(c.distance_m, 1000.0),
+            ranking,
+            skipped_unmeasured: c.skipped_unmeasured.iter().map(Handle::to_string).collect(),
+        }
+    }
+}
+
+impl From<&PassageMinted> for BetweenResult {
+    fn from(p: &PassageMinted) -> Self {
+        BetweenResult {
+            passage: p.passage.to_string(),
+            a: p.a.to_string(),
+            b: p.b.to_string(),
+            gap_m: round(p.gap_m, 1000.0),
+            midpoint: [round(p.midpoint.x, 1000.0), round(p.midpoint.y, 1000.0)],
+        }
+    }
+}
+
+impl From<outcome::DriveStatus> for DriveStatus {
+    fn from(s: outcome::DriveStatus) -> Self {
+        match s {
+            outcome::DriveStatus::Arrived => DriveStatus::Arrived,
+            outcome::DriveStatus::Moved => DriveStatus::Moved,
+            outcome::DriveStatus::Stalled => DriveStatus::Stalled,
+        }
+    }
+}
+
+impl From<&Drive> for DriveResult {
+    fn from(d: &Drive) -> Self {
+        DriveResult {
+            status: d.status.into(),
+            handle: d.handle.to_string(),
+            pose: RobotPose::from(&d.pose),
+            distance_m: round(d.distance_m, 100.0),
+            predicted_rest: [
+                round(d.predicted_rest.x, 1000.0),
+                round(d.predicted_rest.y, 1000.0),
+            ],
+            prediction_error_m: round(d.prediction_error_m(), 100.0),
+            waypoints_sent: d.waypoints_sent,
+            elapsed_s: seconds(d.elapsed_ns, 100.0),
+            note: d.note.clone(),
+        }
+    }
+}
+
+impl From<&Published> for PublishResult {
+    fn from(p: &Published) -> Self {
+        match p {
+            Published::Marker {
+                handle,
+                label,
+                bbox,
+            } => PublishResult {
+                sent: "marker".into(),
+                handle: Some(handle.to_string()),
+                label: Some(label.clone()),
+                bbox: Some(BoxOut::from(bbox)),
+                count: None,
+                counted: Vec::new(),
+            },
+            Published::Count { count, counted } => PublishResult {
+                sent: "count".into(),
+                handle: None,
+                label: None,
+                bbox: None,
+                count: Some(*count),
+                counted: counted.iter().map(Handle::to_string).collect(),
+            },
+        }
+    }
+}
+
+impl From<&VocabularyExpanded> for VocabResult {
+    fn from(v: &VocabularyExpanded) -> Self {
+        VocabResult {
+            phrase: v.phrase.clone(),
+            added: v.added.clone(),
+            already_present: v
+                .already_present
+                .iter()
+                .map(|(class, similarity)| PresentClass {
+                    class: class.clone(),
+                    similarity: round(*similarity, 1000.0),
+                })
+                .collect(),
+            unavailable: v.unavailable.clone(),
+            vocabulary_size: v.vocabulary_size,
+            detector: v.detector.clone(),
+        }
+    }
+}
+
+impl From<&Verification> for VerifyResult {
+    fn from(v: &Verification) -> Self {
+        let f = v.found.as_ref();
+        VerifyResult {
+            phrase: v.phrase.clone(),
+            class: v.class.clone(),
+            found: f.is_some(),
+            handle: f.map(|r| r.handle.to_string()),
+            label: f.map(|r| r.label.clone()),
+            confidence: f.map(|r| round(r.confidence, 1000.0)),
+            measured: f.is_some_and(|r| r.measured),
+            bbox: f.and_then(|r| r.bbox.as_ref().map(BoxOut::from)),
+            observed: v.observed.iter().map(Handle::to_string).collect(),
+            threshold: v.threshold,
+            frames_checked: v.frames_checked,
+            note: v.note.clone(),
+        }
+    }
+}
+
+impl From<CoreExploreStop> for ExploreStop {
+    fn from(s: CoreExploreStop) -> Self {
+        match s {
+            CoreExploreStop::Found => ExploreStop::Found,
+            CoreExploreStop::CoveragePlateau => ExploreStop::CoveragePlateau,
+            CoreExploreStop::StepBudget => ExploreStop::StepBudget,
+            CoreExploreStop::NavigationCutoff => ExploreStop::NavigationCutoff,
+            CoreExploreStop::Cancelled => ExploreStop::Cancelled,
+        }
+    }
+}
+
+impl From<&Exploration> for ExploreResult {
+    fn from(e: &Exploration) -> Self {
+        let c = &e.coverage;
+        ExploreResult {
+            stopped: e.stopped.into(),
+            new: e
+                .new
+                .iter()
+                .map(|r| SeenOut {
+                    handle: r.handle.to_string(),
+                    label: r.label.clone(),
+                    measured: r.measured,
+                    matches_question: r.matches_question,
+                })
+                .collect(),
+            coverage: CoverageOut {
+                seen_m2: round(c.seen_m2, 100.0),
+                traversable_m2: round(c.traversable_m2, 100.0),
+                fraction: round(c.fraction(), 1000.0),
+                gained_m2: round(c.seen_m2 - e.seen_before_m2, 100.0),
+            },
+            steps: e.steps,
+            failed_goals: e.failed_goals,
+            pose: RobotPose::from(&e.pose),
+            elapsed_s: seconds(e.elapsed_ns, 100.0),
+            navigation_left_s: seconds(e.navigation_left_ns, 10.0),
+            note: e.note.clone(),
+        }
+    }
+}
+
+impl From<&Orbit> for OrbitResult {
+    fn from(o: &Orbit) -> Self {
+        OrbitResult {
+            handle: o.handle.to_string(),
+            label: o.label.clone(),
+            before: BoxOut::from(&o.before),
+            after: BoxOut::from(&o.after),
+            viewpoints: o
+                .viewpoints
+                .iter()
+                .map(|v| ViewpointOut {
+                    at: [round(v.at.x, 1000.0), round(v.at.y, 1000.0)],
+                    outcome: v.outcome.as_str().to_string(),
+                })
+                .collect(),
+            views_added: o.views_added,
+            pose: RobotPose::from(&o.pose),
+            elapsed_s: seconds(o.elapsed_ns, 100.0),
+            note: o.note.clone(),
+        }
+    }
+}
+
+/// The graph as JSON, for the `nav://graph` resource.
+pub fn graph_json(nav: &Navigator) -> serde_json::Value {
+    let records: Vec<_> = nav
+        .world()
+        .graph
+        .records()
+        .map(|r| {
+            json!({
+                "handle": r.handle.to_string(),
+                "label": r.label,
+                "confidence": r.confidence,
+                "measured": r.measured(),
+                "box": r.bbox.as_ref().map(BoxOut::from),
+                "observations": r.observations,
+                "support_points": r.support.len(),
+                "first_seen_ns": r.first_seen_ns,
+                "last_seen_ns": r.last_seen_ns,
+                "provenance": r.provenance.iter().map(|p| format!("{p:?}").to_lowercase()).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let passages: Vec<_> = nav
+        .passages()
+        .map(|p| json!({ "handle": p.handle.to_string(), "a": p.a.to_string(), "b": p.b.to_string(), "midpoint": [p.midpoint.x, p.midpoint.y], "gap_m": p.passage.segment.length() }))
+        .collect();
+    json!({ "objects": records, "passages": passages })
 }

@@ -1,6 +1,7 @@
 //! `NavServer`: the rmcp `ServerHandler`. Tool calls are dispatched by name; arguments are parsed
-//! here (never by the SDK, so a bad argument is an `isError` result); the session behind one async
-//! mutex serialises everything that touches the robot.
+//! here (never by the SDK, so a bad argument is an `isError` result); the navigator behind one async
+//! mutex serialises everything that touches the robot. Outcomes are shaped by `results.rs`, core
+//! errors become refusals through `refusal.rs`.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -21,7 +22,7 @@ use serde::Serialize;
 use serde_json::json;
 use tokio::sync::Mutex;
 
-use crate::mcp::session::DriveControl;
+use crate::nav::{DriveControl, Navigator};
 use crate::perception::faces::thumbnail_jpeg;
 use crate::perception::grounder::Grounder;
 use crate::world::comparative::Extreme;
@@ -31,7 +32,10 @@ use super::args::{
     PublishArgs, PublishMode,
 };
 use super::refusal::Refusal;
-use super::session::Session;
+use super::results::{
+    BetweenResult, ComparativeResult, DriveResult, ExploreResult, GroundResult, OrbitResult,
+    PublishResult, VerifyResult, VocabResult, graph_json,
+};
 use super::tools;
 
 /// What the server teaches a model at initialisation.
@@ -45,7 +49,7 @@ Refusals are results with a code and a hint: follow the hint.";
 /// The server.
 #[derive(Clone)]
 pub struct NavServer {
-    session: Arc<Mutex<Session>>,
+    navigator: Arc<Mutex<Navigator>>,
     grounder: Arc<dyn Grounder>,
     question: Option<String>,
     /// Set when stdin closes or SIGTERM arrives: a running motion call stops the robot and returns.
@@ -124,9 +128,13 @@ impl DriveControl for RequestControl {
 }
 
 impl NavServer {
-    pub fn new(session: Session, grounder: Arc<dyn Grounder>, question: Option<String>) -> Self {
+    pub fn new(
+        navigator: Navigator,
+        grounder: Arc<dyn Grounder>,
+        question: Option<String>,
+    ) -> Self {
         Self {
-            session: Arc::new(Mutex::new(session)),
+            navigator: Arc::new(Mutex::new(navigator)),
             grounder,
             question,
             shutdown: Arc::new(AtomicBool::new(false)),
@@ -138,9 +146,9 @@ impl NavServer {
         self.shutdown.clone()
     }
 
-    /// The session, for shutdown handling (hold position) and tests.
-    pub fn session(&self) -> Arc<Mutex<Session>> {
-        self.session.clone()
+    /// The navigator, for shutdown handling (hold position) and tests.
+    pub fn navigator(&self) -> Arc<Mutex<Navigator>> {
+        self.navigator.clone()
     }
 
     fn ok<T: Serialize>(value: &T) -> CallToolResult {
@@ -158,31 +166,32 @@ impl NavServer {
         context: &RequestContext<RoleServer>,
     ) -> Result<CallToolResult, Refusal> {
         let usage = tools::usage(name);
-        let mut session = self.session.lock().await;
+        let mut nav = self.navigator.lock().await;
         // The model's latency, in platform time (simulation), then the question's clock.
-        tokio::task::block_in_place(|| session.charge_think_time());
+        tokio::task::block_in_place(|| nav.charge_think_time());
         if name != "publish" {
-            session.check_question_budget()?;
+            nav.check_question_budget()?;
         }
         if matches!(name, "drive_to" | "explore" | "orbit") {
-            session.check_navigation_cutoff()?;
+            nav.check_navigation_cutoff()?;
         }
         let mut ctl = RequestControl::new(
             context,
             self.shutdown.clone(),
-            session.config.budget.progress_interval_s,
+            nav.config().budget.progress_interval_s,
         );
         let (result, body) = match name {
             "ground" => {
                 let a: PhraseArgs = args::parse(name, arguments, usage)?;
                 let phrase = a.phrase.validated()?.to_string();
-                session.note_phrase(&phrase);
-                let out = session.ground(&phrase, self.grounder.as_ref()).await?;
-                let mut r = Self::ok(&out.result);
-                if session.config.output.attach_images {
-                    attach_face(&mut r, out.face.as_ref(), &session.config);
+                nav.note_phrase(&phrase);
+                let out = nav.ground(&phrase, self.grounder.as_ref()).await?;
+                let result = GroundResult::from(&out);
+                let mut r = Self::ok(&result);
+                if nav.config().output.attach_images {
+                    attach_face(&mut r, out.face.as_ref(), nav.config());
                 }
-                let body = serde_json::to_value(&out.result).unwrap_or_default();
+                let body = serde_json::to_value(&result).unwrap_or_default();
                 (r, body)
             }
             "nearest" | "farthest" => {
@@ -193,8 +202,9 @@ impl NavServer {
                     Extreme::Farthest
                 };
                 let c: Vec<String> = a.candidates.into_iter().map(|h| h.0).collect();
-                let out =
-                    tokio::task::block_in_place(|| session.comparative(&c, &a.anchor.0, which))?;
+                let out = ComparativeResult::from(&tokio::task::block_in_place(|| {
+                    nav.comparative(&c, &a.anchor.0, which)
+                })?);
                 (
                     Self::ok(&out),
                     serde_json::to_value(&out).unwrap_or_default(),
@@ -202,7 +212,7 @@ impl NavServer {
             }
             "between" => {
                 let a: BetweenArgs = args::parse(name, arguments, usage)?;
-                let out = session.between(&a.a.0, &a.b.0)?;
+                let out = BetweenResult::from(&nav.between(&a.a.0, &a.b.0)?);
                 (
                     Self::ok(&out),
                     serde_json::to_value(&out).unwrap_or_default(),
@@ -211,21 +221,21 @@ impl NavServer {
             "drive_to" => {
                 let a: DriveToArgs = args::parse(name, arguments, usage)?;
                 let avoid: Vec<String> = a.avoid.into_iter().map(|h| h.0).collect();
-                let out = tokio::task::block_in_place(|| {
-                    session.drive_to(&a.handle.0, &avoid, &mut ctl)
-                })?;
+                let out = DriveResult::from(&tokio::task::block_in_place(|| {
+                    nav.drive_to(&a.handle.0, &avoid, &mut ctl)
+                })?);
                 let mut r = Self::ok(&out);
-                if session.config.output.attach_images {
+                if nav.config().output.attach_images {
                     // The view after the move, so the model sees where it arrived.
-                    let face = session.forward_face();
-                    attach_face(&mut r, face.as_ref(), &session.config);
+                    let face = nav.forward_face();
+                    attach_face(&mut r, face.as_ref(), nav.config());
                 }
                 (r, serde_json::to_value(&out).unwrap_or_default())
             }
             "publish" => {
                 let a: PublishArgs = args::parse(name, arguments, usage)?;
                 let handles: Vec<String> = a.handles.into_iter().map(|h| h.0).collect();
-                let out = match a.mode {
+                let published = match a.mode {
                     PublishMode::Object => {
                         if handles.len() != 1 {
                             return Err(Refusal::new(
@@ -237,10 +247,11 @@ impl NavServer {
                                 "Pass the single answer handle, or use mode count to publish how many objects there are.",
                             ));
                         }
-                        session.publish_object(&handles[0])?
+                        nav.publish_object(&handles[0])?
                     }
-                    PublishMode::Count => session.publish_count(&handles)?,
+                    PublishMode::Count => nav.publish_count(&handles)?,
                 };
+                let out = PublishResult::from(&published);
                 (
                     Self::ok(&out),
                     serde_json::to_value(&out).unwrap_or_default(),
@@ -249,7 +260,8 @@ impl NavServer {
             "expand_vocab" => {
                 let a: PhraseArgs = args::parse(name, arguments, usage)?;
                 let phrase = a.phrase.validated()?.to_string();
-                let out = tokio::task::block_in_place(|| session.expand_vocab(&phrase))?;
+                let out =
+                    VocabResult::from(&tokio::task::block_in_place(|| nav.expand_vocab(&phrase))?);
                 (
                     Self::ok(&out),
                     serde_json::to_value(&out).unwrap_or_default(),
@@ -258,7 +270,9 @@ impl NavServer {
             "verify_present" => {
                 let a: PhraseArgs = args::parse(name, arguments, usage)?;
                 let phrase = a.phrase.validated()?.to_string();
-                let out = tokio::task::block_in_place(|| session.verify_present(&phrase))?;
+                let out = VerifyResult::from(&tokio::task::block_in_place(|| {
+                    nav.verify_present(&phrase)
+                })?);
                 (
                     Self::ok(&out),
                     serde_json::to_value(&out).unwrap_or_default(),
@@ -267,29 +281,32 @@ impl NavServer {
             "explore" => {
                 let a: ExploreArgs = args::parse(name, arguments, usage)?;
                 let avoid: Vec<String> = a.avoid.into_iter().map(|h| h.0).collect();
-                let out = tokio::task::block_in_place(|| session.explore(&avoid, &mut ctl))?;
+                let out = ExploreResult::from(&tokio::task::block_in_place(|| {
+                    nav.explore(&avoid, &mut ctl)
+                })?);
                 let mut r = Self::ok(&out);
-                if session.config.output.attach_images {
-                    let face = session.forward_face();
-                    attach_face(&mut r, face.as_ref(), &session.config);
+                if nav.config().output.attach_images {
+                    let face = nav.forward_face();
+                    attach_face(&mut r, face.as_ref(), nav.config());
                 }
                 (r, serde_json::to_value(&out).unwrap_or_default())
             }
             "orbit" => {
                 let a: OrbitArgs = args::parse(name, arguments, usage)?;
-                let out = session
-                    .orbit(&a.handle.0, Some(self.grounder.as_ref()), &mut ctl)
-                    .await?;
+                let out = OrbitResult::from(
+                    &nav.orbit(&a.handle.0, Some(self.grounder.as_ref()), &mut ctl)
+                        .await?,
+                );
                 let mut r = Self::ok(&out);
-                if session.config.output.attach_images {
-                    let face = session.forward_face();
-                    attach_face(&mut r, face.as_ref(), &session.config);
+                if nav.config().output.attach_images {
+                    let face = nav.forward_face();
+                    attach_face(&mut r, face.as_ref(), nav.config());
                 }
                 (r, serde_json::to_value(&out).unwrap_or_default())
             }
             _ => unreachable!("dispatch is only called with a listed tool name"),
         };
-        session.trace("result", json!({ "tool": name, "result": body }));
+        nav.trace("result", json!({ "tool": name, "result": body }));
         Ok(result)
     }
 }
@@ -348,7 +365,7 @@ impl ServerHandler for NavServer {
             ));
         }
         {
-            let mut s = self.session.lock().await;
+            let mut s = self.navigator.lock().await;
             s.trace(
                 "call",
                 json!({ "tool": name, "arguments": request.arguments }),
@@ -360,7 +377,7 @@ impl ServerHandler for NavServer {
         {
             Ok(r) => r,
             Err(refusal) => {
-                let mut s = self.session.lock().await;
+                let mut s = self.navigator.lock().await;
                 s.trace("refusal", json!({ "tool": name, "refusal": refusal }));
                 refusal.into_result()
             }
@@ -411,13 +428,13 @@ impl ServerHandler for NavServer {
                 ResourceContents::text(self.question.clone().unwrap_or_default(), uri)
             }
             "nav://graph" => {
-                let s = self.session.lock().await;
-                ResourceContents::text(s.graph_json().to_string(), uri)
+                let s = self.navigator.lock().await;
+                ResourceContents::text(graph_json(&s).to_string(), uri)
                     .with_mime_type("application/json")
             }
             "nav://panorama" => {
-                let s = self.session.lock().await;
-                let Some(img) = &s.world.image else {
+                let s = self.navigator.lock().await;
+                let Some(img) = &s.world().image else {
                     return Err(McpError::resource_not_found(
                         "no camera image yet: call ground first",
                         None,

@@ -3,10 +3,12 @@
 //! [`cmu`] is the challenge stack's model, on the obstacle grid of [`occupancy`], the candidate
 //! waypoints of [`search`] and the routes and legs of [`legs`]; [`watch`] judges a drive from
 //! odometry alone (arrived, moved, stalled). Arrival is a distance test, never a model's judgement.
-//! [`explore`] chooses frontiers over the seen area; [`orbit`] lays out an arc of viewpoints round
-//! an object.
+//! [`explore`] chooses frontiers over the seen area ([`seen_area`] keeps it current); [`orbit`]
+//! lays out an arc of viewpoints round an object. [`executor`] holds the loops that move the robot
+//! (`drive_to`, `explore`, the orbit's routes) over a [`executor::Vehicle`].
 
 pub mod cmu;
+pub mod executor;
 pub mod explore;
 pub mod legs;
 pub mod model;
@@ -14,6 +16,7 @@ pub mod occupancy;
 pub mod orbit;
 pub mod pathset;
 pub mod search;
+pub mod seen_area;
 pub mod watch;
 
 /// The controller model the configuration selects (`[motion] controller_model`): ablation arms are

@@ -4,7 +4,7 @@
 
 use embodied_nav_mcp::contract::Pose2D;
 use embodied_nav_mcp::geometry::{Vec2, Vec3};
-use embodied_nav_mcp::mcp::session::Session;
+use embodied_nav_mcp::nav::Navigator;
 use embodied_nav_mcp::sim::scene::Scene;
 use embodied_nav_mcp::sim::scene_io::load_scene;
 use embodied_nav_mcp::sim::traversable::points_xy;
@@ -80,11 +80,11 @@ pub fn tour(scene: &Scene, radius_m: f64, stops: usize) -> Vec<Vec2> {
 }
 
 /// Drive through `stops`: each until within 0.3 m, still for 2 s, or 25 s have passed.
-pub fn drive(s: &mut Session, stops: &[Vec2]) {
+pub fn drive(s: &mut Navigator, stops: &[Vec2]) {
     for p in stops {
-        let from = s.world.pose().map(|(_, q)| q.xy()).unwrap_or(*p);
+        let from = s.world().pose().map(|(_, q)| q.xy()).unwrap_or(*p);
         let theta = (*p - from).angle();
-        s.platform
+        s.platform_mut()
             .send_waypoint(Pose2D {
                 x: p.x,
                 y: p.y,
@@ -94,9 +94,9 @@ pub fn drive(s: &mut Session, stops: &[Vec2]) {
         let start = s.now_ns();
         let (mut still_since, mut last) = (start, from);
         while s.now_ns() - start < 25_000_000_000 {
-            s.platform.advance(100_000_000);
+            s.platform_mut().advance(100_000_000);
             s.sync();
-            let Some((_, q)) = s.world.pose() else {
+            let Some((_, q)) = s.world().pose() else {
                 continue;
             };
             if q.xy().distance(last) > 0.02 {
