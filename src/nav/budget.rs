@@ -84,7 +84,7 @@ impl Question {
 /// (simulation); none when unset, zero, negative or not finite.
 pub fn think_time_ns(budget: &BudgetSection) -> Option<u64> {
     let s = budget.think_time_s.unwrap_or(0.0);
-    (s > 0.0 && s.is_finite()).then(|| (s * 1e9) as u64)
+    (s > 0.0 && s.is_finite()).then_some((s * 1e9) as u64)
 }
 
 #[cfg(test)]

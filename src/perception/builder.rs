@@ -585,11 +585,11 @@ impl Perception {
             .then(|| self.detector.vocabulary());
         let before = self.vocab.clone();
         let placed = self.vocab.place(phrase, matcher, fixed.as_deref());
-        if placed.iter().any(|p| matches!(p, Placement::Added { .. })) {
-            if let Err(e) = self.detector.set_vocabulary(&self.vocab.classes()) {
-                self.vocab = before;
-                return Err(e);
-            }
+        if placed.iter().any(|p| matches!(p, Placement::Added { .. }))
+            && let Err(e) = self.detector.set_vocabulary(&self.vocab.classes())
+        {
+            self.vocab = before;
+            return Err(e);
         }
         Ok(placed)
     }

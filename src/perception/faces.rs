@@ -307,10 +307,10 @@ fn sampling_maps(camera: &Equirect, params: &FaceParams) -> Maps {
     let mut cache = CACHE
         .lock()
         .unwrap_or_else(|poisoned| poisoned.into_inner());
-    if let Some((k, maps)) = cache.as_ref() {
-        if *k == key {
-            return maps.clone();
-        }
+    if let Some((k, maps)) = cache.as_ref()
+        && *k == key
+    {
+        return maps.clone();
     }
     let maps: Maps = Arc::new(
         params

@@ -537,5 +537,5 @@ impl SimWorld {
 
 /// Whether a schedule of period `period` (a zero period counts as every time) fires at `t`.
 fn due(t: u64, period: u64) -> bool {
-    t % period.max(1) == 0
+    t.is_multiple_of(period.max(1))
 }

@@ -206,10 +206,9 @@ impl ObjectRecord {
             .iter()
             .max_by(|a, b| a.1.total_cmp(b.1))
             .map(|(l, v)| (l.clone(), *v))
+            && v > current
         {
-            if v > current {
-                self.label = leader;
-            }
+            self.label = leader;
         }
     }
 }
@@ -498,27 +497,26 @@ impl ObjectGraph {
         self.downsample(&mut support);
         let bbox =
             (support.len() >= 4).then(|| self.fit(&support, obs.view.as_ref(), obs.max_depth_m));
-        if let Some(b) = &bbox {
-            if let Some(h) =
+        if let Some(b) = &bbox
+            && let Some(h) =
                 self.match_record(&obs.label, b, &support, obs.max_size_m, obs.max_depth_m)
-            {
-                let (merged, view, fitted) = self.pooled(h, support, obs.view);
-                if let Some(r) = self.records.get_mut(&h) {
-                    r.view = view;
-                    r.support = merged;
-                    r.bbox = fitted.or(r.bbox);
-                    r.observations += 1;
-                    r.confidence = r.confidence.max(obs.confidence);
-                    r.last_seen_ns = r.last_seen_ns.max(obs.stamp_ns);
-                    r.first_seen_ns = r.first_seen_ns.min(obs.stamp_ns);
-                    r.provenance.insert(obs.provenance);
-                    r.vote(&obs.label, obs.confidence);
-                    if obs.bearing.is_some() {
-                        r.bearing = obs.bearing;
-                    }
+        {
+            let (merged, view, fitted) = self.pooled(h, support, obs.view);
+            if let Some(r) = self.records.get_mut(&h) {
+                r.view = view;
+                r.support = merged;
+                r.bbox = fitted.or(r.bbox);
+                r.observations += 1;
+                r.confidence = r.confidence.max(obs.confidence);
+                r.last_seen_ns = r.last_seen_ns.max(obs.stamp_ns);
+                r.first_seen_ns = r.first_seen_ns.min(obs.stamp_ns);
+                r.provenance.insert(obs.provenance);
+                r.vote(&obs.label, obs.confidence);
+                if obs.bearing.is_some() {
+                    r.bearing = obs.bearing;
                 }
-                return h;
             }
+            return h;
         }
         let handle = self.registry.mint(HandleKind::Object);
         let label_votes = BTreeMap::from([(obs.label.clone(), obs.confidence.max(0.0))]);

@@ -55,10 +55,10 @@ impl TraversableMap {
         let mut best: Option<(f64, Vec2)> = None;
         for ring in 0..=max_ring {
             // Once a candidate is closer than anything a further ring could hold, stop.
-            if let Some((d, _)) = best {
-                if d <= (ring as f64 - 1.0) * self.cell_m {
-                    break;
-                }
+            if let Some((d, _)) = best
+                && d <= (ring as f64 - 1.0) * self.cell_m
+            {
+                break;
             }
             for i in -ring..=ring {
                 for j in -ring..=ring {

@@ -4,8 +4,8 @@
 //! slows near the path's end and drives backwards for a path behind (`twoWayDrive`). Written from
 //! the platform facts; it shares no code with `sim::controller` (invariant 6).
 
-use crate::motion::params::MotionParams;
 use crate::geometry::{Vec2, wrap_angle};
+use crate::motion::params::MotionParams;
 
 /// The path follower's state in the rollout (cmu-platform.md 2.3): pose, signed speed, drive
 /// direction, the time since its last forward/reverse switch.

@@ -38,9 +38,9 @@ mod follower;
 mod planner;
 mod rollout;
 
-use crate::motion::params::MotionParams;
 use crate::contract::Pose2D;
 use crate::geometry::{KeepOut, Pose, Vec2};
+use crate::motion::params::MotionParams;
 use crate::world::state::WorldState;
 
 use super::legs::RouteParams;

@@ -8,8 +8,8 @@
 //! `Kinematic` (turned to the chosen path at once, a step a cycle) or `FollowerDynamics` (the path
 //! follower of `follower.rs`).
 
-use crate::motion::params::MotionParams;
 use crate::geometry::{Pose, Vec2, wrap_angle};
+use crate::motion::params::MotionParams;
 use crate::world::state::WorldState;
 
 use super::CmuWaypointModel;

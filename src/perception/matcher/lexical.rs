@@ -304,12 +304,11 @@ impl LexicalMatcher {
         }
         // A head word that is itself a one-word synonym takes its canonical name too
         // ("mini fridge" -> mini refrigerator).
-        if let Some(head) = kept.last_mut() {
-            if let Some(canonical) = self.synonyms.get(head.as_str()) {
-                if !canonical.contains(' ') {
-                    *head = canonical.clone();
-                }
-            }
+        if let Some(head) = kept.last_mut()
+            && let Some(canonical) = self.synonyms.get(head.as_str())
+            && !canonical.contains(' ')
+        {
+            *head = canonical.clone();
         }
         let head = kept.pop()?;
         Some(NormalisedPhrase {

@@ -195,7 +195,7 @@ pub fn classify(
     }
     if inputs.len() == 1
         && outputs.len() >= 2
-        && outputs.len() % 2 == 0
+        && outputs.len().is_multiple_of(2)
         && outputs
             .iter()
             .all(|t| rank3(t) && t.shape[1] > 0 && t.shape[2] > 0)
@@ -240,7 +240,7 @@ fn nanodet_levels(
             ));
         };
         let box_dim = outputs[bi].shape[2] as usize;
-        if box_dim % 4 != 0 || box_dim < 8 {
+        if !box_dim.is_multiple_of(4) || box_dim < 8 {
             return Err(format!("box tensor {} is not 4 sides x bins", outputs[bi]));
         }
         if bins.is_some_and(|b| b != box_dim / 4) {

@@ -282,22 +282,22 @@ impl WaypointConverter {
             self.target = Some(robot + ahead * self.params.waypoint_proj_dis_m);
             self.speed = 0.0;
         } else {
-            if self.adjusting && self.params.waypoint_trav_adj {
-                if let Some(p) = self
+            if self.adjusting
+                && self.params.waypoint_trav_adj
+                && let Some(p) = self
                     .grid
                     .nearest_within(w, robot, self.params.search_dis_thre_m)
-                {
-                    let away = p - w;
-                    let n = away.norm();
-                    // The platform divides by n unguarded (NaN when the point is the waypoint);
-                    // here a coincident point is taken as it is.
-                    let pushed = if n > 1e-9 {
-                        p + away * (self.params.ext_dis_m / n)
-                    } else {
-                        p
-                    };
-                    self.target = Some(pushed);
-                }
+            {
+                let away = p - w;
+                let n = away.norm();
+                // The platform divides by n unguarded (NaN when the point is the waypoint);
+                // here a coincident point is taken as it is.
+                let pushed = if n > 1e-9 {
+                    p + away * (self.params.ext_dis_m / n)
+                } else {
+                    p
+                };
+                self.target = Some(pushed);
             }
             self.speed = self.params.speed;
         }

@@ -141,27 +141,27 @@ pub(super) fn meeting_room(b: &mut Builder, room: &Room) {
         [2.4, 1.1, 0.75],
         if along_x { 0.0 } else { FRAC_PI_2 },
     );
-    if b.fits(&table, 0.9) {
-        if let Some(t) = b.add("conference table", &table, WOODS, Some("wood")) {
-            let _ = t;
-            b.chairs_around(
-                &table,
-                "office chair",
-                [0.6, 0.6, 1.0],
-                3,
-                false,
-                &[&["black"], &["red"]],
-            );
-            b.furniture.push(table);
-            b.on(&table, "conference phone", [0.25, 0.25, 0.06], &["black"]);
-            b.on(&table, "laptop", [0.34, 0.24, 0.02], &["grey", "black"]);
-            b.on(
-                &table,
-                "water bottle",
-                [0.07, 0.07, 0.22],
-                &["blue", "white"],
-            );
-        }
+    if b.fits(&table, 0.9)
+        && let Some(t) = b.add("conference table", &table, WOODS, Some("wood"))
+    {
+        let _ = t;
+        b.chairs_around(
+            &table,
+            "office chair",
+            [0.6, 0.6, 1.0],
+            3,
+            false,
+            &[&["black"], &["red"]],
+        );
+        b.furniture.push(table);
+        b.on(&table, "conference phone", [0.25, 0.25, 0.06], &["black"]);
+        b.on(&table, "laptop", [0.34, 0.24, 0.02], &["grey", "black"]);
+        b.on(
+            &table,
+            "water bottle",
+            [0.07, 0.07, 0.22],
+            &["blue", "white"],
+        );
     }
     b.on_wall(
         room,
