@@ -10,6 +10,7 @@ mod common;
 mod support;
 
 mod controller;
+mod imports;
 mod invariants;
 mod label_matcher;
 mod lift_accuracy;
