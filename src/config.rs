@@ -600,8 +600,8 @@ impl Config {
     }
 
     /// The defaults as a commented TOML file, for `serve --help` and as a starting point: every
-    /// section and field in declaration order, each with its doc comment; fields unset by default
-    /// are listed commented out.
+    /// section and field (alphabetically: the schema's maps are sorted), each with its doc
+    /// comment; fields unset by default are listed commented out.
     pub fn help_text() -> String {
         let schema = serde_json::to_value(schemars::schema_for!(Config)).unwrap_or_default();
         let defaults = toml::Table::try_from(Config::default()).unwrap_or_default();
