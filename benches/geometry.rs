@@ -13,7 +13,7 @@ use std::hint::black_box;
 use std::path::Path;
 use std::time::Instant;
 
-use embodied_nav_mcp::geometry::{OrientedBox, Pose, Vec2, Vec3, iou_3d};
+use embodied_nav_mcp::geometry::{OrientedBox, Pose, Vec3, iou_3d};
 use embodied_nav_mcp::sim::lidar::LidarParams;
 use embodied_nav_mcp::sim::raycast::{AngularRaster, RayHit, RayOrigin, Surface, cast};
 use embodied_nav_mcp::sim::scene::Scene;
@@ -250,51 +250,27 @@ fn bench_ray_hit(boxes: &[OrientedBox], rng: &mut ChaCha8Rng) {
 
 // ---- footprint IoU ----------------------------------------------------------------------------------
 
-/// The crate's former footprint clip (Sutherland-Hodgman) and area, for the comparison.
-fn polygon_area(p: &[Vec2]) -> f64 {
-    let n = p.len();
-    (0..n).map(|i| p[i].cross(p[(i + 1) % n])).sum::<f64>() / 2.0
-}
-
-fn clip_convex(subject: &[Vec2], clip: &[Vec2]) -> Vec<Vec2> {
-    let mut out: Vec<Vec2> = subject.to_vec();
-    for i in 0..clip.len() {
-        if out.is_empty() {
-            break;
-        }
-        let (a, b) = (clip[i], clip[(i + 1) % clip.len()]);
-        let edge = b - a;
-        let inside = |p: Vec2| edge.cross(p - a) >= -1e-12;
-        let input = std::mem::take(&mut out);
-        for j in 0..input.len() {
-            let (p, q) = (input[j], input[(j + 1) % input.len()]);
-            let (pi, qi) = (inside(p), inside(q));
-            if pi {
-                out.push(p);
-            }
-            if pi != qi {
-                let d = q - p;
-                let denom = edge.cross(d);
-                if denom.abs() > 1e-15 {
-                    let t = edge.cross(a - p) / denom;
-                    out.push(p + d * t);
-                }
-            }
-        }
-    }
-    out
-}
-
-fn iou_hand(a: &OrientedBox, b: &OrientedBox) -> f64 {
+/// The footprint IoU through parry2d's convex polygon intersection (the crate keeps its own clip).
+fn iou_parry(a: &OrientedBox, b: &OrientedBox) -> f64 {
     let h = (a.z_max().min(b.z_max()) - a.z_min().max(b.z_min())).max(0.0);
     if h <= 0.0 {
         return 0.0;
     }
-    let clipped = clip_convex(&a.corners_xy(), &b.corners_xy());
-    let area = if clipped.len() < 3 {
+    let mut clipped = Vec::with_capacity(8);
+    parry2d_f64::transformation::convex_polygons_intersection_points(
+        &a.footprint_polygon(),
+        &b.footprint_polygon(),
+        &mut clipped,
+    );
+    let n = clipped.len();
+    let area = if n < 3 {
         0.0
     } else {
-        polygon_area(&clipped).abs()
+        ((0..n)
+            .map(|i| clipped[i].perp_dot(clipped[(i + 1) % n]))
+            .sum::<f64>()
+            / 2.0)
+            .abs()
     };
     let inter = area * h;
     let union = a.volume() + b.volume() - inter;
@@ -339,16 +315,17 @@ fn box_pairs(boxes: &[OrientedBox], rng: &mut ChaCha8Rng) -> Vec<(OrientedBox, O
 }
 
 fn bench_iou(pairs: &[(OrientedBox, OrientedBox)]) {
-    let max_diff = pairs
+    let worst = pairs
         .iter()
-        .map(|(a, b)| (iou_hand(a, b) - iou_3d(a, b)).abs())
-        .fold(0.0, f64::max);
+        .map(|(a, b)| ((iou_3d(a, b) - iou_parry(a, b)).abs(), a, b))
+        .max_by(|x, y| x.0.total_cmp(&y.0));
+    let max_diff = worst.map_or(0.0, |w| w.0);
     let (th, tl) = interleaved(
         || {
-            black_box(pairs.iter().map(|(a, b)| iou_hand(a, b)).sum::<f64>());
+            black_box(pairs.iter().map(|(a, b)| iou_3d(a, b)).sum::<f64>());
         },
         || {
-            black_box(pairs.iter().map(|(a, b)| iou_3d(a, b)).sum::<f64>());
+            black_box(pairs.iter().map(|(a, b)| iou_parry(a, b)).sum::<f64>());
         },
     );
     report(
@@ -358,38 +335,52 @@ fn bench_iou(pairs: &[(OrientedBox, OrientedBox)]) {
         "parry2d",
         &format!("max IoU diff {max_diff:.1e}"),
     );
+    let differing = pairs
+        .iter()
+        .filter(|(a, b)| (iou_3d(a, b) - iou_parry(a, b)).abs() > 1e-9)
+        .count();
+    if let Some((d, a, b)) = worst.filter(|w| w.0 > 1e-9) {
+        println!(
+            "  IoU differs by more than 1e-9 on {differing} pairs; worst ({d:.3}): hand {} parry {} for\n  {a:?}\n  {b:?}",
+            iou_3d(a, b),
+            iou_parry(a, b)
+        );
+    }
 }
 
 // ---- footprint overlap and gap (metric.rs) ----------------------------------------------------------
 
-fn footprint_cuboid(b: &OrientedBox) -> (parry2d_f64::math::Pose, parry2d_f64::shape::Cuboid) {
-    (
-        parry2d_f64::math::Pose::new(
-            parry2d_f64::math::Vector::new(b.centre.x, b.centre.y),
-            b.yaw_rad,
-        ),
-        parry2d_f64::shape::Cuboid::new(parry2d_f64::math::Vector::new(
-            b.size.x / 2.0,
-            b.size.y / 2.0,
-        )),
-    )
+/// The crate's former footprint gap: for disjoint convex polygons the nearest pair includes a
+/// corner of one of them.
+fn gap_hand(a: &OrientedBox, b: &OrientedBox) -> f64 {
+    use embodied_nav_mcp::geometry::footprints_overlap;
+    if footprints_overlap(a, b) {
+        return 0.0;
+    }
+    let from_a = a
+        .corners_xy()
+        .iter()
+        .map(|p| b.distance_xy(*p))
+        .fold(f64::INFINITY, f64::min);
+    let from_b = b
+        .corners_xy()
+        .iter()
+        .map(|p| a.distance_xy(*p))
+        .fold(f64::INFINITY, f64::min);
+    from_a.min(from_b)
 }
 
 fn bench_overlap_and_gap(pairs: &[(OrientedBox, OrientedBox)]) {
     use embodied_nav_mcp::geometry::{footprint_gap_m, footprints_overlap};
-    use parry2d_f64::query::details::{distance_cuboid_cuboid, intersection_test_cuboid_cuboid};
+    use parry2d_f64::query::details::intersection_test_cuboid_cuboid;
     let shapes: Vec<_> = pairs
         .iter()
-        .map(|(a, b)| (footprint_cuboid(a), footprint_cuboid(b)))
+        .map(|(a, b)| (a.footprint_cuboid(), b.footprint_cuboid()))
         .collect();
     let overlap_lib = |((pa, ca), (pb, cb)): &(
         (parry2d_f64::math::Pose, parry2d_f64::shape::Cuboid),
         (parry2d_f64::math::Pose, parry2d_f64::shape::Cuboid),
     )| intersection_test_cuboid_cuboid(&pa.inv_mul(pb), ca, cb);
-    let gap_lib = |((pa, ca), (pb, cb)): &(
-        (parry2d_f64::math::Pose, parry2d_f64::shape::Cuboid),
-        (parry2d_f64::math::Pose, parry2d_f64::shape::Cuboid),
-    )| distance_cuboid_cuboid(&pa.inv_mul(pb), ca, cb);
     let overlap_differs = pairs
         .iter()
         .zip(&shapes)
@@ -397,8 +388,7 @@ fn bench_overlap_and_gap(pairs: &[(OrientedBox, OrientedBox)]) {
         .count();
     let gap_diff = pairs
         .iter()
-        .zip(&shapes)
-        .map(|((a, b), s)| (footprint_gap_m(a, b) - gap_lib(s)).abs())
+        .map(|(a, b)| (footprint_gap_m(a, b) - gap_hand(a, b)).abs())
         .fold(0.0, f64::max);
     let (th, tl) = interleaved(
         || {
@@ -422,15 +412,15 @@ fn bench_overlap_and_gap(pairs: &[(OrientedBox, OrientedBox)]) {
     );
     let (th, tl) = interleaved(
         || {
+            black_box(pairs.iter().map(|(a, b)| gap_hand(a, b)).sum::<f64>());
+        },
+        || {
             black_box(
                 pairs
                     .iter()
                     .map(|(a, b)| footprint_gap_m(a, b))
                     .sum::<f64>(),
             );
-        },
-        || {
-            black_box(shapes.iter().map(gap_lib).sum::<f64>());
         },
     );
     report(

@@ -93,6 +93,16 @@ impl OrientedBox {
     pub fn footprint_polygon(&self) -> [parry2d_f64::math::Vector; 4] {
         self.corners_xy().map(parry_vec2)
     }
+    /// The footprint as a parry2d cuboid (a rectangle) and the pose that places it in the map frame.
+    pub fn footprint_cuboid(&self) -> (parry2d_f64::math::Pose, parry2d_f64::shape::Cuboid) {
+        (
+            parry2d_f64::math::Pose::new(parry_vec2(self.centre.xy()), self.yaw_rad),
+            parry2d_f64::shape::Cuboid::new(parry_vec2(Vec2::new(
+                self.size.x / 2.0,
+                self.size.y / 2.0,
+            ))),
+        )
+    }
     /// The box as a parry3d cuboid and the pose that places it in the map frame.
     pub fn cuboid(&self) -> (parry3d_f64::math::Pose, parry3d_f64::shape::Cuboid) {
         let pose = parry3d_f64::math::Pose::from_parts(

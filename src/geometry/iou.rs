@@ -1,27 +1,53 @@
 //! The 3D IoU of two yaw-oriented boxes, the overlap measure of tracking and scoring: the
-//! footprints' intersection (parry2d's convex polygon intersection) times the height overlap, over
-//! the union of the volumes.
-
-use parry2d_f64::math::Vector;
+//! footprints' intersection times the height overlap, over the union of the volumes.
 
 use super::obb::OrientedBox;
+use super::vec::Vec2;
 
 /// Area of a simple polygon (counter-clockwise positive).
-fn polygon_area(p: &[Vector]) -> f64 {
+fn polygon_area(p: &[Vec2]) -> f64 {
     let n = p.len();
-    (0..n).map(|i| p[i].perp_dot(p[(i + 1) % n])).sum::<f64>() / 2.0
+    (0..n).map(|i| p[i].cross(p[(i + 1) % n])).sum::<f64>() / 2.0
 }
 
-/// Footprint intersection area of two oriented boxes: parry2d's convex polygon intersection
-/// (O'Rourke's edge chase) of the two footprints, then its area.
+/// Sutherland-Hodgman clip of `subject` by the convex counter-clockwise polygon `clip`.
+///
+/// Hand-written, not parry2d's `convex_polygons_intersection_points`: on two identical
+/// axis-aligned footprints (every edge shared; the tracker meets them each time an unchanged box
+/// is re-observed) parry 0.31 returns no intersection, so the IoU came out 0 instead of 1
+/// (`cargo bench --bench geometry`, "footprint IoU").
+fn clip_convex(subject: &[Vec2], clip: &[Vec2]) -> Vec<Vec2> {
+    let mut out: Vec<Vec2> = subject.to_vec();
+    for i in 0..clip.len() {
+        if out.is_empty() {
+            break;
+        }
+        let (a, b) = (clip[i], clip[(i + 1) % clip.len()]);
+        let edge = b - a;
+        let inside = |p: Vec2| edge.cross(p - a) >= -1e-12;
+        let input = std::mem::take(&mut out);
+        for j in 0..input.len() {
+            let (p, q) = (input[j], input[(j + 1) % input.len()]);
+            let (pi, qi) = (inside(p), inside(q));
+            if pi {
+                out.push(p);
+            }
+            if pi != qi {
+                let d = q - p;
+                let denom = edge.cross(d);
+                if denom.abs() > 1e-15 {
+                    let t = edge.cross(a - p) / denom;
+                    out.push(p + d * t);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Footprint intersection area of two oriented boxes.
 fn footprint_intersection_area(a: &OrientedBox, b: &OrientedBox) -> f64 {
-    // Two quadrilaterals meet in at most an octagon.
-    let mut clipped = Vec::with_capacity(8);
-    parry2d_f64::transformation::convex_polygons_intersection_points(
-        &a.footprint_polygon(),
-        &b.footprint_polygon(),
-        &mut clipped,
-    );
+    let clipped = clip_convex(&a.corners_xy(), &b.corners_xy());
     if clipped.len() < 3 {
         0.0
     } else {
@@ -49,6 +75,12 @@ mod tests {
     use super::*;
     use crate::geometry::obb::{ViewExtent, complete_box};
     use crate::geometry::vec::{Vec2, Vec3};
+
+    #[test]
+    fn identical_axis_aligned_boxes_overlap_fully() {
+        let b = OrientedBox::new(Vec3::new(1.0, 2.0, 0.4), Vec3::new(1.2, 0.6, 0.8), 0.0);
+        assert!((iou_3d(&b, &b) - 1.0).abs() < 1e-12);
+    }
 
     fn unit(x: f64, y: f64, yaw: f64) -> OrientedBox {
         OrientedBox::new(Vec3::new(x, y, 0.5), Vec3::new(1.0, 1.0, 1.0), yaw)

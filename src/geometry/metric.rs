@@ -6,6 +6,8 @@
 //! - passage between A and B: the segment joining the facing edges of their footprints;
 //! - keep-outs: a passage widened on each side, or a footprint grown.
 
+use parry2d_f64::query::details::distance_cuboid_cuboid;
+
 use super::obb::OrientedBox;
 use super::vec::Vec2;
 
@@ -32,23 +34,14 @@ pub fn footprints_overlap(a: &OrientedBox, b: &OrientedBox) -> bool {
     })
 }
 
-/// Horizontal clearance between two footprints, metres: 0 when they overlap. For disjoint convex
-/// polygons the nearest pair always includes a corner of one of them.
+/// Horizontal clearance between two footprints, metres: 0 when they overlap (the separating-axis
+/// test above), else parry2d's cuboid-cuboid distance between them.
 pub fn footprint_gap_m(a: &OrientedBox, b: &OrientedBox) -> f64 {
     if footprints_overlap(a, b) {
         return 0.0;
     }
-    let from_a = a
-        .corners_xy()
-        .iter()
-        .map(|p| b.distance_xy(*p))
-        .fold(f64::INFINITY, f64::min);
-    let from_b = b
-        .corners_xy()
-        .iter()
-        .map(|p| a.distance_xy(*p))
-        .fold(f64::INFINITY, f64::min);
-    from_a.min(from_b)
+    let ((pose_a, cuboid_a), (pose_b, cuboid_b)) = (a.footprint_cuboid(), b.footprint_cuboid());
+    distance_cuboid_cuboid(&pose_a.inv_mul(&pose_b), &cuboid_a, &cuboid_b)
 }
 
 /// Distance between two objects: between their box centres (3D). Used by `nearest`, `farthest` and
