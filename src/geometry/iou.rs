@@ -13,9 +13,9 @@ fn polygon_area(p: &[Vec2]) -> f64 {
 /// Sutherland-Hodgman clip of `subject` by the convex counter-clockwise polygon `clip`.
 ///
 /// Hand-written, not parry2d's `convex_polygons_intersection_points`: on two identical
-/// axis-aligned footprints (every edge shared; the tracker meets them each time an unchanged box
-/// is re-observed) parry 0.31 returns no intersection, so the IoU came out 0 instead of 1
-/// (`cargo bench --bench geometry`, "footprint IoU").
+/// axis-aligned footprints (every edge shared: a box against itself or an unchanged copy) parry
+/// 0.31 returns no intersection, so the IoU came out 0 instead of 1 (`cargo bench --bench
+/// geometry`, "footprint IoU"; `docs/experiments.md`).
 fn clip_convex(subject: &[Vec2], clip: &[Vec2]) -> Vec<Vec2> {
     let mut out: Vec<Vec2> = subject.to_vec();
     for i in 0..clip.len() {
