@@ -4,7 +4,8 @@
 //!
 //! The domain types are the crate's own (f64, yaw-only); nalgebra (frames) and parry2d/3d-f64
 //! (shape queries) come in through one conversion module, `convert`. Imports run one way:
-//! `vec` <- `camera`; `vec` <- `obb` <- `metric`; `obb` <- `convert` <- `iou`.
+//! `vec` <- `camera`; `vec` <- `obb` <- `iou`; `obb` <- `convert` <- `metric` (whose footprint gap
+//! is parry2d's).
 //!
 //! Frames follow the challenge: `map` is x forward at spawn, y left, z up; the `sensor` frame is the
 //! lidar at 0.75 m above the floor, yaw-only relative to `map` (roll and pitch are 0 on the platform).
