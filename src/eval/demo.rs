@@ -13,7 +13,8 @@ use anyhow::Context;
 use serde_json::{Value, json};
 
 use crate::geometry::{OrientedBox, Vec2, Vec3};
-use crate::sim::scene_io::{load_scene, parse_scene_json};
+use crate::sim::builtin::BuiltinScene;
+use crate::sim::scene_io::load_scene;
 use crate::sim::topdown::{TopdownOverlay, draw};
 
 use super::client::{SpawnedServer, image_count, result_text};
@@ -77,9 +78,6 @@ fn handles_of(r: &rmcp::model::CallToolResult, field: &str) -> Vec<String> {
     rows.into_iter().map(|(_, h)| h).collect()
 }
 
-/// The demo's default scene, compiled in so that an installed binary needs no source tree.
-const BUILT_IN_SCENE_JSON: &str = include_str!("../../fixtures/scenes/flat.json");
-
 /// `out`'s sibling `STEM-suffix` (`demo.png` -> `demo-trace.jsonl`).
 fn beside(out: &Path, suffix: &str) -> PathBuf {
     let stem = out
@@ -100,9 +98,11 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     let (scene, scene_path) = match &args.scene {
         Some(path) => (load_scene(path)?, path.clone()),
         None => {
-            let scene = parse_scene_json(BUILT_IN_SCENE_JSON, "the built-in flat scene")?;
+            // The demo's default scene is compiled in, so an installed binary needs no source tree.
+            let flat = BuiltinScene::named("flat").context("the built-in flat scene is missing")?;
+            let scene = flat.scene()?;
             let path = beside(&args.out, "scene.json");
-            std::fs::write(&path, BUILT_IN_SCENE_JSON)
+            std::fs::write(&path, flat.json)
                 .with_context(|| format!("writing {}", path.display()))?;
             (scene, path)
         }

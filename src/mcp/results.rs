@@ -5,7 +5,7 @@
 //! Each result is shaped from the navigation core's outcome (`crate::nav::outcome`) by a `From`
 //! impl at the end of this file: handles as text, metres rounded to the millimetre or centimetre,
 //! angles to a tenth of a degree, platform time in seconds. The rounding is part of the tool
-//! contract (`tests/mcp_flow.rs`, `tests/mcp_python.rs` read these fields).
+//! contract (`tests/it/mcp_flow.rs`, `tests/it/mcp_python.rs` read these fields).
 
 use schemars::JsonSchema;
 use serde::Serialize;

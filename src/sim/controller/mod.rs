@@ -268,7 +268,7 @@ mod rate_tests {
 #[cfg(test)]
 mod closed_loop_tests {
     //! The behaviours of issue #3 on the synthetic testbed (ideal terrain, no lidar); the same
-    //! behaviours are checked on the simulated world in `tests/controller.rs`.
+    //! behaviours are checked on the simulated world in `tests/it/controller.rs`.
     use super::testbed::{Testbed, floor_box, room};
     use super::{ControllerStatus, DriveDirection};
     use crate::contract::Pose2D;

@@ -13,7 +13,7 @@
 //! labelled as the phrase), and a model-style `distance_m`: the apparent-size estimate pushed long by
 //! [`VlmParams::distance_bias_m`] and spread by [`VlmParams::distance_log_sigma`], calibrated so the
 //! median absolute error over the fixture scenes is 2.8 m (the paper measured 2.80 m for the model's
-//! own distances; `tests/sim_vlm.rs` asserts it).
+//! own distances; `tests/it/sim_vlm.rs` asserts it).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
