@@ -8,24 +8,12 @@
 //! Doc comments and string literals are stripped first so a sentence naming a module is no edge.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+use crate::invariants::rust_files;
 
 /// A module path below the crate root, e.g. `["motion", "cmu"]`; the crate root is `[]`.
 type ModPath = Vec<String>;
-
-fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for e in entries.flatten() {
-        let p = e.path();
-        if p.is_dir() {
-            rust_files(&p, out);
-        } else if p.extension().is_some_and(|x| x == "rs") {
-            out.push(p);
-        }
-    }
-}
 
 /// The module a file under `src/` defines: `motion/cmu/mod.rs` and `motion/cmu.rs` are both
 /// `motion::cmu`; `lib.rs` and `main.rs` are the root.

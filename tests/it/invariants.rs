@@ -15,7 +15,8 @@ use std::path::{Path, PathBuf};
 /// Crate modules that `src/sim/` must never name.
 const FORBIDDEN_IN_SIM: &[&str] = &["world", "motion", "perception", "mcp"];
 
-fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+/// Every `.rs` file under `dir` (also used by `imports.rs`).
+pub(crate) fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
