@@ -316,24 +316,29 @@ pub(super) fn floor_plan(kind: SceneKind, mut j: impl FnMut(f64) -> f64) -> Layo
     }
 }
 
+/// The rooms' bounding rectangle: (x0, y0, x1, y1).
+pub(super) fn bounds(rooms: &[Room]) -> (f64, f64, f64, f64) {
+    rooms.iter().fold(
+        (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ),
+        |(x0, y0, x1, y1), r| {
+            (
+                x0.min(r.rect.x0),
+                y0.min(r.rect.y0),
+                x1.max(r.rect.x1),
+                y1.max(r.rect.y1),
+            )
+        },
+    )
+}
+
 /// Sides of a room on the scene's outer boundary (windows go there).
 pub(super) fn exterior_sides(room: &Room, rooms: &[Room]) -> Vec<Side> {
-    let bx0 = rooms
-        .iter()
-        .map(|r| r.rect.x0)
-        .fold(f64::INFINITY, f64::min);
-    let by0 = rooms
-        .iter()
-        .map(|r| r.rect.y0)
-        .fold(f64::INFINITY, f64::min);
-    let bx1 = rooms
-        .iter()
-        .map(|r| r.rect.x1)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let by1 = rooms
-        .iter()
-        .map(|r| r.rect.y1)
-        .fold(f64::NEG_INFINITY, f64::max);
+    let (bx0, by0, bx1, by1) = bounds(rooms);
     let q = room.rect;
     let mut out = Vec::new();
     if (q.y0 - by0).abs() < 1e-6 {

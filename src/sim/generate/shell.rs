@@ -10,7 +10,7 @@ use rand::Rng;
 use super::builder::{Builder, obox, round_mm};
 use super::layout::{
     DOOR_HEIGHT_M, DOORWAY_APPROACH_M, DOORWAY_MAX_M, DOORWAY_MIN_M, EXTERIOR_WALL_M,
-    FRAME_HEIGHT_M, INTERIOR_WALL_M, JAMB_M, Room, SPAWN_CLEAR_M, Side, WALL_HEIGHT_M,
+    FRAME_HEIGHT_M, INTERIOR_WALL_M, JAMB_M, Room, SPAWN_CLEAR_M, Side, WALL_HEIGHT_M, bounds,
 };
 use crate::geometry::{OrientedBox, Vec2};
 use crate::sim::scene::{Structure, StructureKind};
@@ -29,22 +29,7 @@ pub(super) fn build_shell(
     doors: &[(usize, usize)],
     front: Option<(usize, Side)>,
 ) {
-    let bx0 = rooms
-        .iter()
-        .map(|r| r.rect.x0)
-        .fold(f64::INFINITY, f64::min);
-    let by0 = rooms
-        .iter()
-        .map(|r| r.rect.y0)
-        .fold(f64::INFINITY, f64::min);
-    let bx1 = rooms
-        .iter()
-        .map(|r| r.rect.x1)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let by1 = rooms
-        .iter()
-        .map(|r| r.rect.y1)
-        .fold(f64::NEG_INFINITY, f64::max);
+    let (bx0, by0, bx1, by1) = bounds(rooms);
     let (cx, cy) = ((bx0 + bx1) / 2.0, (by0 + by1) / 2.0);
     let (lx, ly) = (bx1 - bx0 + EXTERIOR_WALL_M, by1 - by0 + EXTERIOR_WALL_M);
     b.structure(
