@@ -508,6 +508,10 @@ pub struct Config {
     pub orbit: OrbitParams,
     /// `[budget]`: time limits of a question.
     pub budget: BudgetSection,
+    /// `[ros]`: the ROS 2 backend's topics, frames, staleness limits and interfaces.
+    pub ros: crate::platform::RosParams,
+    /// `[record]`: what `--record FILE` keeps.
+    pub record: crate::platform::RecordParams,
 }
 
 /// Why a configuration file was refused.

@@ -23,5 +23,6 @@ pub mod mcp;
 pub mod motion;
 pub mod nav;
 pub mod perception;
+pub mod platform;
 pub mod sim;
 pub mod world;

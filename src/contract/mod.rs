@@ -7,13 +7,14 @@
 
 pub mod detect;
 pub mod platform;
+pub mod ros;
 pub mod sensors;
 pub mod vlm;
 
 pub use detect::{
     Detection, Detector, DetectorError, LabelMatcher, Mask, Segmenter, SharedMatcher,
 };
-pub use platform::{Marker, Platform, PlatformError};
+pub use platform::{Marker, Platform, PlatformError, Sensor, TopicStatus};
 pub use sensors::{
     Image, Odometry, PointXyzi, Pose2D, RegisteredScan, SensorFrame, SensorPayload, TerrainMap,
     TraversableArea,

@@ -27,12 +27,52 @@ impl Marker {
 }
 
 /// Why a platform could not do what was asked.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlatformError {
     #[error("the platform is not connected: {0}")]
     Disconnected(String),
     #[error("the platform cannot do that: {0}")]
     Unsupported(String),
+    /// The newest message on `topic` is older than the configured limit (or none came yet:
+    /// `age_s` is `None`).
+    #[error("{topic} is stale: newest message {}, limit {limit_s} s", age_text(*.age_s))]
+    Stale {
+        topic: String,
+        age_s: Option<f64>,
+        limit_s: f64,
+    },
+    /// A recording: it can be looked at, not moved.
+    #[error("the platform is a recording and cannot move the robot")]
+    ReadOnly,
+}
+
+fn age_text(age_s: Option<f64>) -> String {
+    match age_s {
+        Some(a) => format!("{a:.1} s old"),
+        None => "never received".into(),
+    }
+}
+
+/// The sensors a tool can need fresh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sensor {
+    Camera,
+    Scan,
+    Terrain,
+    Traversable,
+    Odometry,
+}
+
+/// One topic's health as `nav://status` shows it: messages received, the recent rate, the age of
+/// the newest message, and how many were dropped, by reason (`truncated`, `unknown_encoding`, ...).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
+pub struct TopicStatus {
+    pub topic: String,
+    pub messages: u64,
+    pub rate_hz: f64,
+    pub newest_age_s: Option<f64>,
+    pub drops: std::collections::BTreeMap<String, u64>,
 }
 
 /// A robot platform.
@@ -52,4 +92,21 @@ pub trait Platform: Send {
     fn send_waypoint(&mut self, waypoint: Pose2D) -> Result<(), PlatformError>;
     fn send_marker(&mut self, marker: Marker) -> Result<(), PlatformError>;
     fn send_count(&mut self, count: i32) -> Result<(), PlatformError>;
+    /// Each topic's health (`nav://status`); a platform without topics has none.
+    fn topics(&self) -> Vec<TopicStatus> {
+        Vec::new()
+    }
+    /// `Err(PlatformError::Stale)` when the newest message of `sensor` is older than the
+    /// platform's limit. The simulator renders on demand: never stale.
+    fn check_fresh(&self, _sensor: Sensor) -> Result<(), PlatformError> {
+        Ok(())
+    }
+    /// A question text that arrived on the platform (`/challenge_question`), once per new text.
+    fn poll_question(&mut self) -> Option<String> {
+        None
+    }
+    /// True for a recording: motion is refused before it starts (`platform_read_only`).
+    fn read_only(&self) -> bool {
+        false
+    }
 }
