@@ -14,27 +14,32 @@ if [ -z "${EMBODIED_NAV_ORT_LIB:-}" ]; then
   eval "$(scripts/fetch_models.sh)"
 fi
 
-# The official Python MCP SDK for tests/it/mcp_python.rs, in a venv under target/. pip runs only when the venv
-# is new or tests/python/requirements.txt changed (its hash is stamped in the venv); any failure stops here,
-# so CI never skips the Python interoperability test silently.
-py_venv="target/py-venv"
-py_requirements="tests/python/requirements.txt"
-py_stamp="$py_venv/.requirements.sha256"
-py_want="$(sha256sum "$py_requirements" | cut -d' ' -f1)"
-if [ ! -x "$py_venv/bin/python" ] || [ "$(cat "$py_stamp" 2>/dev/null)" != "$py_want" ] \
-  || ! "$py_venv/bin/python" -c 'import mcp' 2>/dev/null; then
-  echo "scripts/test.sh: installing the Python MCP SDK into $py_venv" >&2
-  mkdir -p target
-  if ! python3 -m venv --clear "$py_venv" >&2; then
-    echo "scripts/test.sh: ERROR: 'python3 -m venv' failed (on Debian: apt-get install python3-venv)" >&2
-    exit 1
+# Python peers in venvs under target/: the official MCP SDK (tests/it/mcp_python.rs) and the ROS 2
+# wheels (rclpy, rosbags, mcap: the ROS 2 and recording suites). pip runs only when a venv is new or its
+# requirements changed (their hash is stamped in the venv); any failure stops here, so CI never skips an
+# interoperability test silently.
+python_venv() {
+  local venv="$1" requirements="$2" probe="$3"
+  local stamp="$venv/.requirements.sha256" want
+  want="$(sha256sum "$requirements" | cut -d' ' -f1)"
+  if [ ! -x "$venv/bin/python" ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ] \
+    || ! "$venv/bin/python" -c "import $probe" 2>/dev/null; then
+    echo "scripts/test.sh: installing $requirements into $venv" >&2
+    mkdir -p target
+    if ! python3 -m venv --clear "$venv" >&2; then
+      echo "scripts/test.sh: ERROR: 'python3 -m venv' failed (on Debian: apt-get install python3-venv)" >&2
+      exit 1
+    fi
+    if ! "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$requirements" >&2; then
+      echo "scripts/test.sh: ERROR: pip install -r $requirements failed" >&2
+      exit 1
+    fi
+    echo "$want" > "$stamp"
   fi
-  if ! "$py_venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$py_requirements" >&2; then
-    echo "scripts/test.sh: ERROR: pip install -r $py_requirements failed" >&2
-    exit 1
-  fi
-  echo "$py_want" > "$py_stamp"
-fi
-export EMBODIED_NAV_PYTHON="$(cd "$py_venv/bin" && pwd)/python"
+  (cd "$venv/bin" && pwd)
+}
+EMBODIED_NAV_PYTHON="$(python_venv target/py-venv tests/python/requirements.txt mcp)/python"
+EMBODIED_NAV_ROS_PYTHON="$(python_venv target/ros-venv tests/python/ros-requirements.txt 'rclpy, rosbags, mcap_ros2')/python"
+export EMBODIED_NAV_PYTHON EMBODIED_NAV_ROS_PYTHON
 
 cargo test --locked "$@"

@@ -20,6 +20,7 @@ mod mcp_python;
 mod mcp_refusals;
 mod motion_drive;
 mod motion_tools;
+mod netns;
 mod onnx_detector;
 mod perception;
 mod prediction;
