@@ -82,6 +82,31 @@ pub fn log_filter_from_env() -> Option<String> {
     std::env::var(LOG_FILTER_ENV).ok()
 }
 
+/// The variable every ROS 2 tool reads for the DDS domain (ros2-client itself ignores it).
+pub const ROS_DOMAIN_ID_ENV: &str = "ROS_DOMAIN_ID";
+
+/// `ROS_DOMAIN_ID` as a domain id (0-232 as ROS 2 allows; anything else is ignored with a warning),
+/// for `sim ros`, which has no configuration file of its own.
+pub fn ros_domain_id_from_env() -> Option<u16> {
+    ros_domain_id_from(&|var| std::env::var_os(var))
+}
+
+fn ros_domain_id_from(lookup: &dyn Fn(&str) -> Option<OsString>) -> Option<u16> {
+    let raw = lookup(ROS_DOMAIN_ID_ENV)?;
+    let text = raw.to_string_lossy();
+    let text = text.trim();
+    if text.is_empty() {
+        return None;
+    }
+    match text.parse::<u16>() {
+        Ok(id) if id <= 232 => Some(id),
+        _ => {
+            tracing::warn!(value = %text, "{ROS_DOMAIN_ID_ENV} is not a domain id (0-232); using the default");
+            None
+        }
+    }
+}
+
 /// Which HTTP dialect the VLM speaks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
@@ -588,6 +613,9 @@ impl Config {
                 .as_deref()
                 .and_then(ApiKey::new);
         }
+        if self.ros.domain_id.is_none() {
+            self.ros.domain_id = ros_domain_id_from(lookup);
+        }
     }
 
     /// The label matcher's settings: `[matcher]` with `[detector] ort_library`'s runtime.
@@ -973,6 +1001,29 @@ mod tests {
             "unset fields are listed too"
         );
         assert!(help.contains("\ncone_half_angle_deg = 1.5\n"), "{help}");
+    }
+
+    #[test]
+    fn the_dds_domain_comes_from_the_file_then_ros_domain_id() {
+        let env = |value: &'static str| {
+            move |var: &str| (var == ROS_DOMAIN_ID_ENV).then(|| OsString::from(value))
+        };
+        let mut c = Config::default();
+        c.fill_from(&env(" 42 "));
+        assert_eq!(c.ros.domain_id, Some(42));
+        let mut c: Config = toml::from_str("[ros]\ndomain_id = 7\n").expect("parse");
+        c.fill_from(&env("42"));
+        assert_eq!(c.ros.domain_id, Some(7), "the file before the variable");
+        for bad in ["233", "-1", "seven", ""] {
+            let mut c = Config::default();
+            c.fill_from(&env(bad));
+            assert_eq!(c.ros.domain_id, None, "{bad:?} is not a domain");
+        }
+        assert_eq!(
+            Config::default().ros.interfaces,
+            vec!["127.0.0.1".to_string()],
+            "loopback by default"
+        );
     }
 
     #[test]

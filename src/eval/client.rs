@@ -19,14 +19,25 @@ pub struct SpawnedServer {
 impl SpawnedServer {
     /// Launch `binary` with `args` (e.g. `["serve", "--sim", scene]`) and connect.
     pub async fn launch(binary: &Path, args: &[String]) -> anyhow::Result<SpawnedServer> {
-        let mut child = tokio::process::Command::new(binary)
-            .args(args)
+        let mut command = tokio::process::Command::new(binary);
+        command.args(args);
+        Self::launch_command(command)
+            .await
+            .with_context(|| format!("launching {}", binary.display()))
+    }
+
+    /// Launch a prepared command whose stdio is the server's (e.g. the server inside a private
+    /// network namespace, `unshare -rn ... exec embodied-nav-mcp serve --ros`) and connect.
+    pub async fn launch_command(
+        mut command: tokio::process::Command,
+    ) -> anyhow::Result<SpawnedServer> {
+        let mut child = command
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .kill_on_drop(true)
             .spawn()
-            .with_context(|| format!("launching {}", binary.display()))?;
+            .context("spawning the server")?;
         let stdout = child.stdout.take().context("child stdout")?;
         let stdin = child.stdin.take().context("child stdin")?;
         let client = ().serve((stdout, stdin)).await.context("MCP initialisation")?;
@@ -40,6 +51,31 @@ impl SpawnedServer {
             p = p.with_arguments(m);
         }
         Ok(self.client.call_tool(p).await?)
+    }
+
+    /// The text of a resource (`nav://status`, `nav://graph`, `nav://question`).
+    pub async fn read_text(&self, uri: &str) -> anyhow::Result<String> {
+        let r = self
+            .client
+            .read_resource(rmcp::model::ReadResourceRequestParams::new(uri))
+            .await?;
+        let text = r
+            .contents
+            .iter()
+            .filter_map(|c| match c {
+                rmcp::model::ResourceContents::TextResourceContents { text, .. } => {
+                    Some(text.as_str())
+                }
+                _ => None,
+            })
+            .collect::<Vec<_>>()
+            .join("");
+        Ok(text)
+    }
+
+    /// A JSON resource, parsed.
+    pub async fn read_json(&self, uri: &str) -> anyhow::Result<Value> {
+        Ok(serde_json::from_str(&self.read_text(uri).await?)?)
     }
 
     /// Close stdin and wait for the server to exit.

@@ -51,38 +51,71 @@ impl SimSession {
         let matcher = self
             .matcher
             .unwrap_or_else(|| choose_matcher(&config.matcher_settings()));
-        let perception = if config.perception.enabled {
-            // `[detector] model` names an ONNX model: it looks at the rendered faces instead of the
-            // palette detector (a real detector on the simulator's flat colours, for trying a model).
-            let detector: Box<dyn crate::contract::Detector> = match config.detector.onnx_params() {
-                Some(p) => Box::new(crate::perception::onnx::OnnxDetector::open(&p, None)?),
-                None => Box::new(PaletteDetector::new(
-                    &scene,
-                    matcher.clone(),
-                    self.detector,
-                    self.seed,
-                )),
-            };
-            // `[segmenter]` names a SAM-style pair: masks for detections that come without one
-            // (the palette detector's are exact, so only an ONNX detector's boxes use it).
-            let segmenter = match config
-                .segmenter
-                .sam_params(config.detector.ort_library.as_deref())
-                .map_err(anyhow::Error::msg)?
-            {
-                Some(p) => Some(Box::new(crate::perception::onnx::SamSegmenter::open(&p)?)
-                    as Box<dyn crate::contract::Segmenter>),
-                None => None,
-            };
-            let params = config.perception_params();
-            Some(Perception::new(detector, params)?.with_segmenter(segmenter))
-        } else {
-            None
+        let palette = || -> Box<dyn crate::contract::Detector> {
+            Box::new(PaletteDetector::new(
+                &scene,
+                matcher.clone(),
+                self.detector,
+                self.seed,
+            ))
         };
+        let perception = perception(&config, Some(&palette))?;
         let world = SimWorld::new(scene, self.world);
         let navigator =
             Navigator::new(config, Box::new(SimPlatform::new(world)), model, self.trace)
                 .with_perception(perception, matcher);
         Ok(navigator)
     }
+}
+
+/// The perception process a configuration asks for: `[detector] model` names an ONNX model (it
+/// looks at the camera's faces), else `fallback` (the simulator's palette detector); `None` when
+/// `[perception] enabled` is off or there is neither. `[segmenter]` adds masks for detections that
+/// come without one (the palette detector's are exact, so only an ONNX detector's boxes use it).
+pub fn perception(
+    config: &Config,
+    fallback: Option<&dyn Fn() -> Box<dyn crate::contract::Detector>>,
+) -> anyhow::Result<Option<Perception>> {
+    if !config.perception.enabled {
+        return Ok(None);
+    }
+    let detector: Box<dyn crate::contract::Detector> = match config.detector.onnx_params() {
+        Some(p) => Box::new(crate::perception::onnx::OnnxDetector::open(&p, None)?),
+        None => match fallback {
+            Some(f) => f(),
+            None => return Ok(None),
+        },
+    };
+    let segmenter = match config
+        .segmenter
+        .sam_params(config.detector.ort_library.as_deref())
+        .map_err(anyhow::Error::msg)?
+    {
+        Some(p) => Some(Box::new(crate::perception::onnx::SamSegmenter::open(&p)?)
+            as Box<dyn crate::contract::Segmenter>),
+        None => None,
+    };
+    let params = config.perception_params();
+    Ok(Some(
+        Perception::new(detector, params)?.with_segmenter(segmenter),
+    ))
+}
+
+/// A navigator on a live or recorded platform (`serve --ros`, `serve --replay`): perception only
+/// with an ONNX detector (`[detector] model`); without one, `ground` still finds objects through
+/// the VLM and the lidar.
+pub fn live_navigator(
+    config: Config,
+    platform: Box<dyn crate::contract::Platform>,
+    trace: Option<Trace>,
+) -> anyhow::Result<Navigator> {
+    let matcher = choose_matcher(&config.matcher_settings());
+    let perception = perception(&config, None)?;
+    if perception.is_none() {
+        tracing::info!(
+            "no background detector ([detector] model unset): ground works through the VLM alone"
+        );
+    }
+    let model = crate::motion::controller_model(&config.motion);
+    Ok(Navigator::new(config, platform, model, trace).with_perception(perception, matcher))
 }

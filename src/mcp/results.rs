@@ -603,3 +603,23 @@ pub fn graph_json(nav: &Navigator) -> serde_json::Value {
         .collect();
     json!({ "objects": records, "passages": passages })
 }
+
+/// The platform's health as JSON, for the `nav://status` resource: what a model (or the person
+/// watching it) checks when a sensor refusal comes.
+pub fn status_json(nav: &Navigator) -> serde_json::Value {
+    let w = nav.world();
+    let r = &w.received;
+    json!({
+        "platform_time_s": nav.now_ns() as f64 / 1e9,
+        "read_only": nav.read_only(),
+        "pose": w.pose().map(|(_, p)| RobotPose::from(&p)),
+        "received": {
+            "odometry": r.odometry,
+            "scans": r.scans,
+            "terrain": r.terrain,
+            "traversable": r.traversable,
+            "images": r.images,
+        },
+        "topics": nav.topics(),
+    })
+}

@@ -34,7 +34,7 @@ use super::args::{
 use super::refusal::Refusal;
 use super::results::{
     BetweenResult, ComparativeResult, DriveResult, ExploreResult, GroundResult, OrbitResult,
-    PublishResult, VerifyResult, VocabResult, graph_json,
+    PublishResult, VerifyResult, VocabResult, graph_json, status_json,
 };
 use super::tools;
 
@@ -51,7 +51,9 @@ Refusals are results with a code and a hint: follow the hint.";
 pub struct NavServer {
     navigator: Arc<Mutex<Navigator>>,
     grounder: Arc<dyn Grounder>,
-    question: Option<String>,
+    /// The question: `serve --question`, or the newest text the platform delivered
+    /// (`/challenge_question` on ROS).
+    question: Arc<std::sync::Mutex<Option<String>>>,
     /// Set when stdin closes or SIGTERM arrives: a running motion call stops the robot and returns.
     shutdown: Arc<AtomicBool>,
 }
@@ -136,7 +138,7 @@ impl NavServer {
         Self {
             navigator: Arc::new(Mutex::new(navigator)),
             grounder,
-            question,
+            question: Arc::new(std::sync::Mutex::new(question)),
             shutdown: Arc::new(AtomicBool::new(false)),
         }
     }
@@ -149,6 +151,22 @@ impl NavServer {
     /// The navigator, for shutdown handling (hold position) and tests.
     pub fn navigator(&self) -> Arc<Mutex<Navigator>> {
         self.navigator.clone()
+    }
+
+    /// The question as the server holds it now.
+    pub fn question(&self) -> Option<String> {
+        self.question.lock().map(|q| q.clone()).unwrap_or_default()
+    }
+
+    /// Take a new question from the platform, if one came.
+    fn poll_question(&self, nav: &mut Navigator) -> Result<(), Refusal> {
+        if let Some(text) = nav.poll_question()? {
+            tracing::info!(question = %text, "a new question arrived from the platform");
+            if let Ok(mut q) = self.question.lock() {
+                *q = Some(text);
+            }
+        }
+        Ok(())
     }
 
     fn ok<T: Serialize>(value: &T) -> CallToolResult {
@@ -167,6 +185,8 @@ impl NavServer {
     ) -> Result<CallToolResult, Refusal> {
         let usage = tools::usage(name);
         let mut nav = self.navigator.lock().await;
+        // A question the platform delivered starts a new question before the call is served.
+        self.poll_question(&mut nav)?;
         // The model's latency, in platform time (simulation), then the question's clock.
         tokio::task::block_in_place(|| nav.charge_think_time());
         if name != "publish" {
@@ -409,6 +429,12 @@ impl ServerHandler for NavServer {
                 "application/json",
             ),
             r(
+                "nav://status",
+                "status",
+                "The platform's health: platform time, whether it is a recording, and per topic the messages received, their rate, the newest one's age and the drops by reason.",
+                "application/json",
+            ),
+            r(
                 "nav://panorama",
                 "panorama",
                 "The latest 360 camera image (PNG).",
@@ -425,7 +451,20 @@ impl ServerHandler for NavServer {
         let uri = request.uri.as_str();
         let contents = match uri {
             "nav://question" => {
-                ResourceContents::text(self.question.clone().unwrap_or_default(), uri)
+                let mut nav = self.navigator.lock().await;
+                if let Err(e) = self.poll_question(&mut nav) {
+                    tracing::warn!(error = ?e, "a new question could not begin");
+                }
+                ResourceContents::text(self.question().unwrap_or_default(), uri)
+            }
+            "nav://status" => {
+                let mut nav = self.navigator.lock().await;
+                if let Err(e) = self.poll_question(&mut nav) {
+                    tracing::warn!(error = ?e, "a new question could not begin");
+                }
+                nav.sync();
+                ResourceContents::text(status_json(&nav).to_string(), uri)
+                    .with_mime_type("application/json")
             }
             "nav://graph" => {
                 let s = self.navigator.lock().await;
@@ -502,7 +541,7 @@ impl ServerHandler for NavServer {
             .and_then(|a| a.get("question"))
             .and_then(|v| v.as_str())
             .map(str::to_string)
-            .or_else(|| self.question.clone())
+            .or_else(|| self.question())
             .unwrap_or_default();
         let text = format!(
             "{INSTRUCTIONS}\n\nQuestion: {q}\n\nIf it asks \"how many\", publish the handles of every matching object with mode count. \

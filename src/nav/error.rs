@@ -84,6 +84,12 @@ pub enum NavError {
     NavigationCutoff { cutoff_s: f64 },
     #[error("the question's budget ({budget_s} s of platform time) is spent")]
     QuestionBudgetSpent { budget_s: f64 },
+    /// A sensor this tool needs has gone quiet (live ROS): its newest message is too old.
+    #[error("{0}")]
+    SensorStale(PlatformError),
+    /// The platform is a recording: it can be looked at, not moved.
+    #[error("this server replays a recording: the robot cannot be moved")]
+    ReadOnly,
 }
 
 /// A [`ComparativeError`] with the words the core says it in (the world's own `Display` is terser).
@@ -172,6 +178,8 @@ impl NavError {
             NavError::VocabularyReset(_) => "detector_error",
             NavError::NavigationCutoff { .. } => "navigation_cutoff",
             NavError::QuestionBudgetSpent { .. } => "question_budget_spent",
+            NavError::SensorStale(_) => "sensor_stale",
+            NavError::ReadOnly => "platform_read_only",
         }
     }
 
@@ -235,6 +243,13 @@ impl NavError {
             NavError::QuestionBudgetSpent { .. } => {
                 s("Publish your answer now; no other tool is served any more.")
             }
+            NavError::SensorStale(PlatformError::Stale { topic, .. }) => format!(
+                "The robot's {topic} stopped arriving; wait a few seconds and call again. If it persists, the robot's driver for {topic} needs attention."
+            ),
+            NavError::SensorStale(_) => s("Wait a few seconds and call again."),
+            NavError::ReadOnly => s(
+                "Answer from what the recording shows: ground, verify_present, the comparatives and publish work; drive_to, explore and orbit do not.",
+            ),
         }
     }
 }

@@ -36,7 +36,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use serde_json::json;
 
 use crate::config::Config;
-use crate::contract::{Marker, Platform, SharedMatcher};
+use crate::contract::{Marker, Platform, PlatformError, Sensor, SharedMatcher, TopicStatus};
 use crate::geometry::{KeepOut, Passage, Pose, Vec2, object_distance, wrap_angle};
 use crate::handle::{Handle, HandleError, HandleKind};
 use crate::motion::executor::drive::{DriveGoal, LegsLimits, LegsOutcome, Replanning, follow_legs};
@@ -228,6 +228,51 @@ impl Navigator {
             .ok_or_else(|| NavError::from(HandleError::Stale(text.to_string())))
     }
 
+    // ---- the platform's health (live ROS; the simulator is always fresh) -----------------------
+
+    /// `sensor_stale` when the newest message of one of `sensors` is older than the platform's
+    /// limit (`[ros] *_stale_s`).
+    pub fn check_fresh(&self, sensors: &[Sensor]) -> Result<(), NavError> {
+        for s in sensors {
+            match self.robot.platform.check_fresh(*s) {
+                Ok(()) => {}
+                Err(e @ PlatformError::Stale { .. }) => return Err(NavError::SensorStale(e)),
+                Err(PlatformError::ReadOnly) => return Err(NavError::ReadOnly),
+                Err(e) => return Err(NavError::WaypointRefused(e)),
+            }
+        }
+        Ok(())
+    }
+
+    /// Motion tools refuse on a recording (`platform_read_only`) and without fresh odometry.
+    fn check_can_move(&self, sensors: &[Sensor]) -> Result<(), NavError> {
+        if self.robot.platform.read_only() {
+            return Err(NavError::ReadOnly);
+        }
+        self.check_fresh(sensors)
+    }
+
+    /// Each topic's health, for `nav://status` (empty on the simulator).
+    pub fn topics(&self) -> Vec<TopicStatus> {
+        self.robot.platform.topics()
+    }
+
+    /// Whether the platform is a recording.
+    pub fn read_only(&self) -> bool {
+        self.robot.platform.read_only()
+    }
+
+    /// A question that arrived on the platform (`/challenge_question`): when its text is new, a new
+    /// question begins ([`Navigator::begin_question`]) and the text is returned.
+    pub fn poll_question(&mut self) -> Result<Option<String>, NavError> {
+        let Some(text) = self.robot.platform.poll_question() else {
+            return Ok(None);
+        };
+        self.begin_question()?;
+        self.trace("question", json!({ "text": text }));
+        Ok(Some(text))
+    }
+
     // ---- the question's clock (budget.rs) ------------------------------------------------------
 
     /// Motion refuses after the navigation cutoff (540 s of platform time by default).
@@ -320,6 +365,7 @@ impl Navigator {
         phrase: &str,
         grounder: &dyn Grounder,
     ) -> Result<Grounding, NavError> {
+        self.check_fresh(&[Sensor::Camera, Sensor::Scan, Sensor::Odometry])?;
         self.sync();
         self.note_phrase(phrase);
         let Some(frame) = self.robot.platform.capture_image() else {
@@ -733,6 +779,7 @@ impl Navigator {
         avoid: &[String],
         ctl: &mut dyn DriveControl,
     ) -> Result<Drive, NavError> {
+        self.check_can_move(&[Sensor::Odometry])?;
         self.sync();
         let keep_outs = self.keep_outs(avoid)?;
         let (_, pose) = self.require_pose()?;
@@ -823,6 +870,7 @@ impl Navigator {
         avoid: &[String],
         ctl: &mut dyn DriveControl,
     ) -> Result<Exploration, NavError> {
+        self.check_can_move(&[Sensor::Odometry, Sensor::Traversable])?;
         self.sync();
         self.check_navigation_cutoff()?;
         let keep_outs = self.keep_outs(avoid)?;
@@ -916,6 +964,7 @@ impl Navigator {
         grounder: Option<&dyn Grounder>,
         ctl: &mut (dyn DriveControl + Send),
     ) -> Result<Orbit, NavError> {
+        self.check_can_move(&[Sensor::Odometry])?;
         self.sync();
         self.check_navigation_cutoff()?;
         let r = self.object(handle)?.clone();

@@ -1,8 +1,13 @@
 //! Architecture invariants that can be checked on the source tree (`../shared/ARCHITECTURE.md`).
 //!
-//! Invariant 6: the simulator is a platform, not the server's brain. `src/sim/` may use only
-//! `geometry` and `contract` of this crate (never `world`, `motion`, `perception` or `mcp`), and
+//! Invariant 6: the simulator is a platform, not the server's brain. `src/sim/` may use the shared
+//! types (`geometry`, `contract`, `config`) and the platform edge (`platform`: the ROS 2 node and
+//! the recorder of `sim ros`), never `world`, `motion`, `perception`, `nav`, `mcp` or `eval`; and
 //! nothing outside `src/sim/` names the simulator except `src/main.rs` and `src/eval/`.
+//!
+//! Issue #15: the backends (`src/platform/`: ROS 2, record, replay) are an edge under the core:
+//! they turn messages into `contract` values and back, and know nothing of what the server
+//! believes or decides (never `world`, `motion`, `perception`, `nav`, `mcp`, `eval` or `sim`).
 //!
 //! Issue #14: the navigation core knows nothing of MCP. The core (`src/nav/`, `src/motion/`,
 //! `src/perception/`, `src/world/`, and the shared `contract`, `geometry`, `handle`, `config`)
@@ -13,7 +18,11 @@
 use std::path::{Path, PathBuf};
 
 /// Crate modules that `src/sim/` must never name.
-const FORBIDDEN_IN_SIM: &[&str] = &["world", "motion", "perception", "mcp"];
+const FORBIDDEN_IN_SIM: &[&str] = &["world", "motion", "perception", "nav", "mcp", "eval"];
+
+/// Crate modules that `src/platform/` must never name.
+const FORBIDDEN_IN_PLATFORM: &[&str] =
+    &["world", "motion", "perception", "nav", "mcp", "eval", "sim"];
 
 /// Every `.rs` file under `dir` (also used by `imports.rs`).
 pub(crate) fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -109,12 +118,16 @@ fn src_dir() -> PathBuf {
 }
 
 fn violations_in_sim(files: &[(PathBuf, String)]) -> Vec<String> {
+    violations_of(files, FORBIDDEN_IN_SIM)
+}
+
+fn violations_of(files: &[(PathBuf, String)], forbidden: &'static [&'static str]) -> Vec<String> {
     files
         .iter()
         .flat_map(|(p, s)| {
             crate_modules_named(s)
                 .into_iter()
-                .filter(|m| FORBIDDEN_IN_SIM.contains(&m.as_str()))
+                .filter(|m| forbidden.contains(&m.as_str()))
                 .map(move |m| format!("{} names crate::{m}", p.display()))
         })
         .collect()
@@ -149,6 +162,15 @@ fn sim_names_only_geometry_and_contract() {
     assert!(!files.is_empty(), "src/sim/ has no Rust files?");
     let v = violations_in_sim(&read_all(files));
     assert!(v.is_empty(), "invariant 6 broken:\n{}", v.join("\n"));
+}
+
+#[test]
+fn the_platform_backends_know_nothing_of_the_core() {
+    let mut files = Vec::new();
+    rust_files(&src_dir().join("platform"), &mut files);
+    assert!(!files.is_empty(), "src/platform/ has no Rust files?");
+    let v = violations_of(&read_all(files), FORBIDDEN_IN_PLATFORM);
+    assert!(v.is_empty(), "{v:#?}");
 }
 
 #[test]

@@ -178,3 +178,32 @@ fn the_demo_runs_and_draws_the_run() {
     let img = image::open(&png).expect("a PNG");
     assert!(img.width() > 100 && img.height() > 100);
 }
+
+#[test]
+fn nav_status_shows_the_platform_and_what_it_delivered() {
+    runtime().block_on(async {
+        let s = serve_sim("flat.json", &[]).await;
+        let resources = s.client.list_all_resources().await.expect("resources/list");
+        let uris: Vec<String> = resources.iter().map(|r| r.uri.to_string()).collect();
+        assert!(uris.contains(&"nav://status".to_string()), "{uris:?}");
+        let r = s
+            .call("ground", json!({ "phrase": "chair" }))
+            .await
+            .expect("ground");
+        assert!(!is_error(&r), "{r:?}");
+        let status = s.read_json("nav://status").await.expect("nav://status");
+        assert_eq!(status["read_only"], json!(false), "{status}");
+        assert!(
+            status["received"]["scans"].as_u64().unwrap_or(0) > 0,
+            "{status}"
+        );
+        assert!(
+            status["received"]["images"].as_u64().unwrap_or(0) > 0,
+            "{status}"
+        );
+        assert!(status["pose"].is_object(), "{status}");
+        // The simulator renders on demand: it has no topics to be stale.
+        assert_eq!(status["topics"], json!([]), "{status}");
+        s.shutdown().await.ok();
+    });
+}
