@@ -318,3 +318,234 @@ pub struct Int32 {
 pub struct Clock {
     pub clock: Time,
 }
+
+// ---------------------------------------------------------------------------------------------
+// `RosMessage` for every type: the jazzy `.msg` text without comments (constants kept), checked
+// against `/work/venv-ros/share/<pkg>/msg/*.msg`; dependencies transitive, each once, in
+// first-use order.
+
+/// `(TYPE_NAME, DEFINITION)` of `T`, then its dependencies.
+fn with_deps<T: RosMessage>() -> Vec<(&'static str, &'static str)> {
+    let mut out = vec![(T::TYPE_NAME, T::DEFINITION)];
+    out.extend(T::dependencies());
+    out
+}
+
+/// The union of the listed lists, first occurrence kept.
+fn union(lists: Vec<Vec<(&'static str, &'static str)>>) -> Vec<(&'static str, &'static str)> {
+    let mut out: Vec<(&'static str, &'static str)> = Vec::new();
+    for item in lists.into_iter().flatten() {
+        if !out.iter().any(|(name, _)| *name == item.0) {
+            out.push(item);
+        }
+    }
+    out
+}
+
+macro_rules! ros_message {
+    ($ty:ty, $name:literal, $def:expr $(, deps = [$($dep:ty),* $(,)?])?) => {
+        impl RosMessage for $ty {
+            const TYPE_NAME: &'static str = $name;
+            const DEFINITION: &'static str = $def;
+            $(
+                fn dependencies() -> Vec<(&'static str, &'static str)> {
+                    union(vec![$(with_deps::<$dep>()),*])
+                }
+            )?
+        }
+    };
+}
+
+ros_message!(
+    Time,
+    "builtin_interfaces/msg/Time",
+    "int32 sec\nuint32 nanosec\n"
+);
+ros_message!(
+    Duration,
+    "builtin_interfaces/msg/Duration",
+    "int32 sec\nuint32 nanosec\n"
+);
+ros_message!(
+    Header,
+    "std_msgs/msg/Header",
+    "builtin_interfaces/Time stamp\nstring frame_id\n",
+    deps = [Time]
+);
+ros_message!(
+    Image,
+    "sensor_msgs/msg/Image",
+    "std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 is_bigendian\nuint32 step\nuint8[] data\n",
+    deps = [Header]
+);
+ros_message!(
+    PointField,
+    "sensor_msgs/msg/PointField",
+    "uint8 INT8    = 1\nuint8 UINT8   = 2\nuint8 INT16   = 3\nuint8 UINT16  = 4\nuint8 INT32   = 5\nuint8 UINT32  = 6\nuint8 FLOAT32 = 7\nuint8 FLOAT64 = 8\nstring name\nuint32 offset\nuint8  datatype\nuint32 count\n"
+);
+ros_message!(
+    PointCloud2,
+    "sensor_msgs/msg/PointCloud2",
+    "std_msgs/Header header\nuint32 height\nuint32 width\nPointField[] fields\nbool    is_bigendian\nuint32  point_step\nuint32  row_step\nuint8[] data\nbool is_dense\n",
+    deps = [Header, PointField]
+);
+ros_message!(
+    Point,
+    "geometry_msgs/msg/Point",
+    "float64 x\nfloat64 y\nfloat64 z\n"
+);
+ros_message!(
+    Vector3,
+    "geometry_msgs/msg/Vector3",
+    "float64 x\nfloat64 y\nfloat64 z\n"
+);
+ros_message!(
+    Quaternion,
+    "geometry_msgs/msg/Quaternion",
+    "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"
+);
+ros_message!(
+    Pose,
+    "geometry_msgs/msg/Pose",
+    "Point position\nQuaternion orientation\n",
+    deps = [Point, Quaternion]
+);
+ros_message!(
+    PoseWithCovariance,
+    "geometry_msgs/msg/PoseWithCovariance",
+    "Pose pose\nfloat64[36] covariance\n",
+    deps = [Pose]
+);
+ros_message!(
+    Twist,
+    "geometry_msgs/msg/Twist",
+    "Vector3  linear\nVector3  angular\n",
+    deps = [Vector3]
+);
+ros_message!(
+    TwistWithCovariance,
+    "geometry_msgs/msg/TwistWithCovariance",
+    "Twist twist\nfloat64[36] covariance\n",
+    deps = [Twist]
+);
+ros_message!(
+    Odometry,
+    "nav_msgs/msg/Odometry",
+    "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\ngeometry_msgs/TwistWithCovariance twist\n",
+    deps = [Header, PoseWithCovariance, TwistWithCovariance]
+);
+ros_message!(
+    Pose2D,
+    "geometry_msgs/msg/Pose2D",
+    "float64 x\nfloat64 y\nfloat64 theta\n"
+);
+ros_message!(
+    ColorRgba,
+    "std_msgs/msg/ColorRGBA",
+    "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n"
+);
+ros_message!(
+    CompressedImage,
+    "sensor_msgs/msg/CompressedImage",
+    "std_msgs/Header header\nstring format\nuint8[] data\n",
+    deps = [Header]
+);
+ros_message!(
+    UvCoordinate,
+    "visualization_msgs/msg/UVCoordinate",
+    "float32 u\nfloat32 v\n"
+);
+ros_message!(
+    MeshFile,
+    "visualization_msgs/msg/MeshFile",
+    "string filename\nuint8[] data\n"
+);
+ros_message!(
+    Marker,
+    "visualization_msgs/msg/Marker",
+    "int32 ARROW=0\nint32 CUBE=1\nint32 SPHERE=2\nint32 CYLINDER=3\nint32 LINE_STRIP=4\nint32 LINE_LIST=5\nint32 CUBE_LIST=6\nint32 SPHERE_LIST=7\nint32 POINTS=8\nint32 TEXT_VIEW_FACING=9\nint32 MESH_RESOURCE=10\nint32 TRIANGLE_LIST=11\nint32 ARROW_STRIP=12\nint32 ADD=0\nint32 MODIFY=0\nint32 DELETE=2\nint32 DELETEALL=3\nstd_msgs/Header header\nstring ns\nint32 id\nint32 type\nint32 action\ngeometry_msgs/Pose pose\ngeometry_msgs/Vector3 scale\nstd_msgs/ColorRGBA color\nbuiltin_interfaces/Duration lifetime\nbool frame_locked\ngeometry_msgs/Point[] points\nstd_msgs/ColorRGBA[] colors\nstring texture_resource\nsensor_msgs/CompressedImage texture\nUVCoordinate[] uv_coordinates\nstring text\nstring mesh_resource\nMeshFile mesh_file\nbool mesh_use_embedded_materials\n",
+    deps = [
+        Header,
+        Pose,
+        Vector3,
+        ColorRgba,
+        Duration,
+        CompressedImage,
+        UvCoordinate,
+        MeshFile
+    ]
+);
+ros_message!(StringMsg, "std_msgs/msg/String", "string data\n");
+ros_message!(Int32, "std_msgs/msg/Int32", "int32 data\n");
+ros_message!(
+    Clock,
+    "rosgraph_msgs/msg/Clock",
+    "builtin_interfaces/Time clock\n",
+    deps = [Time]
+);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every definition against the jazzy `.msg` file it came from (comments and blank lines
+    /// stripped), when the ROS venv is there (`EMBODIED_NAV_ROS_PYTHON` names its python).
+    #[test]
+    fn definitions_match_the_jazzy_msg_files() {
+        let Ok(python) = std::env::var("EMBODIED_NAV_ROS_PYTHON") else {
+            eprintln!("skipped: EMBODIED_NAV_ROS_PYTHON is unset (no jazzy .msg files to compare)");
+            return;
+        };
+        let share = std::path::Path::new(&python)
+            .parent()
+            .and_then(|bin| bin.parent())
+            .map(|venv| venv.join("share"))
+            .unwrap();
+        let all = union(vec![
+            with_deps::<Marker>(),
+            with_deps::<Odometry>(),
+            with_deps::<PointCloud2>(),
+            with_deps::<Image>(),
+            with_deps::<Pose2D>(),
+            with_deps::<StringMsg>(),
+            with_deps::<Int32>(),
+            with_deps::<Clock>(),
+        ]);
+        assert_eq!(all.len(), 23);
+        for (name, definition) in all {
+            let path = share.join(format!("{name}.msg"));
+            let text = std::fs::read_to_string(&path).unwrap();
+            let stripped: String = text
+                .lines()
+                .map(|l| match l.find('#') {
+                    Some(i) => &l[..i],
+                    None => l,
+                })
+                .map(str::trim_end)
+                .filter(|l| !l.trim().is_empty())
+                .map(|l| format!("{l}\n"))
+                .collect();
+            assert_eq!(definition, stripped, "{name}");
+        }
+    }
+
+    #[test]
+    fn dependencies_are_transitive_and_unique() {
+        let deps: Vec<&str> = Odometry::dependencies().iter().map(|d| d.0).collect();
+        assert_eq!(
+            deps,
+            vec![
+                "std_msgs/msg/Header",
+                "builtin_interfaces/msg/Time",
+                "geometry_msgs/msg/PoseWithCovariance",
+                "geometry_msgs/msg/Pose",
+                "geometry_msgs/msg/Point",
+                "geometry_msgs/msg/Quaternion",
+                "geometry_msgs/msg/TwistWithCovariance",
+                "geometry_msgs/msg/Twist",
+                "geometry_msgs/msg/Vector3",
+            ]
+        );
+        assert!(Int32::dependencies().is_empty());
+    }
+}

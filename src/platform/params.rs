@@ -54,6 +54,14 @@ pub struct RosParams {
     /// An image whose stamp is farther than this from every odometry stamp is paired with no
     /// pose and dropped (`no_pose`); the challenge stamps images with an odometry stamp (0.001 s).
     pub pose_match_tolerance_s: f64,
+    /// An image or cloud stamped after the newest odometry waits for odometry to catch up, at
+    /// most this long in receipt time (s); then it is paired with the nearest pose within
+    /// `pose_match_tolerance_s` or dropped (`no_pose`). Odometry comes at 100-200 Hz, so a
+    /// wait longer than a few of its periods means odometry has stopped.
+    pub pose_wait_s: f64,
+    /// `nav://status` rates are measured over the messages received in this recent window (s);
+    /// long enough to hold several messages of the 1 Hz traversable area.
+    pub rate_window_s: f64,
     /// Frames kept for the server between tool calls, per topic; older ones are dropped
     /// (`overflow`), so a model thinking for a minute cannot fill memory with images.
     pub queue_depth: usize,
@@ -83,6 +91,8 @@ impl Default for RosParams {
             traversable_stale_s: 10.0,
             pose_history_s: 10.0,
             pose_match_tolerance_s: 0.05,
+            pose_wait_s: 0.5,
+            rate_window_s: 5.0,
             queue_depth: 20,
         }
     }
