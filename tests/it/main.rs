@@ -25,6 +25,7 @@ mod onnx_detector;
 mod perception;
 mod prediction;
 mod questions;
+mod recording;
 mod render;
 mod scenes;
 mod schemas;
