@@ -499,7 +499,7 @@ fn inbound(sensor: Sensor, m: &BagMessage) -> Result<Inbound, &'static str> {
     if m.schema_name != expected_type(sensor) {
         return Err("wrong_type");
     }
-    let cdr_err = |_| "cdr";
+    let cdr_err = |e: cdr::CdrError| e.reason();
     Ok(match sensor {
         Sensor::Camera => Inbound::Image(cdr::decode(&m.data).map_err(cdr_err)?),
         Sensor::Scan => Inbound::Scan(cdr::decode(&m.data).map_err(cdr_err)?),

@@ -102,8 +102,7 @@ impl Outcome {
 }
 
 /// The flow of `mcp_flow` without the drive: ground chairs and tables, the chair nearest the
-/// first table, publish it, count the chairs. With `moving`, a waypoint is sent first and the
-/// platform runs two seconds (a recording: the waypoint goes in it; a replay refuses it).
+/// first measured table, publish it, count the chairs.
 fn session(nav: &mut Navigator, vlm: &Vlm) -> Outcome {
     let ground = |nav: &mut Navigator, phrase: &str| {
         match vlm.runtime.block_on(nav.ground(phrase, vlm.client.as_ref())) {
@@ -122,19 +121,32 @@ fn session(nav: &mut Navigator, vlm: &Vlm) -> Outcome {
         .filter(|c| c.1.contains("chair"))
         .map(|c| c.0.clone())
         .collect();
-    let table = tables.iter().find(|t| t.1.contains("table")).map(|t| t.0.clone());
+    let table = tables
+        .iter()
+        .find(|t| t.1.contains("table") && t.2.is_some())
+        .map(|t| t.0.clone());
     let nearest = table.as_ref().and_then(|t| {
-        nav.comparative(&chair_handles, t, Extreme::Nearest)
-            .ok()
-            .map(|c| c.handle.to_string())
+        match nav.comparative(&chair_handles, t, Extreme::Nearest) {
+            Ok(c) => Some(c.handle.to_string()),
+            Err(e) => {
+                eprintln!("nearest: {e:?}");
+                None
+            }
+        }
     });
     let published = nearest.as_ref().and_then(|h| match nav.publish_object(h) {
         Ok(Published::Marker { handle, bbox, .. }) => Some((handle.to_string(), bbox)),
-        _ => None,
+        other => {
+            eprintln!("publish: {other:?}");
+            None
+        }
     });
     let count = match nav.publish_count(&chair_handles) {
         Ok(Published::Count { count, .. }) => Some(count),
-        _ => None,
+        other => {
+            eprintln!("count: {other:?}");
+            None
+        }
     };
     Outcome {
         chairs,
@@ -172,6 +184,7 @@ fn record(path: &Path, params: &RecordParams) -> (Outcome, Recorder) {
     nav.platform_mut().advance(1_000_000_000);
     nav.sync();
     let out = session(&mut nav, &v);
+    eprintln!("live session: {}", out.to_json());
     recorder.json(
         TRACE_TOPIC,
         nav.now_ns(),
