@@ -9,9 +9,12 @@ use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 
 use embodied_nav_mcp::config::Config;
+use embodied_nav_mcp::contract::Platform;
 use embodied_nav_mcp::mcp::server::NavServer;
 use embodied_nav_mcp::nav::trace::Trace;
 use embodied_nav_mcp::perception::vlm_client::VlmClient;
+use embodied_nav_mcp::platform::record::{Recorder, RecordingPlatform, TRACE_TOPIC};
+use embodied_nav_mcp::platform::replay::{ReplayPacing, ReplayPlatform};
 use embodied_nav_mcp::{eval, sim};
 
 #[derive(Parser)]
@@ -46,19 +49,37 @@ struct ServeArgs {
     /// Run on the embedded simulator with this scene (a scene JSON or a challenge object_list.txt).
     #[arg(long, value_name = "SCENE", conflicts_with_all = ["ros", "replay"])]
     sim: Option<PathBuf>,
-    /// Run on the robot through ROS 2 (the challenge's topics).
-    #[arg(long)]
+    /// Run on the robot through ROS 2 (the challenge's topics, `[ros]` in the config; the DDS
+    /// participant stays on 127.0.0.1 unless `[ros] interfaces` names others).
+    #[arg(long, conflicts_with = "replay")]
     ros: bool,
-    /// Replay recorded topics from an MCAP file.
+    /// Replay a recording: a rosbag2 folder with MCAP storage, or a bare `.mcap` file. Motion tools
+    /// refuse (`platform_read_only`); ground, the comparatives and publish work.
     #[arg(long, value_name = "BAG")]
     replay: Option<PathBuf>,
+    /// With --replay: play at N times the recorded speed (default 1: as recorded).
+    #[arg(
+        long,
+        value_name = "N",
+        requires = "replay",
+        conflicts_with = "lockstep"
+    )]
+    rate: Option<f64>,
+    /// With --replay: time moves only while tools wait, as on the simulator (reproducible runs).
+    #[arg(long, requires = "replay")]
+    lockstep: bool,
+    /// Record the run to this MCAP file (ROS 2 profile): sensor topics (decimated as `[record]`
+    /// says), every waypoint, marker and count, and each tool call with its result.
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
     /// Configuration file (TOML); `serve --help` lists every field with its default.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
     /// Write a JSON-lines trace of frames, tool calls, results and everything sent.
     #[arg(long, value_name = "FILE")]
     trace: Option<PathBuf>,
-    /// The question this session answers (served as nav://question).
+    /// The question this session answers (served as nav://question). On ROS, a question on
+    /// `/challenge_question` replaces it and starts a new question.
     #[arg(long)]
     question: Option<String>,
     /// Seed of the simulator's noise and of the simulated VLM.
@@ -74,10 +95,15 @@ struct ServeArgs {
     /// Turn the simulated detector's imperfections off (scores 1, no misses or confusions).
     #[arg(long)]
     exact_detector: bool,
-    /// With --sim: ground with the VLM at this base URL (config [vlm] dialect, model, key) instead of
-    /// the simulated one, e.g. a real model served by vLLM or Ollama looking at rendered faces.
+    /// Ground with the VLM at this base URL (config [vlm] dialect, model, key): with --sim instead
+    /// of the simulated one (a real model looking at rendered faces); with --ros or --replay instead
+    /// of `[vlm] base_url`.
     #[arg(long, value_name = "URL")]
     vlm_base_url: Option<String>,
+    /// With --ros or --replay: ground with the simulated VLM of this scene (for the simulator's own
+    /// ROS node, `sim ros`, and its recordings).
+    #[arg(long, value_name = "SCENE", conflicts_with_all = ["sim", "vlm_base_url"])]
+    vlm_scene: Option<PathBuf>,
     /// With --sim: let platform time run at most FACTOR times faster than wall time (1: real time)
     /// instead of in lockstep; the frames are the same, only slower to come.
     #[arg(long, value_name = "FACTOR")]
@@ -95,7 +121,7 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         Some(p) => Config::load(p)?,
         None => Config::default(),
     };
-    // The one environment read: the VLM key and model files the file left unset.
+    // The one environment read: the VLM key, model files and ROS domain the file left unset.
     config.fill_from_env();
     if let Some(t) = args.think_time {
         anyhow::ensure!(
@@ -111,15 +137,27 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             .think_time_s
             .get_or_insert(embodied_nav_mcp::config::SIM_THINK_TIME_S);
     }
-    if args.ros || args.replay.is_some() {
-        anyhow::bail!("the ROS 2 and replay backends are not built yet; use --sim SCENE");
-    }
-    let Some(scene_path) = args.sim.clone() else {
+    if args.sim.is_none() && !args.ros && args.replay.is_none() {
         anyhow::bail!(
             "choose a platform: --sim SCENE (the embedded simulator), --ros or --replay BAG"
         );
+    }
+    let pacing = match (args.lockstep, args.rate) {
+        (true, _) => ReplayPacing::Lockstep,
+        (false, Some(rate)) => {
+            anyhow::ensure!(
+                rate.is_finite() && rate > 0.0,
+                "--rate must be a positive number"
+            );
+            ReplayPacing::Recorded { rate }
+        }
+        (false, None) => ReplayPacing::Recorded { rate: 1.0 },
     };
-    let scene = sim::scene_io::load_scene(&scene_path)?;
+    // The scene of the simulated VLM (and of the simulator, with --sim).
+    let vlm_scene = match args.sim.as_ref().or(args.vlm_scene.as_ref()) {
+        Some(p) => Some(sim::scene_io::load_scene(p)?),
+        None => None,
+    };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -132,37 +170,75 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             face_fov_rad: config.faces.fov_rad,
             ..sim::vlm::VlmParams::default()
         };
-        let (sim_vlm, client_config) = match &args.vlm_base_url {
-            Some(url) => (None, config.vlm.client_config(url)),
-            None => {
+        let (sim_vlm, client_config) = match (&args.vlm_base_url, &vlm_scene) {
+            (Some(url), _) => (None, config.vlm.client_config(url)),
+            (None, Some(scene)) => {
                 let vlm = sim::vlm::SimVlm::start(scene.clone(), vlm_params)
                     .context("starting the simulated VLM")?;
                 let c = config.vlm.client_config(&vlm.base_url());
                 // The simulated VLM decodes exact palette colours: it reads PNG only.
-                c.require_png().context("serve --sim")?;
+                c.require_png().context("the simulated VLM")?;
                 (Some(vlm), c)
             }
+            (None, None) => (None, config.vlm.client_config(&config.vlm.base_url)),
         };
         let client = VlmClient::new(client_config)?;
-        let trace = match &args.trace {
+        let recorder = match &args.record {
+            Some(p) => Some(
+                Recorder::create(p, &config.record)
+                    .with_context(|| format!("creating the recording {}", p.display()))?,
+            ),
+            None => None,
+        };
+        let mut trace = match &args.trace {
             Some(p) => Some(
                 Trace::create(p).with_context(|| format!("creating trace file {}", p.display()))?,
             ),
             None => None,
         };
-        let mut wiring = eval::wiring::SimSession::new(args.seed);
-        wiring.world.pacing = match args.realtime {
-            Some(factor) => sim::world::Pacing::RealTime { factor },
-            None => sim::world::Pacing::Lockstep,
-        };
-        wiring.trace = trace;
-        if args.exact_detector {
-            wiring.detector = sim::detector::PaletteDetectorParams::exact();
+        if let Some(r) = &recorder {
+            let r = r.clone();
+            let tap: embodied_nav_mcp::nav::trace::TraceTap =
+                Box::new(move |_, stamp_ns, event| r.json(TRACE_TOPIC, stamp_ns, event));
+            trace = Some(match trace {
+                Some(t) => t.with_tap(tap),
+                None => Trace::tap_only(tap),
+            });
         }
-        let model = embodied_nav_mcp::motion::controller_model(&config.motion);
-        let navigator = wiring.build(scene, config, model)?;
+        let ros = config.ros.clone();
+        let navigator = if let Some(scene_path) = &args.sim {
+            let scene = sim::scene_io::load_scene(scene_path)?;
+            let mut wiring = eval::wiring::SimSession::new(args.seed);
+            wiring.world.pacing = match args.realtime {
+                Some(factor) => sim::world::Pacing::RealTime { factor },
+                None => sim::world::Pacing::Lockstep,
+            };
+            wiring.trace = trace;
+            // The simulator records what crosses its platform boundary.
+            wiring.recorder = recorder.clone().map(|r| (r, ros.clone()));
+            if args.exact_detector {
+                wiring.detector = sim::detector::PaletteDetectorParams::exact();
+            }
+            let model = embodied_nav_mcp::motion::controller_model(&config.motion);
+            wiring.build(scene, config, model)?
+        } else if let Some(bag) = &args.replay {
+            let mut platform: Box<dyn Platform> = Box::new(
+                ReplayPlatform::open(bag, &ros, pacing)
+                    .with_context(|| format!("opening the recording {}", bag.display()))?,
+            );
+            if let Some(r) = &recorder {
+                platform = Box::new(RecordingPlatform::new(platform, r.clone(), &ros));
+            }
+            eval::wiring::live_navigator(config, platform, trace)?
+        } else {
+            anyhow::bail!("--ros lands with the ROS 2 backend (platform::ros2)")
+        };
         let server = NavServer::new(navigator, Arc::new(client), args.question.clone());
-        embodied_nav_mcp::mcp::serve_stdio(server).await?;
+        let served = embodied_nav_mcp::mcp::serve_stdio(server).await;
+        if let Some(r) = &recorder {
+            r.finish().context("finishing the recording")?;
+        }
+        served?;
         drop(sim_vlm);
         Ok(())
     })

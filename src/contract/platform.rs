@@ -110,3 +110,40 @@ pub trait Platform: Send {
         false
     }
 }
+
+/// A boxed platform is a platform (wrappers such as the recorder hold any platform boxed).
+impl<P: Platform + ?Sized> Platform for Box<P> {
+    fn now_ns(&self) -> u64 {
+        (**self).now_ns()
+    }
+    fn drain_frames(&mut self) -> Vec<SensorFrame> {
+        (**self).drain_frames()
+    }
+    fn capture_image(&mut self) -> Option<SensorFrame> {
+        (**self).capture_image()
+    }
+    fn advance(&mut self, duration_ns: u64) {
+        (**self).advance(duration_ns)
+    }
+    fn send_waypoint(&mut self, waypoint: Pose2D) -> Result<(), PlatformError> {
+        (**self).send_waypoint(waypoint)
+    }
+    fn send_marker(&mut self, marker: Marker) -> Result<(), PlatformError> {
+        (**self).send_marker(marker)
+    }
+    fn send_count(&mut self, count: i32) -> Result<(), PlatformError> {
+        (**self).send_count(count)
+    }
+    fn topics(&self) -> Vec<TopicStatus> {
+        (**self).topics()
+    }
+    fn check_fresh(&self, sensor: Sensor) -> Result<(), PlatformError> {
+        (**self).check_fresh(sensor)
+    }
+    fn poll_question(&mut self) -> Option<String> {
+        (**self).poll_question()
+    }
+    fn read_only(&self) -> bool {
+        (**self).read_only()
+    }
+}

@@ -4,12 +4,14 @@
 //! `serve --sim`, the demo, benchmarks and the tests that run episodes in process.
 
 use crate::config::Config;
-use crate::contract::SharedMatcher;
+use crate::contract::{Platform, SharedMatcher};
 use crate::motion::model::ControllerModel;
 use crate::nav::Navigator;
 use crate::nav::trace::Trace;
 use crate::perception::builder::Perception;
 use crate::perception::matcher::choose_matcher;
+use crate::platform::RosParams;
+use crate::platform::record::{Recorder, RecordingPlatform};
 use crate::sim::detector::{PaletteDetector, PaletteDetectorParams};
 use crate::sim::platform::SimPlatform;
 use crate::sim::scene::Scene;
@@ -25,6 +27,9 @@ pub struct SimSession {
     /// The matcher; `None`: [`choose_matcher`] on the config's matcher settings (its model files
     /// as the config names them: `serve` fills them from the environment first).
     pub matcher: Option<SharedMatcher>,
+    /// Record what crosses the platform boundary (`serve --sim --record`), with the topic names
+    /// and frames of `[ros]`.
+    pub recorder: Option<(Recorder, RosParams)>,
 }
 
 impl SimSession {
@@ -38,6 +43,7 @@ impl SimSession {
             },
             trace: None,
             matcher: None,
+            recorder: None,
         }
     }
 
@@ -61,9 +67,12 @@ impl SimSession {
         };
         let perception = perception(&config, Some(&palette))?;
         let world = SimWorld::new(scene, self.world);
-        let navigator =
-            Navigator::new(config, Box::new(SimPlatform::new(world)), model, self.trace)
-                .with_perception(perception, matcher);
+        let mut platform: Box<dyn Platform> = Box::new(SimPlatform::new(world));
+        if let Some((recorder, ros)) = self.recorder {
+            platform = Box::new(RecordingPlatform::new(platform, recorder, &ros));
+        }
+        let navigator = Navigator::new(config, platform, model, self.trace)
+            .with_perception(perception, matcher);
         Ok(navigator)
     }
 }

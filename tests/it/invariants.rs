@@ -156,7 +156,7 @@ fn read_all(paths: Vec<PathBuf>) -> Vec<(PathBuf, String)> {
 }
 
 #[test]
-fn sim_names_only_geometry_and_contract() {
+fn sim_names_only_the_shared_types_and_the_platform_edge() {
     let mut files = Vec::new();
     rust_files(&src_dir().join("sim"), &mut files);
     assert!(!files.is_empty(), "src/sim/ has no Rust files?");
