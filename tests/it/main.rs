@@ -18,6 +18,7 @@ mod mcp_cancel;
 mod mcp_flow;
 mod mcp_python;
 mod mcp_refusals;
+mod mcp_replay;
 mod motion_drive;
 mod motion_tools;
 mod netns;
