@@ -111,8 +111,11 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             .think_time_s
             .get_or_insert(embodied_nav_mcp::config::SIM_THINK_TIME_S);
     }
-    if args.ros || args.replay.is_some() {
-        anyhow::bail!("the ROS 2 and replay backends are not built yet; use --sim SCENE");
+    if args.ros {
+        return serve_ros(args, config);
+    }
+    if args.replay.is_some() {
+        anyhow::bail!("the replay backend is not built yet; use --sim SCENE");
     }
     let Some(scene_path) = args.sim.clone() else {
         anyhow::bail!(
@@ -168,6 +171,37 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
     })
 }
 
+/// `serve --ros`: the robot over ROS 2 (helper dds's minimal wiring until the lead's; grounding
+/// needs `--vlm-base-url`, perception's detector loop is off).
+fn serve_ros(args: ServeArgs, config: Config) -> anyhow::Result<()> {
+    let Some(url) = args.vlm_base_url.clone() else {
+        anyhow::bail!("serve --ros needs --vlm-base-url URL (the VLM that grounds phrases)");
+    };
+    let platform = embodied_nav_mcp::platform::ros2::RosPlatform::connect(&config.ros, None)?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    runtime.block_on(async move {
+        let client = VlmClient::new(config.vlm.client_config(&url))?;
+        let trace = match &args.trace {
+            Some(p) => Some(
+                Trace::create(p).with_context(|| format!("creating trace file {}", p.display()))?,
+            ),
+            None => None,
+        };
+        let matcher =
+            embodied_nav_mcp::perception::matcher::choose_matcher(&config.matcher_settings());
+        let model = embodied_nav_mcp::motion::controller_model(&config.motion);
+        let navigator =
+            embodied_nav_mcp::nav::Navigator::new(config, Box::new(platform), model, trace)
+                .with_perception(None, matcher);
+        let server = NavServer::new(navigator, Arc::new(client), args.question.clone());
+        embodied_nav_mcp::mcp::serve_stdio(server).await?;
+        Ok(())
+    })
+}
+
 /// The simulator's figures, then the server's (on the flat: it has chairs in view at the spawn).
 /// The scenes are compiled in, so an installed binary runs this from any directory.
 fn bench(args: sim::bench::BenchArgs) -> anyhow::Result<()> {
@@ -199,7 +233,9 @@ fn main() -> std::process::ExitCode {
         .with_env_filter(
             embodied_nav_mcp::config::log_filter_from_env()
                 .and_then(|f| tracing_subscriber::EnvFilter::try_new(f).ok())
-                .unwrap_or_else(|| tracing_subscriber::EnvFilter::new("info,rustdds=off")),
+                .unwrap_or_else(|| {
+                    tracing_subscriber::EnvFilter::new("info,rustdds=off,ros2_client=warn")
+                }),
         )
         .init();
     let cli = Cli::parse();

@@ -57,6 +57,10 @@ pub struct RosParams {
     /// Frames kept for the server between tool calls, per topic; older ones are dropped
     /// (`overflow`), so a model thinking for a minute cannot fill memory with images.
     pub queue_depth: usize,
+    /// `serve --ros` waits this long (s) at start for the first odometry, so that platform time
+    /// (ROS time, from odometry stamps) is known before the first tool call; when none comes it
+    /// starts anyway with a warning (platform time 0 until odometry arrives).
+    pub connect_wait_s: f64,
 }
 
 impl Default for RosParams {
@@ -84,6 +88,7 @@ impl Default for RosParams {
             pose_history_s: 10.0,
             pose_match_tolerance_s: 0.05,
             queue_depth: 20,
+            connect_wait_s: 10.0,
         }
     }
 }

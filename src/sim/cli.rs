@@ -7,7 +7,7 @@ use clap::Subcommand;
 
 use super::import::{ImportArgs, ImportError, import_object_list};
 use super::scene_io::{SceneError, save_scene};
-use super::{drive, generate, render, topdown, vlm};
+use super::{drive, generate, render, ros, topdown, vlm};
 
 #[derive(Subcommand)]
 pub enum SimCommand {
@@ -23,6 +23,8 @@ pub enum SimCommand {
     Drive(drive::DriveArgs),
     /// Serve the simulated VLM on 127.0.0.1 for a scene (prints its address on stderr).
     Vlm(vlm::VlmArgs),
+    /// Run the simulator as a ROS 2 node (the challenge's topics over DDS, loopback only).
+    Ros(ros::RosArgs),
 }
 
 pub fn run(cmd: SimCommand) -> anyhow::Result<()> {
@@ -33,6 +35,7 @@ pub fn run(cmd: SimCommand) -> anyhow::Result<()> {
         SimCommand::Topdown(a) => topdown::run(&a),
         SimCommand::Drive(a) => drive::run(&a),
         SimCommand::Vlm(a) => vlm::run(&a),
+        SimCommand::Ros(a) => ros::run(&a),
     }
 }
 

@@ -30,6 +30,7 @@ pub mod palette;
 pub mod platform;
 pub mod raycast;
 pub mod render;
+pub mod ros;
 pub mod scene;
 pub mod scene_io;
 pub mod terrain;
