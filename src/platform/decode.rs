@@ -992,3 +992,166 @@ mod tests {
         assert_eq!(again, r);
     }
 }
+
+/// Arbitrary bytes and arbitrary message structs never panic the decoders; what they accept is
+/// consistent with the layout.
+#[cfg(test)]
+mod fuzz {
+    use super::*;
+    use crate::platform::cdr;
+    use proptest::prelude::*;
+
+    fn field() -> impl Strategy<Value = ros::PointField> {
+        (
+            prop::sample::select(vec!["x", "y", "z", "intensity", "rgb", ""]),
+            0u32..48,
+            0u8..10,
+            0u32..3,
+        )
+            .prop_map(|(name, offset, datatype, count)| ros::PointField {
+                name: name.into(),
+                offset,
+                datatype,
+                count,
+            })
+    }
+
+    fn cloud() -> impl Strategy<Value = ros::PointCloud2> {
+        (
+            0u32..6,
+            0u32..40,
+            prop::collection::vec(field(), 0..6),
+            any::<bool>(),
+            0u32..48,
+            0u32..400,
+            prop::collection::vec(any::<u8>(), 0..600),
+            any::<bool>(),
+        )
+            .prop_map(
+                |(height, width, fields, is_bigendian, point_step, row_step, data, is_dense)| {
+                    ros::PointCloud2 {
+                        header: header("map", 0),
+                        height,
+                        width,
+                        fields,
+                        is_bigendian,
+                        point_step,
+                        row_step,
+                        data,
+                        is_dense,
+                    }
+                },
+            )
+    }
+
+    fn any_image() -> impl Strategy<Value = ros::Image> {
+        (
+            0u32..12,
+            0u32..12,
+            prop::sample::select(vec!["bgr8", "rgb8", "mono8", "BGR8", ""]),
+            0u32..50,
+            prop::collection::vec(any::<u8>(), 0..500),
+        )
+            .prop_map(|(height, width, enc, step, data)| ros::Image {
+                header: header("camera", 0),
+                height,
+                width,
+                encoding: enc.into(),
+                is_bigendian: 0,
+                step,
+                data,
+            })
+    }
+
+    fn finite_point() -> impl Strategy<Value = PointXyzi> {
+        (-1e6f32..1e6, -1e6f32..1e6, -1e3f32..1e3, -1e3f32..1e3)
+            .prop_map(|(x, y, z, intensity)| PointXyzi { x, y, z, intensity })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        #[test]
+        fn cdr_decode_of_arbitrary_bytes_never_panics(
+            le in any::<bool>(),
+            body in prop::collection::vec(any::<u8>(), 0..400),
+        ) {
+            let mut b = vec![0, u8::from(le), 0, 0];
+            b.extend_from_slice(&body);
+            let _ = cdr::decode::<ros::PointCloud2>(&b);
+            let _ = cdr::decode::<ros::Image>(&b);
+            let _ = cdr::decode::<ros::Odometry>(&b);
+            let _ = cdr::decode::<ros::Marker>(&b);
+            let _ = cdr::decode::<ros::StringMsg>(&b);
+            let _ = cdr::decode::<ros::Pose2D>(&b);
+            let _ = cdr::decode::<ros::Marker>(&body);
+        }
+
+        #[test]
+        fn cdr_decode_of_damaged_messages_never_panics(
+            pts in prop::collection::vec(finite_point(), 0..8),
+            cut in any::<prop::sample::Index>(),
+            flips in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 0..6),
+        ) {
+            let mut b = cdr::encode(&encode_points(&pts, "map", 7));
+            for (i, v) in flips {
+                let i = i.index(b.len());
+                b[i] = v;
+            }
+            let n = cut.index(b.len() + 1);
+            if let Ok(c) = cdr::decode::<ros::PointCloud2>(&b[..n]) {
+                let _ = points(&c);
+            }
+            let m = cdr::encode(&encode_marker(
+                &contract::Marker {
+                    ns: "a".into(),
+                    id: 1,
+                    bbox: OrientedBox::new(Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 1.0, 1.0), 0.0),
+                },
+                "map",
+                0,
+            ));
+            let k = cut.index(m.len() + 1);
+            if let Ok(mk) = cdr::decode::<ros::Marker>(&m[..k]) {
+                let _ = marker(&mk);
+            }
+        }
+
+        #[test]
+        fn points_of_arbitrary_clouds_never_panic(c in cloud()) {
+            if let Ok(d) = points_counted(&c) {
+                prop_assert_eq!(
+                    d.points.len() + d.skipped_non_finite,
+                    c.height as usize * c.width as usize
+                );
+                prop_assert!(d.points.iter().all(|p| p.x.is_finite() && p.intensity.is_finite()));
+            }
+        }
+
+        #[test]
+        fn images_of_arbitrary_structs_never_panic(i in any_image()) {
+            if let Ok(out) = image(&i) {
+                prop_assert!(i.encoding == "bgr8" || i.encoding == "rgb8");
+                prop_assert_eq!(out.rgb.len(), i.width as usize * i.height as usize * 3);
+            }
+        }
+
+        #[test]
+        fn finite_clouds_round_trip_through_cdr(pts in prop::collection::vec(finite_point(), 0..50)) {
+            let b = cdr::encode(&encode_points(&pts, "map", 123));
+            let back: ros::PointCloud2 = cdr::decode(&b).unwrap();
+            prop_assert_eq!(points(&back).unwrap(), pts);
+        }
+
+        #[test]
+        fn odometry_yaw_round_trips(yaw in -10.0f64..10.0, x in -1e3f64..1e3) {
+            let o = contract::Odometry { pose: Pose::new(x, -x, 0.75, yaw), speed_mps: 0.1, yaw_rate_rps: 0.2 };
+            let b = cdr::encode(&encode_odometry(&o, "map", "sensor", 99));
+            let back = odometry(&cdr::decode(&b).unwrap()).unwrap();
+            prop_assert!(wrap_angle(back.pose.yaw_rad - yaw).abs() < 1e-9);
+            prop_assert!(back.pose.yaw_rad > -std::f64::consts::PI - 1e-12);
+            prop_assert!(back.pose.yaw_rad <= std::f64::consts::PI + 1e-12);
+            prop_assert_eq!(back.pose.x, x);
+        }
+    }
+}

@@ -738,3 +738,57 @@ mod tests {
         assert!(matches!(&t[0].payload, SensorPayload::Traversable(m) if m.points.len() == 2));
     }
 }
+
+#[cfg(test)]
+mod fuzz {
+    use super::*;
+    use crate::platform::decode::{encode_image, encode_odometry};
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Any interleaving of odometry and images, stamps and receipt times in any order:
+        /// no panic, every image is either a frame or a counted drop or still waiting, and a
+        /// paired image's pose lies within the odometry's range of x.
+        #[test]
+        fn assembler_accounts_for_every_image(
+            events in prop::collection::vec((any::<bool>(), 0u64..2_000, 0u64..5_000), 1..80),
+        ) {
+            let p = RosParams::default();
+            let mut a = FrameAssembler::new(&p);
+            let mut images = 0u64;
+            let mut paired = 0u64;
+            for (is_odom, stamp_ms, receipt_ms) in events {
+                let stamp = stamp_ms * 1_000_000;
+                let msg = if is_odom {
+                    Inbound::Odometry(encode_odometry(
+                        &contract::Odometry {
+                            pose: Pose::new(stamp_ms as f64, 0.0, 0.0, 0.0),
+                            ..Default::default()
+                        },
+                        "map",
+                        "sensor",
+                        stamp,
+                    ))
+                } else {
+                    images += 1;
+                    Inbound::Image(encode_image(
+                        &contract::Image { width: 1, height: 1, rgb: vec![1, 2, 3] },
+                        "camera",
+                        stamp,
+                    ))
+                };
+                for f in a.push(msg, receipt_ms * 1_000_000) {
+                    if let SensorPayload::Image(_) = f.payload {
+                        paired += 1;
+                        prop_assert!(f.pose.x >= 0.0 && f.pose.x < 2_000.0);
+                        // The pose is the odometry's x at (about) the image's stamp.
+                        prop_assert!((f.pose.x - f.stamp_ns as f64 / 1e6).abs() <= p.pose_match_tolerance_s * 1e3 + 1e-6);
+                    }
+                }
+            }
+            let waiting = a.waiting[index(Sensor::Camera)].len() as u64;
+            let dropped = a.status(0)[0].drops.get(NO_POSE).copied().unwrap_or(0);
+            prop_assert_eq!(paired + dropped + waiting, images);
+        }
+    }
+}
