@@ -72,8 +72,8 @@ impl Bag {
             ..Bag::default()
         };
         for f in &files {
-            let bytes = std::fs::read(f)
-                .with_context(|| format!("reading the recording {}", f.display()))?;
+            let bytes =
+                std::fs::read(f).with_context(|| format!("reading the recording {}", f.display()))?;
             bag.read_file(f, &bytes)?;
         }
         // Stable: messages at one log time keep their file order.
@@ -229,8 +229,12 @@ impl RosbagMetadata {
             } else if let Some(rest) = t.strip_prefix("relative_file_paths:") {
                 let rest = rest.trim();
                 if let Some(inline) = rest.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
-                    m.relative_file_paths
-                        .extend(inline.split(',').map(value).filter(|s| !s.is_empty()));
+                    m.relative_file_paths.extend(
+                        inline
+                            .split(',')
+                            .map(value)
+                            .filter(|s| !s.is_empty()),
+                    );
                 } else {
                     in_paths = true;
                 }
@@ -314,9 +318,8 @@ impl ReplayPlatform {
             .messages()
             .iter()
             .find_map(|m| match role_of(&m.topic) {
-                Some(Role::Sensor(s)) => {
-                    header_stamp(s, m).map(|stamp| stamp as i128 - m.log_time_ns as i128)
-                }
+                Some(Role::Sensor(s)) => header_stamp(s, m)
+                    .map(|stamp| stamp as i128 - m.log_time_ns as i128),
                 _ => None,
             })
             .unwrap_or(0);
@@ -398,8 +401,7 @@ impl ReplayPlatform {
             ReplayPacing::Lockstep => self.clock_ns,
             ReplayPacing::Recorded { rate } => {
                 let wall = self.wall_start.elapsed().as_secs_f64() * rate * 1e9;
-                self.clock_ns
-                    .saturating_add(wall.min(u64::MAX as f64) as u64)
+                self.clock_ns.saturating_add(wall.min(u64::MAX as f64) as u64)
             }
         }
     }
@@ -474,10 +476,7 @@ fn roles(p: &RosParams) -> Vec<(String, Role)> {
         (p.camera_topic.clone(), Role::Sensor(Sensor::Camera)),
         (p.scan_topic.clone(), Role::Sensor(Sensor::Scan)),
         (p.terrain_topic.clone(), Role::Sensor(Sensor::Terrain)),
-        (
-            p.traversable_topic.clone(),
-            Role::Sensor(Sensor::Traversable),
-        ),
+        (p.traversable_topic.clone(), Role::Sensor(Sensor::Traversable)),
         (p.odometry_topic.clone(), Role::Sensor(Sensor::Odometry)),
         (p.question_topic.clone(), Role::Question),
     ]
