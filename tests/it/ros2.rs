@@ -110,7 +110,16 @@ fn ground_nearest_drive_publish_over_dds() {
                     .unwrap_or_else(|e| panic!("{tool}: {e}"))
             }
         };
-        let chairs = call("ground", json!({"phrase": "chair"})).await;
+        // The first image or scan may still be on its way (sim ros renders at 2 Hz): the server
+        // says `no_camera_frame` / `no_scan`, and a client waits and asks again, as the hint says.
+        let mut chairs = call("ground", json!({"phrase": "chair"})).await;
+        for _ in 0..60 {
+            if !["no_camera_frame", "no_scan"].contains(&code(&chairs).as_str()) {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(500)).await;
+            chairs = call("ground", json!({"phrase": "chair"})).await;
+        }
         assert!(!is_error(&chairs), "{chairs:?}\n{}", logs());
         let tables = call("ground", json!({"phrase": "table"})).await;
         assert!(!is_error(&tables), "{tables:?}\n{}", logs());
@@ -166,7 +175,8 @@ fn ground_nearest_drive_publish_over_dds() {
     let c = &m["centre"];
     for (i, want) in [b.centre.x, b.centre.y, b.centre.z].iter().enumerate() {
         let v = c[i].as_f64().expect("centre");
-        assert!((v - want).abs() < 1e-6, "centre {c} vs {b:?}");
+        // The result shows millimetres; the marker carries the full value.
+        assert!((v - want).abs() <= 1e-3, "centre {c} vs {b:?}");
     }
     // The robot moved: sim ros received at least one waypoint, and its pose at exit is away from
     // the pose it had when the first one came.
