@@ -15,6 +15,7 @@ use embodied_nav_mcp::nav::trace::Trace;
 use embodied_nav_mcp::perception::vlm_client::VlmClient;
 use embodied_nav_mcp::platform::record::{Recorder, RecordingPlatform, TRACE_TOPIC};
 use embodied_nav_mcp::platform::replay::{ReplayPacing, ReplayPlatform};
+use embodied_nav_mcp::platform::ros2::RosPlatform;
 use embodied_nav_mcp::{eval, sim};
 
 #[derive(Parser)]
@@ -231,7 +232,10 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             }
             eval::wiring::live_navigator(config, platform, trace)?
         } else {
-            anyhow::bail!("--ros lands with the ROS 2 backend (platform::ros2)")
+            // --ros: the platform records what it receives and sends itself (at receipt).
+            let platform = RosPlatform::connect(&ros, recorder.clone())
+                .context("joining the ROS 2 graph")?;
+            eval::wiring::live_navigator(config, Box::new(platform), trace)?
         };
         let server = NavServer::new(navigator, Arc::new(client), args.question.clone());
         let served = embodied_nav_mcp::mcp::serve_stdio(server).await;
@@ -275,7 +279,9 @@ fn main() -> std::process::ExitCode {
         .with_env_filter(
             embodied_nav_mcp::config::log_filter_from_env()
                 .and_then(|f| tracing_subscriber::EnvFilter::try_new(f).ok())
-                .unwrap_or_else(|| tracing_subscriber::EnvFilter::new("info,rustdds=off")),
+                .unwrap_or_else(|| {
+                    tracing_subscriber::EnvFilter::new("info,rustdds=off,ros2_client=warn")
+                }),
         )
         .init();
     let cli = Cli::parse();

@@ -28,6 +28,7 @@ mod prediction;
 mod questions;
 mod recording;
 mod render;
+mod ros2;
 mod scenes;
 mod schemas;
 mod sim_vlm;
