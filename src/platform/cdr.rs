@@ -10,8 +10,8 @@
 //!   a fixed array (`float64[36]`) is the elements only; a struct is its fields in order.
 //!
 //! The body is cdr-encoding's (the same crate ros2-client uses on DDS), so a message recorded here
-//! has the bytes the DDS side would have sent. Checked against `rosbags.serde` in the tests below
-//! and in `tests/it/recording.rs`.
+//! has the bytes the DDS side would have sent. Checked byte for byte against rosbags' own CDR
+//! serializer (jazzy typestore) in `tests::bytes_match_rosbags`.
 
 use byteorder::{BigEndian, LittleEndian};
 use serde::Serialize;
@@ -396,8 +396,16 @@ for case in json.load(sys.stdin):
     msg = ts.deserialize_cdr(raw, t)
     again = ts.serialize_cdr(msg, t).hex()
     # Our schema: rosbags must parse the first definition; mcap-ros2-support must decode with it.
-    first = case["schema"].split("=" * 80)[0]
-    get_types_from_msg(first, t)
+    sections = case["schema"].split("=" * 80 + "\n")
+    parsed = get_types_from_msg(sections[0], t)
+    for sec in sections[1:]:
+        head, _, body = sec.partition("\n")
+        assert head.startswith("MSG: "), head
+        pkg, name = head[5:].split("/")
+        parsed.update(get_types_from_msg(body, f"{pkg}/msg/{name}"))
+    # The schema's types are the typestore's own, field for field.
+    for name, (consts, fields) in parsed.items():
+        assert fields == ts.fielddefs[name][1], (name, fields, ts.fielddefs[name][1])
     dec = DecoderFactory().decoder_for("cdr", Schema(t, case["schema"].encode()))(raw)
     row = {"type": t, "same": again == case["hex"], "rosbags": again}
     if t.endswith("PointCloud2"):
