@@ -236,6 +236,15 @@ impl Navigator {
         for s in sensors {
             match self.robot.platform.check_fresh(*s) {
                 Ok(()) => {}
+                // Never received: the platform is still starting, as before any frame.
+                Err(PlatformError::Stale { age_s: None, .. }) => {
+                    return Err(match s {
+                        Sensor::Camera => NavError::NoCameraFrame,
+                        Sensor::Scan | Sensor::Terrain => NavError::NoScan,
+                        Sensor::Traversable => NavError::NoTraversableArea,
+                        Sensor::Odometry => NavError::NoOdometry,
+                    });
+                }
                 Err(e @ PlatformError::Stale { .. }) => return Err(NavError::SensorStale(e)),
                 Err(PlatformError::ReadOnly) => return Err(NavError::ReadOnly),
                 Err(e) => return Err(NavError::WaypointRefused(e)),
