@@ -171,7 +171,10 @@ impl Recorder {
     pub fn sensor<M: RosMessage>(&self, sensor: Sensor, topic: &str, log_time_ns: u64, msg: &M) {
         let mut inner = self.lock();
         let every = inner.every.of(sensor);
-        let n = inner.offered.entry((sensor, topic.to_string())).or_insert(0);
+        let n = inner
+            .offered
+            .entry((sensor, topic.to_string()))
+            .or_insert(0);
         let keep = (*n).is_multiple_of(every);
         *n += 1;
         if !keep {

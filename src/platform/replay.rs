@@ -72,8 +72,8 @@ impl Bag {
             ..Bag::default()
         };
         for f in &files {
-            let bytes =
-                std::fs::read(f).with_context(|| format!("reading the recording {}", f.display()))?;
+            let bytes = std::fs::read(f)
+                .with_context(|| format!("reading the recording {}", f.display()))?;
             bag.read_file(f, &bytes)?;
         }
         // Stable: messages at one log time keep their file order.
@@ -229,12 +229,8 @@ impl RosbagMetadata {
             } else if let Some(rest) = t.strip_prefix("relative_file_paths:") {
                 let rest = rest.trim();
                 if let Some(inline) = rest.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
-                    m.relative_file_paths.extend(
-                        inline
-                            .split(',')
-                            .map(value)
-                            .filter(|s| !s.is_empty()),
-                    );
+                    m.relative_file_paths
+                        .extend(inline.split(',').map(value).filter(|s| !s.is_empty()));
                 } else {
                     in_paths = true;
                 }
@@ -276,6 +272,9 @@ pub struct ReplayPlatform {
     /// Replay time up to which messages are released.
     released_ns: u64,
     pending: BTreeMap<Sensor, VecDeque<SensorFrame>>,
+    /// Frames dropped from `pending` (`queue_depth`), per sensor: shown in `topics()` as
+    /// `overflow` (the assembler's own counters are for messages, this is after them).
+    overflow: BTreeMap<Sensor, u64>,
     newest_image: Option<SensorFrame>,
     questions: VecDeque<String>,
     last_question: Option<String>,
@@ -318,8 +317,9 @@ impl ReplayPlatform {
             .messages()
             .iter()
             .find_map(|m| match role_of(&m.topic) {
-                Some(Role::Sensor(s)) => header_stamp(s, m)
-                    .map(|stamp| stamp as i128 - m.log_time_ns as i128),
+                Some(Role::Sensor(s)) => {
+                    header_stamp(s, m).map(|stamp| stamp as i128 - m.log_time_ns as i128)
+                }
                 _ => None,
             })
             .unwrap_or(0);
@@ -359,6 +359,7 @@ impl ReplayPlatform {
             wall_start: Instant::now(),
             released_ns: start,
             pending: BTreeMap::new(),
+            overflow: BTreeMap::new(),
             newest_image: None,
             questions: VecDeque::new(),
             last_question: None,
@@ -401,7 +402,8 @@ impl ReplayPlatform {
             ReplayPacing::Lockstep => self.clock_ns,
             ReplayPacing::Recorded { rate } => {
                 let wall = self.wall_start.elapsed().as_secs_f64() * rate * 1e9;
-                self.clock_ns.saturating_add(wall.min(u64::MAX as f64) as u64)
+                self.clock_ns
+                    .saturating_add(wall.min(u64::MAX as f64) as u64)
             }
         }
     }
@@ -434,6 +436,10 @@ impl ReplayPlatform {
                 }
             }
         }
+        // What waited for odometry past `pose_wait_s` is paired (or dropped) now, not never.
+        for f in self.assembler.flush(now) {
+            self.queue(f);
+        }
         self.released_ns = self.released_ns.max(now);
     }
 
@@ -465,7 +471,7 @@ impl ReplayPlatform {
         q.push_back(frame);
         while q.len() > depth {
             q.pop_front();
-            self.assembler.count_drop(sensor, "overflow");
+            *self.overflow.entry(sensor).or_insert(0) += 1;
         }
     }
 }
@@ -476,7 +482,10 @@ fn roles(p: &RosParams) -> Vec<(String, Role)> {
         (p.camera_topic.clone(), Role::Sensor(Sensor::Camera)),
         (p.scan_topic.clone(), Role::Sensor(Sensor::Scan)),
         (p.terrain_topic.clone(), Role::Sensor(Sensor::Terrain)),
-        (p.traversable_topic.clone(), Role::Sensor(Sensor::Traversable)),
+        (
+            p.traversable_topic.clone(),
+            Role::Sensor(Sensor::Traversable),
+        ),
         (p.odometry_topic.clone(), Role::Sensor(Sensor::Odometry)),
         (p.question_topic.clone(), Role::Question),
     ]
@@ -569,7 +578,14 @@ impl Platform for ReplayPlatform {
     }
 
     fn topics(&self) -> Vec<TopicStatus> {
-        self.assembler.status(self.released_ns)
+        let mut out = self.assembler.status(self.released_ns);
+        for (sensor, n) in &self.overflow {
+            let topic = self.assembler.topic(*sensor);
+            if let Some(s) = out.iter_mut().find(|s| s.topic == topic) {
+                *s.drops.entry("overflow".into()).or_insert(0) += n;
+            }
+        }
+        out
     }
 
     fn check_fresh(&self, sensor: Sensor) -> Result<(), PlatformError> {

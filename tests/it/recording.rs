@@ -104,15 +104,16 @@ impl Outcome {
 /// The flow of `mcp_flow` without the drive: ground chairs and tables, the chair nearest the
 /// first measured table, publish it, count the chairs.
 fn session(nav: &mut Navigator, vlm: &Vlm) -> Outcome {
-    let ground = |nav: &mut Navigator, phrase: &str| {
-        match vlm.runtime.block_on(nav.ground(phrase, vlm.client.as_ref())) {
-            Ok(g) => g
-                .candidates
-                .iter()
-                .map(|c| (c.handle.to_string(), c.label.clone(), c.bbox))
-                .collect(),
-            Err(e) => panic!("ground {phrase}: {e:?}"),
-        }
+    let ground = |nav: &mut Navigator, phrase: &str| match vlm
+        .runtime
+        .block_on(nav.ground(phrase, vlm.client.as_ref()))
+    {
+        Ok(g) => g
+            .candidates
+            .iter()
+            .map(|c| (c.handle.to_string(), c.label.clone(), c.bbox))
+            .collect(),
+        Err(e) => panic!("ground {phrase}: {e:?}"),
     };
     let chairs: Vec<(String, String, Option<OrientedBox>)> = ground(nav, "chair");
     let tables: Vec<(String, String, Option<OrientedBox>)> = ground(nav, "table");
@@ -125,15 +126,16 @@ fn session(nav: &mut Navigator, vlm: &Vlm) -> Outcome {
         .iter()
         .find(|t| t.1.contains("table") && t.2.is_some())
         .map(|t| t.0.clone());
-    let nearest = table.as_ref().and_then(|t| {
-        match nav.comparative(&chair_handles, t, Extreme::Nearest) {
-            Ok(c) => Some(c.handle.to_string()),
-            Err(e) => {
-                eprintln!("nearest: {e:?}");
-                None
-            }
-        }
-    });
+    let nearest =
+        table.as_ref().and_then(
+            |t| match nav.comparative(&chair_handles, t, Extreme::Nearest) {
+                Ok(c) => Some(c.handle.to_string()),
+                Err(e) => {
+                    eprintln!("nearest: {e:?}");
+                    None
+                }
+            },
+        );
     let published = nearest.as_ref().and_then(|h| match nav.publish_object(h) {
         Ok(Published::Marker { handle, bbox, .. }) => Some((handle.to_string(), bbox)),
         other => {
@@ -229,12 +231,28 @@ fn close(a: &Option<OrientedBox>, b: &Option<OrientedBox>) -> bool {
 
 fn assert_same(live: &Outcome, replayed: &Outcome, what: &str) {
     let names = |v: &[(String, String, Option<OrientedBox>)]| {
-        v.iter().map(|c| (c.0.clone(), c.1.clone())).collect::<Vec<_>>()
+        v.iter()
+            .map(|c| (c.0.clone(), c.1.clone()))
+            .collect::<Vec<_>>()
     };
-    assert_eq!(names(&live.chairs), names(&replayed.chairs), "{what}: chairs");
-    assert_eq!(names(&live.tables), names(&replayed.tables), "{what}: tables");
+    assert_eq!(
+        names(&live.chairs),
+        names(&replayed.chairs),
+        "{what}: chairs"
+    );
+    assert_eq!(
+        names(&live.tables),
+        names(&replayed.tables),
+        "{what}: tables"
+    );
     for (a, b) in live.chairs.iter().zip(&replayed.chairs) {
-        assert!(close(&a.2, &b.2), "{what}: {} box {:?} vs {:?}", a.0, a.2, b.2);
+        assert!(
+            close(&a.2, &b.2),
+            "{what}: {} box {:?} vs {:?}",
+            a.0,
+            a.2,
+            b.2
+        );
     }
     assert_eq!(live.nearest, replayed.nearest, "{what}: nearest");
     assert_eq!(
@@ -282,7 +300,10 @@ fn a_recording_reads_with_mcap_ros2_support_and_rosbags() {
     let r = &v["rosbags"];
     assert_eq!(m["profile"], "ros2");
     assert!(
-        m["library"].as_str().unwrap_or("").starts_with("embodied-nav-mcp/"),
+        m["library"]
+            .as_str()
+            .unwrap_or("")
+            .starts_with("embodied-nav-mcp/"),
         "{}",
         m["library"]
     );
@@ -307,9 +328,21 @@ fn a_recording_reads_with_mcap_ros2_support_and_rosbags() {
         assert_eq!(t["encoding"], "cdr", "{topic}");
         let n = t["count"].as_u64().unwrap_or(0);
         assert!(n > 0, "{topic}: no messages");
-        assert_eq!(r["topics"][topic.as_str()]["count"].as_u64(), Some(n), "{topic}: rosbags");
-        assert_eq!(r["topics"][topic.as_str()]["schema"], ty, "{topic}: rosbags");
-        assert_eq!(ours.get(topic.as_str()).map(|x| x.1), Some(n), "{topic}: ours");
+        assert_eq!(
+            r["topics"][topic.as_str()]["count"].as_u64(),
+            Some(n),
+            "{topic}: rosbags"
+        );
+        assert_eq!(
+            r["topics"][topic.as_str()]["schema"],
+            ty,
+            "{topic}: rosbags"
+        );
+        assert_eq!(
+            ours.get(topic.as_str()).map(|x| x.1),
+            Some(n),
+            "{topic}: ours"
+        );
     }
     // Two grounds: two images, each with the odometry at its stamp.
     assert_eq!(m["topics"][ros.camera_topic.as_str()]["count"], 2);
@@ -326,7 +359,12 @@ fn a_recording_reads_with_mcap_ros2_support_and_rosbags() {
         let scan = &reader["first"][ros.scan_topic.as_str()];
         assert_eq!(
             scan["fields"],
-            json!([["x", 0, 7, 1], ["y", 4, 7, 1], ["z", 8, 7, 1], ["intensity", 16, 7, 1]]),
+            json!([
+                ["x", 0, 7, 1],
+                ["y", 4, 7, 1],
+                ["z", 8, 7, 1],
+                ["intensity", 16, 7, 1]
+            ]),
             "{scan}"
         );
         assert_eq!(scan["point_step"], 32);
@@ -349,7 +387,11 @@ fn a_recording_reads_with_mcap_ros2_support_and_rosbags() {
             Some(handle.clone())
         );
         let mx = marker["x"].as_f64().unwrap_or(f64::NAN);
-        assert!((mx - b.centre.x).abs() < 1e-6, "marker x {mx} vs {}", b.centre.x);
+        assert!(
+            (mx - b.centre.x).abs() < 1e-6,
+            "marker x {mx} vs {}",
+            b.centre.x
+        );
         assert_eq!(reader["counts"], json!([live.count.expect("a count")]));
         assert_eq!(reader["waypoints"].as_array().map(Vec::len), Some(1));
     }
@@ -379,8 +421,14 @@ fn a_replay_of_the_recording_grounds_what_the_live_session_grounded() {
     for t in [&ros.camera_topic, &ros.scan_topic, &ros.odometry_topic] {
         let s = status(t);
         assert!(s.messages > 0, "{t}: {s:?}");
-        assert!(s.drops.is_empty(), "{t}: {s:?}");
+        // Nothing failed to decode or pair; odometry released at open beyond `queue_depth` is
+        // dropped before the first drain (overflow), as live.
+        assert!(s.drops.keys().all(|k| k == "overflow"), "{t}: {s:?}");
     }
+    let s = status(&ros.camera_topic);
+    // Both grounds captured at one platform time: both images are due at the replay's start.
+    assert_eq!(s.messages, 2, "the images at the replay's start: {s:?}");
+    assert!(s.drops.is_empty(), "{s:?}");
 }
 
 #[test]
@@ -416,7 +464,13 @@ fn decimation_keeps_one_in_n_and_a_cut_short_recording_still_reads() {
     let full_path = temp("full.mcap");
     record(&full_path, &RecordParams::default());
     let ros = RosParams::default();
-    let count = |p: &Path, t: &str| Bag::open(p).expect("open").topics().get(t).map_or(0, |x| x.1);
+    let count = |p: &Path, t: &str| {
+        Bag::open(p)
+            .expect("open")
+            .topics()
+            .get(t)
+            .map_or(0, |x| x.1)
+    };
     let full_scans = count(&full_path, &ros.scan_topic);
     let kept_scans = count(&path, &ros.scan_topic);
     assert!(full_scans >= 6, "{full_scans} scans in two seconds");
