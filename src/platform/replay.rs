@@ -272,6 +272,9 @@ pub struct ReplayPlatform {
     /// Replay time up to which messages are released.
     released_ns: u64,
     pending: BTreeMap<Sensor, VecDeque<SensorFrame>>,
+    /// Frames dropped from `pending` (`queue_depth`), per sensor: shown in `topics()` as
+    /// `overflow` (the assembler's own counters are for messages, this is after them).
+    overflow: BTreeMap<Sensor, u64>,
     newest_image: Option<SensorFrame>,
     questions: VecDeque<String>,
     last_question: Option<String>,
@@ -356,6 +359,7 @@ impl ReplayPlatform {
             wall_start: Instant::now(),
             released_ns: start,
             pending: BTreeMap::new(),
+            overflow: BTreeMap::new(),
             newest_image: None,
             questions: VecDeque::new(),
             last_question: None,
@@ -432,6 +436,10 @@ impl ReplayPlatform {
                 }
             }
         }
+        // What waited for odometry past `pose_wait_s` is paired (or dropped) now, not never.
+        for f in self.assembler.flush(now) {
+            self.queue(f);
+        }
         self.released_ns = self.released_ns.max(now);
     }
 
@@ -463,7 +471,7 @@ impl ReplayPlatform {
         q.push_back(frame);
         while q.len() > depth {
             q.pop_front();
-            self.assembler.count_drop(sensor, "overflow");
+            *self.overflow.entry(sensor).or_insert(0) += 1;
         }
     }
 }
@@ -570,7 +578,14 @@ impl Platform for ReplayPlatform {
     }
 
     fn topics(&self) -> Vec<TopicStatus> {
-        self.assembler.status(self.released_ns)
+        let mut out = self.assembler.status(self.released_ns);
+        for (sensor, n) in &self.overflow {
+            let topic = self.assembler.topic(*sensor);
+            if let Some(s) = out.iter_mut().find(|s| s.topic == topic) {
+                *s.drops.entry("overflow".into()).or_insert(0) += n;
+            }
+        }
+        out
     }
 
     fn check_fresh(&self, sensor: Sensor) -> Result<(), PlatformError> {

@@ -421,8 +421,14 @@ fn a_replay_of_the_recording_grounds_what_the_live_session_grounded() {
     for t in [&ros.camera_topic, &ros.scan_topic, &ros.odometry_topic] {
         let s = status(t);
         assert!(s.messages > 0, "{t}: {s:?}");
-        assert!(s.drops.is_empty(), "{t}: {s:?}");
+        // Nothing failed to decode or pair; odometry released at open beyond `queue_depth` is
+        // dropped before the first drain (overflow), as live.
+        assert!(s.drops.keys().all(|k| k == "overflow"), "{t}: {s:?}");
     }
+    let s = status(&ros.camera_topic);
+    // Both grounds captured at one platform time: both images are due at the replay's start.
+    assert_eq!(s.messages, 2, "the images at the replay's start: {s:?}");
+    assert!(s.drops.is_empty(), "{s:?}");
 }
 
 #[test]
