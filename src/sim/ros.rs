@@ -39,10 +39,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 
+use crate::contract::platform::Sensor;
 use crate::contract::ros::{self, Time};
 use crate::contract::{SensorFrame, SensorPayload};
 use crate::platform::decode;
-use crate::platform::params::RosParams;
+use crate::platform::params::{RecordParams, RosParams};
+use crate::platform::record::Recorder;
 use crate::platform::ros2::node::{self, RosNode};
 
 use super::scene_io::load_scene;
@@ -90,6 +92,13 @@ pub struct RosArgs {
     /// Write every received waypoint, marker and count (and the robot's pose) as JSON lines.
     #[arg(long, value_name = "FILE")]
     pub answers: Option<PathBuf>,
+    /// Record everything published and received to this MCAP file (ROS 2 profile), log time =
+    /// sim time, so the same run records the same file.
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
+    /// With --record: keep one camera image in this many (images dominate the file's size).
+    #[arg(long, default_value_t = 1)]
+    pub record_camera_every: u32,
 }
 
 /// What the node has received, and writes to `--answers`.
@@ -128,6 +137,7 @@ struct Outputs {
     traversable: ros2_client::Publisher<ros::PointCloud2>,
     camera: ros2_client::Publisher<ros::Image>,
     question: ros2_client::Publisher<ros::StringMsg>,
+    recorder: Option<Recorder>,
 }
 
 /// The node's subscriptions to the server's outputs.
@@ -222,6 +232,16 @@ pub fn run(args: &RosArgs) -> anyhow::Result<()> {
             .publisher(&params.traversable_topic, node::latched_publisher_qos())?,
         camera: ros_node.publisher(&params.camera_topic, sensor())?,
         question: ros_node.publisher(&params.question_topic, node::output_qos())?,
+        recorder: match &args.record {
+            Some(p) => Some(Recorder::create(
+                p,
+                &RecordParams {
+                    camera_every: args.record_camera_every.max(1),
+                    ..RecordParams::default()
+                },
+            )?),
+            None => None,
+        },
     };
     let inputs = Inputs {
         waypoint: ros_node.subscription(&params.waypoint_topic, node::output_qos())?,
@@ -258,12 +278,13 @@ pub fn run(args: &RosArgs) -> anyhow::Result<()> {
     while !stop.load(Ordering::SeqCst) && end_ns.is_none_or(|e| world.now_ns() < e) {
         let now = world.now_ns();
         if now >= next_clock_ns {
-            publish(
-                &outputs.clock,
-                ros::Clock {
-                    clock: Time::from_ns(now),
-                },
-            );
+            let m = ros::Clock {
+                clock: Time::from_ns(now),
+            };
+            if let Some(r) = &outputs.recorder {
+                r.message(&params.clock_topic, now, &m);
+            }
+            publish(&outputs.clock, m);
             next_clock_ns = now + CLOCK_PERIOD_NS;
         }
         if now >= next_camera_ns && camera_until_ns.is_none_or(|u| now < u) {
@@ -274,10 +295,14 @@ pub fn run(args: &RosArgs) -> anyhow::Result<()> {
         if let Some(q) = &args.question
             && now >= next_question_ns
         {
-            publish(&outputs.question, ros::StringMsg { data: q.clone() });
+            let m = ros::StringMsg { data: q.clone() };
+            if let Some(r) = &outputs.recorder {
+                r.message(&params.question_topic, now, &m);
+            }
+            publish(&outputs.question, m);
             next_question_ns = now + QUESTION_PERIOD_NS;
         }
-        take_inputs(&inputs, &mut world, &mut answers);
+        take_inputs(&inputs, &params, &outputs, &mut world, &mut answers);
 
         world.step(SLICE_NS);
         publish_frames(&outputs, &params, world.drain_frames(), &mut published);
@@ -299,6 +324,9 @@ pub fn run(args: &RosArgs) -> anyhow::Result<()> {
         "sim ros: stopped"
     );
     drop(inputs);
+    if let Some(r) = &outputs.recorder {
+        r.finish()?;
+    }
     drop(outputs);
     drop(ros_node);
     Ok(())
@@ -323,37 +351,52 @@ fn publish_frames(
     frames: Vec<SensorFrame>,
     published: &mut Published,
 ) {
+    // Each message is recorded as published: log time = its header stamp (sim time).
     for f in frames {
         let stamp = f.stamp_ns;
         match &f.payload {
             SensorPayload::Odometry(o) => {
                 published.odometry += 1;
-                publish(
-                    &out.odometry,
-                    decode::encode_odometry(o, &params.map_frame, &params.sensor_frame, stamp),
-                );
+                let m = decode::encode_odometry(o, &params.map_frame, &params.sensor_frame, stamp);
+                let t = &params.odometry_topic;
+                if let Some(r) = &out.recorder {
+                    r.sensor(Sensor::Odometry, t, stamp, &m);
+                }
+                publish(&out.odometry, m);
             }
             SensorPayload::Scan(s) => {
                 published.scans += 1;
-                publish(
-                    &out.scan,
-                    decode::encode_points(&s.points, &params.map_frame, stamp),
-                );
+                let m = decode::encode_points(&s.points, &params.map_frame, stamp);
+                let t = &params.scan_topic;
+                if let Some(r) = &out.recorder {
+                    r.sensor(Sensor::Scan, t, stamp, &m);
+                }
+                publish(&out.scan, m);
             }
-            SensorPayload::Terrain(t) => publish(
-                &out.terrain,
-                decode::encode_points(&t.points, &params.map_frame, stamp),
-            ),
-            SensorPayload::Traversable(t) => publish(
-                &out.traversable,
-                decode::encode_points(&t.points, &params.map_frame, stamp),
-            ),
+            SensorPayload::Terrain(p) => {
+                let m = decode::encode_points(&p.points, &params.map_frame, stamp);
+                let t = &params.terrain_topic;
+                if let Some(r) = &out.recorder {
+                    r.sensor(Sensor::Terrain, t, stamp, &m);
+                }
+                publish(&out.terrain, m);
+            }
+            SensorPayload::Traversable(p) => {
+                let m = decode::encode_points(&p.points, &params.map_frame, stamp);
+                let t = &params.traversable_topic;
+                if let Some(r) = &out.recorder {
+                    r.sensor(Sensor::Traversable, t, stamp, &m);
+                }
+                publish(&out.traversable, m);
+            }
             SensorPayload::Image(i) => {
                 published.images += 1;
-                publish(
-                    &out.camera,
-                    decode::encode_image(i, &params.camera_frame, stamp),
-                );
+                let m = decode::encode_image(i, &params.camera_frame, stamp);
+                let t = &params.camera_topic;
+                if let Some(r) = &out.recorder {
+                    r.sensor(Sensor::Camera, t, stamp, &m);
+                }
+                publish(&out.camera, m);
             }
         }
     }
@@ -361,10 +404,23 @@ fn publish_frames(
 
 /// Everything the server sent since the last look: waypoints go to the world's converter,
 /// markers and counts to the answers. A message that does not decode is dropped with a warning.
-fn take_inputs(inputs: &Inputs, world: &mut SimWorld, answers: &mut Answers) {
+fn take_inputs(
+    inputs: &Inputs,
+    params: &RosParams,
+    outputs: &Outputs,
+    world: &mut SimWorld,
+    answers: &mut Answers,
+) {
+    let rec = outputs.recorder.as_ref();
     loop {
         match inputs.waypoint.take() {
-            Ok(Some((m, _))) => match decode::pose2d(&m) {
+            Ok(Some((m, _))) => match rec_then(
+                rec,
+                &params.waypoint_topic,
+                world.now_ns(),
+                &m,
+                decode::pose2d,
+            ) {
                 Ok(w) => {
                     answers.line(serde_json::json!({
                         "kind": "waypoint", "sim_ns": world.now_ns(),
@@ -385,7 +441,13 @@ fn take_inputs(inputs: &Inputs, world: &mut SimWorld, answers: &mut Answers) {
         match inputs.marker.take() {
             Ok(Some((m, _))) => {
                 let frame_id = m.header.frame_id.clone();
-                match decode::marker(&m) {
+                match rec_then(
+                    rec,
+                    &params.marker_topic,
+                    world.now_ns(),
+                    &m,
+                    decode::marker,
+                ) {
                     Ok(k) => answers.line(serde_json::json!({
                         "kind": "marker", "sim_ns": world.now_ns(), "frame_id": frame_id,
                         "ns": k.ns, "id": k.id,
@@ -402,13 +464,32 @@ fn take_inputs(inputs: &Inputs, world: &mut SimWorld, answers: &mut Answers) {
     }
     loop {
         match inputs.count.take() {
-            Ok(Some((m, _))) => answers.line(serde_json::json!({
-                "kind": "count", "sim_ns": world.now_ns(), "data": m.data,
-            })),
+            Ok(Some((m, _))) => {
+                if let Some(r) = rec {
+                    r.message(&params.count_topic, world.now_ns(), &m);
+                }
+                answers.line(serde_json::json!({
+                    "kind": "count", "sim_ns": world.now_ns(), "data": m.data,
+                }))
+            }
             Ok(None) => break,
             Err(e) => tracing::warn!(error = ?e, "sim ros: count not decodable, dropped"),
         }
     }
+}
+
+/// Record a received message (log time = sim time), then decode it.
+fn rec_then<M: crate::contract::ros::RosMessage, T, E>(
+    rec: Option<&Recorder>,
+    topic: &str,
+    now_ns: u64,
+    m: &M,
+    decode: impl Fn(&M) -> Result<T, E>,
+) -> Result<T, E> {
+    if let Some(r) = rec {
+        r.message(topic, now_ns, m);
+    }
+    decode(m)
 }
 
 #[cfg(test)]
@@ -427,6 +508,8 @@ mod tests {
             camera_until_s: None,
             duration: None,
             answers: None,
+            record: None,
+            record_camera_every: 1,
         }
     }
 
