@@ -281,11 +281,15 @@ fn inner_platform_over_dds() {
             .then_some(t)
     })
     .unwrap_or_else(|| panic!("every topic: {:?}", p.topics()));
+    // Nothing failed to decode. Allowed: `overflow` (nobody drained yet) and `no_pose` (a frame
+    // stamped before the first odometry this participant received: discovery takes a moment).
     for t in &topics {
-        assert!(
-            t.drops.values().all(|&n| n == 0) || t.drops.contains_key("overflow"),
-            "{t:?}"
-        );
+        for (reason, n) in &t.drops {
+            assert!(
+                *n == 0 || ["overflow", "no_pose"].contains(&reason.as_str()),
+                "{t:?}"
+            );
+        }
     }
     let image = p.capture_image().expect("an image");
     match &image.payload {
