@@ -233,8 +233,8 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             eval::wiring::live_navigator(config, platform, trace)?
         } else {
             // --ros: the platform records what it receives and sends itself (at receipt).
-            let platform = RosPlatform::connect(&ros, recorder.clone())
-                .context("joining the ROS 2 graph")?;
+            let platform =
+                RosPlatform::connect(&ros, recorder.clone()).context("joining the ROS 2 graph")?;
             eval::wiring::live_navigator(config, Box::new(platform), trace)?
         };
         let server = NavServer::new(navigator, Arc::new(client), args.question.clone());

@@ -74,9 +74,13 @@ pub struct RosArgs {
     /// Odometry rate in sim time (Hz), a divisor of the world's 200 Hz (50, 100, 200...).
     #[arg(long, default_value_t = 50.0)]
     pub odometry_hz: f64,
-    /// DDS domain (ROS_DOMAIN_ID); default 0.
+    /// DDS domain; default `[ros] domain_id` of --config, else `ROS_DOMAIN_ID`, else 0.
     #[arg(long)]
     pub domain_id: Option<u16>,
+    /// A server configuration file: its `[ros]` section names the topics, frames and interfaces,
+    /// so `sim ros` and `serve --ros` can share one file.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<std::path::PathBuf>,
     /// Seed of the world's noise (the lidar's).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -206,8 +210,15 @@ fn stop_on_signal() -> anyhow::Result<Arc<AtomicBool>> {
 pub fn run(args: &RosArgs) -> anyhow::Result<()> {
     let odometry_keep_every = check_args(args)?;
     let scene = load_scene(&args.scene)?;
-    let params = RosParams::default();
-    let domain_id = args.domain_id.unwrap_or(0);
+    let params: RosParams = match &args.config {
+        Some(p) => crate::config::Config::load(p)?.ros,
+        None => RosParams::default(),
+    };
+    let domain_id = args
+        .domain_id
+        .or(params.domain_id)
+        .or_else(crate::config::ros_domain_id_from_env)
+        .unwrap_or(0);
     let stop = stop_on_signal()?;
 
     let mut world = SimWorld::new(
@@ -503,6 +514,7 @@ mod tests {
             camera_hz: 2.0,
             odometry_hz: 50.0,
             domain_id: None,
+            config: None,
             seed: 0,
             question: None,
             camera_until_s: None,
