@@ -26,6 +26,7 @@ mod perception;
 mod prediction;
 mod questions;
 mod render;
+mod ros2_isolation;
 mod scenes;
 mod schemas;
 mod sim_vlm;

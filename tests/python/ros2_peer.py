@@ -10,7 +10,9 @@ section 1):
   /camera/image       sensor_msgs/Image bgr8, frame camera, --width x --height, --camera-hz (default 5)
   (optionally /terrain_map with the same layout at --terrain-hz, 0 = off)
 Every message is stamped with the stamp of the newest odometry (the challenge stamps images with the
-rendering pose's odometry stamp), from a clock that starts at --start-s.
+rendering pose's odometry stamp), from a clock that starts at --start-s (or, with --stamp-clock
+realtime, the machine's CLOCK_REALTIME, each scan and image preceded by a fresh odometry message so
+that its stamp is its publish time: the receiver can then measure publish-to-receipt latency).
 
 Subscribes to /way_point_with_heading (Pose2D), /selected_object_marker (Marker) and
 /numerical_response (Int32) and prints one JSON line per received message to stdout (flushed):
@@ -170,7 +172,16 @@ class Peer(Node):
 
     # --- clock ----------------------------------------------------------------------------------
     def now_ns(self):
+        if self.args.stamp_clock == "realtime":
+            return time.time_ns()
         return int(self.args.start_s * 1e9) + int((time.monotonic() - self.t0_wall) * 1e9)
+
+    def fresh_stamp(self):
+        """With --stamp-clock realtime (latency figures), a scan or image is stamped at its publish
+        time: an odometry message goes out first so the stamp is still an odometry stamp, as on the
+        challenge."""
+        if self.args.stamp_clock == "realtime" and self.args.odom_hz > 0:
+            self.tick_odom()
 
     def stamp_ns(self):
         return self.newest_odom_ns if self.newest_odom_ns is not None else self.now_ns()
@@ -181,7 +192,7 @@ class Peer(Node):
     # --- publishers -----------------------------------------------------------------------------
     def tick_odom(self):
         ns = self.now_ns()
-        t = ns / 1e9 - self.args.start_s
+        t = time.monotonic() - self.t0_wall
         m = Odometry()
         m.header.stamp = stamp_of(ns)
         m.header.frame_id = "map"
@@ -213,14 +224,17 @@ class Peer(Node):
         return m
 
     def tick_scan(self):
+        self.fresh_stamp()
         self.pub_scan.publish(self.cloud_msg("map"))
         self.count(self.args.scan_topic)
 
     def tick_terrain(self):
+        self.fresh_stamp()
         self.pub_terrain.publish(self.cloud_msg("map"))
         self.count(self.args.terrain_topic)
 
     def tick_image(self):
+        self.fresh_stamp()
         m = Image()
         m.header.stamp = stamp_of(self.stamp_ns())
         m.header.frame_id = "camera"
@@ -291,6 +305,12 @@ def parse():
     p.add_argument("--reliable-sensors", action="store_true")
     p.add_argument("--best-effort-outputs", action="store_true")
     p.add_argument("--start-s", type=float, default=1000.0, help="stamp of the first message (s)")
+    p.add_argument(
+        "--stamp-clock",
+        choices=("sim", "realtime"),
+        default="sim",
+        help="sim: --start-s plus the time since start; realtime: CLOCK_REALTIME ns (latency figures)",
+    )
     p.add_argument("--x0", type=float, default=0.0)
     p.add_argument("--y0", type=float, default=0.0)
     p.add_argument("--yaw", type=float, default=0.0)
