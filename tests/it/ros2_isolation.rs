@@ -17,7 +17,7 @@
 #![allow(dead_code)]
 
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -293,4 +293,142 @@ fn rclpy_on_localhost_puts_no_rtps_on_v1_and_on_subnet_it_does() {
         subnet.v1.raw,
         subnet.scratch.read("addrs.txt")
     );
+}
+
+/// The test binary, re-run inside a namespace as `test` (an ignored child test of this suite).
+pub fn child_args(test: &str) -> Vec<String> {
+    let me = std::env::current_exe().expect("test binary path");
+    vec![
+        me.to_string_lossy().to_string(),
+        test.to_string(),
+        "--exact".into(),
+        "--ignored".into(),
+        "--nocapture".into(),
+        "--test-threads".into(),
+        "1".into(),
+    ]
+}
+
+/// Our participant, with the rclpy peer beside it when the ROS venv is there (so discovery goes
+/// on to SEDP and user data on loopback, not only announcements). `interfaces`: `None` = the
+/// default `[ros] interfaces`.
+fn ours(tag: &str, domain: &str, interfaces: Option<&str>) -> (Run, serde_json::Value) {
+    let scratch_for_child = Scratch::new(&format!("{tag}-child"));
+    let child_dir = scratch_for_child.0.to_string_lossy().to_string();
+    let child = child_args("ros2_isolation::participant_child");
+    let py = ros_python();
+    let peer = python_script("ros2_peer.py");
+    // sh -c 'peer & child; wait': the peer is optional.
+    let body = "if [ -n \"$1\" ]; then \"$1\" \"$2\" --duration-s 4 --report-every-s 0 \
+                --width 64 --height 32 --scan-points 100 > /dev/null 2>&1 & fi; \
+                shift 2; \"$@\"; rc=$?; wait; exit $rc";
+    let mut args: Vec<&str> = vec![
+        "sh",
+        "-c",
+        body,
+        "sh",
+        py.as_deref().unwrap_or(""),
+        peer.as_str(),
+    ];
+    args.extend(child.iter().map(String::as_str));
+    let mut env = vec![
+        ("ROS_DOMAIN_ID", domain),
+        ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
+        ("EMBODIED_NAV_CHILD_DIR", child_dir.as_str()),
+        ("RUST_LOG", "warn,rustdds=off"),
+    ];
+    if let Some(i) = interfaces {
+        env.push(("EMBODIED_NAV_ISO_INTERFACES", i));
+    }
+    let run = counted(tag, &args, &env);
+    let report: serde_json::Value =
+        serde_json::from_str(&scratch_for_child.read("child.json")).unwrap_or_else(|e| {
+            panic!(
+                "no child report ({e})\n--- stdout ---\n{}\n--- stderr ---\n{}",
+                run.stdout,
+                tail(&run.stderr, 4000)
+            )
+        });
+    (run, report)
+}
+
+#[test]
+fn our_platform_keeps_dds_on_loopback_by_default_and_uses_v0_only_when_configured() {
+    let (run, report) = ours("iso-ours-default", "63", None);
+    assert_eq!(
+        report["interfaces"],
+        serde_json::json!(["127.0.0.1"]),
+        "the default [ros] interfaces"
+    );
+    assert_eq!(
+        run.v1.rtps, 0,
+        "RTPS reached v1 with the default interfaces: {}",
+        run.v1.raw
+    );
+    assert!(
+        run.lo.rtps_from("127.0.0.1") > 0,
+        "the lo counter saw no RTPS: did the participant run? {}\n{}",
+        run.lo.raw,
+        tail(&run.stderr, 3000)
+    );
+    if ros_python().is_some() {
+        // With the peer beside it the platform received user data over loopback.
+        let n = report["topics"]["/state_estimation"]["messages"]
+            .as_u64()
+            .unwrap_or(0);
+        assert!(n > 0, "no odometry from the peer over lo: {report}");
+    }
+
+    // Positive control: the same participant told to use v0's address is seen on v1.
+    let (run, report) = ours("iso-ours-v0", "64", Some(V0_ADDR));
+    assert_eq!(report["interfaces"], serde_json::json!([V0_ADDR]));
+    assert!(
+        run.v1.rtps_from(V0_ADDR) > 0,
+        "positive control: with interfaces = [{V0_ADDR}] RTPS should leave by v0: {}\n{}",
+        run.v1.raw,
+        tail(&run.stderr, 3000)
+    );
+}
+
+/// The participant half of the test above, run inside its namespace: `RosPlatform::connect` with
+/// `RosParams` defaults except the domain (and `interfaces` from `EMBODIED_NAV_ISO_INTERFACES`,
+/// comma-separated, when set), alive for [`PARTICIPANT_S`] seconds; writes `child.json`.
+#[test]
+#[ignore = "the child half of ros2_isolation::our_platform_keeps_dds_on_loopback_by_default_and_uses_v0_only_when_configured"]
+fn participant_child() {
+    use embodied_nav_mcp::contract::Platform;
+    use embodied_nav_mcp::platform::params::RosParams;
+    use embodied_nav_mcp::platform::ros2::RosPlatform;
+
+    let Some(dir) = std::env::var_os("EMBODIED_NAV_CHILD_DIR") else {
+        eprintln!("participant_child runs inside the namespace of its parent test only");
+        return;
+    };
+    let dir = PathBuf::from(dir);
+    let domain: u16 = std::env::var("ROS_DOMAIN_ID")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .expect("the parent sets ROS_DOMAIN_ID");
+    let mut params = RosParams {
+        domain_id: Some(domain),
+        ..RosParams::default()
+    };
+    if let Ok(i) = std::env::var("EMBODIED_NAV_ISO_INTERFACES") {
+        params.interfaces = i.split(',').map(str::to_string).collect();
+    }
+    let mut platform = RosPlatform::connect(&params, None).expect("RosPlatform::connect");
+    let seconds: f64 = PARTICIPANT_S.parse().unwrap_or(3.0);
+    let start = Instant::now();
+    while start.elapsed().as_secs_f64() < seconds {
+        platform.advance(100_000_000);
+        let _ = platform.drain_frames();
+    }
+    let topics: serde_json::Map<String, Value> = platform
+        .topics()
+        .into_iter()
+        .map(|t| (t.topic.clone(), serde_json::json!({ "messages": t.messages })))
+        .collect();
+    let report = serde_json::json!({ "interfaces": params.interfaces, "topics": topics });
+    std::fs::write(dir.join("child.json"), report.to_string()).expect("write child.json");
+    drop(platform);
 }
