@@ -113,6 +113,7 @@ fn rclpy_and_ros_platform_exchange_sensors_and_outputs_both_ways() {
     );
     assert!(!killed && out.status.success(), "{context}");
     let child: Value = serde_json::from_str(&child).unwrap_or_else(|e| panic!("{e}\n{context}"));
+    eprintln!("platform side: {child}");
 
     // Server side: all three topics counted, the image and the clouds as sent.
     for topic in ["/camera/image", "/registered_scan", "/state_estimation"] {
