@@ -13,7 +13,8 @@
 # EMBODIED_NAV_ROS_PYTHON (scripts/test.sh makes target/ros-venv).
 #
 # Knobs (environment): WARMUP_S (5), WINDOW_S (20), POLL_MS (5), SCAN_POINTS (5600: a VLP-16 sweep
-# of 350 samples x 16 rings), ROS_DOMAIN_ID (91).
+# of 350 samples x 16 rings), ROS_DOMAIN_ID (91), IT_BIN (an already built tests/it binary: skips
+# the cargo build).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -22,7 +23,8 @@ py="${EMBODIED_NAV_ROS_PYTHON:-$root/target/ros-venv/bin/python}"
 out="${1:-$(mktemp -d -t ros-figures.XXXXXX)}"
 mkdir -p "$out"
 out="$(cd "$out" && pwd)"
-bin="$(cargo test --test it --no-run --message-format=json 2>/dev/null |
+bin="${IT_BIN:-}"
+[ -n "$bin" ] || bin="$(cargo test --test it --no-run --message-format=json 2>/dev/null |
   "$py" -c 'import json,sys
 for l in sys.stdin:
     try: m = json.loads(l)

@@ -60,10 +60,8 @@ impl Scratch {
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos())
             .unwrap_or(0);
-        let p = std::env::temp_dir().join(format!(
-            "embodied-nav-{tag}-{}-{nanos}",
-            std::process::id()
-        ));
+        let p =
+            std::env::temp_dir().join(format!("embodied-nav-{tag}-{}-{nanos}", std::process::id()));
         std::fs::create_dir_all(&p).expect("scratch dir");
         Scratch(p)
     }
@@ -341,8 +339,8 @@ fn ours(tag: &str, domain: &str, interfaces: Option<&str>) -> (Run, serde_json::
         env.push(("EMBODIED_NAV_ISO_INTERFACES", i));
     }
     let run = counted(tag, &args, &env);
-    let report: serde_json::Value =
-        serde_json::from_str(&scratch_for_child.read("child.json")).unwrap_or_else(|e| {
+    let report: serde_json::Value = serde_json::from_str(&scratch_for_child.read("child.json"))
+        .unwrap_or_else(|e| {
             panic!(
                 "no child report ({e})\n--- stdout ---\n{}\n--- stderr ---\n{}",
                 run.stdout,
@@ -426,7 +424,12 @@ fn participant_child() {
     let topics: serde_json::Map<String, Value> = platform
         .topics()
         .into_iter()
-        .map(|t| (t.topic.clone(), serde_json::json!({ "messages": t.messages })))
+        .map(|t| {
+            (
+                t.topic.clone(),
+                serde_json::json!({ "messages": t.messages }),
+            )
+        })
         .collect();
     let report = serde_json::json!({ "interfaces": params.interfaces, "topics": topics });
     std::fs::write(dir.join("child.json"), report.to_string()).expect("write child.json");

@@ -125,8 +125,14 @@ fn rclpy_and_ros_platform_exchange_sensors_and_outputs_both_ways() {
             "{topic} dropped {drops}\n{context}"
         );
     }
-    assert!(child["frames"]["image"].as_u64().unwrap_or(0) > 0, "{context}");
-    assert!(child["frames"]["scan"].as_u64().unwrap_or(0) > 0, "{context}");
+    assert!(
+        child["frames"]["image"].as_u64().unwrap_or(0) > 0,
+        "{context}"
+    );
+    assert!(
+        child["frames"]["scan"].as_u64().unwrap_or(0) > 0,
+        "{context}"
+    );
     assert!(
         child["frames"]["odometry"].as_u64().unwrap_or(0) > 0,
         "{context}"
@@ -152,14 +158,14 @@ fn rclpy_and_ros_platform_exchange_sensors_and_outputs_both_ways() {
         sizes.iter().all(|&n| n == SCAN_POINTS as u64),
         "every scan has the {SCAN_POINTS} points sent: {sizes:?}"
     );
-    let pose = child["image"]["pose"].as_array().cloned().unwrap_or_default();
+    let pose = child["image"]["pose"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
     assert_eq!(pose.len(), 4, "{context}");
     for (got, want) in pose.iter().zip(POSE) {
         let got = got.as_f64().unwrap_or(f64::NAN);
-        assert!(
-            (got - want).abs() < 1e-6,
-            "image pose {pose:?} != {POSE:?}"
-        );
+        assert!((got - want).abs() < 1e-6, "image pose {pose:?} != {POSE:?}");
     }
 
     // Robot side: the peer received what the platform published, values as sent.
@@ -465,8 +471,14 @@ fn thread_ticks() -> BTreeMap<String, u64> {
         let name = stat[open + 1..close].to_string();
         let rest: Vec<&str> = stat[close + 1..].split_whitespace().collect();
         // After the comm: state is field 3, utime 14, stime 15 (1-based) -> rest[11], rest[12].
-        let ticks = rest.get(11).and_then(|s| s.parse::<u64>().ok()).unwrap_or(0)
-            + rest.get(12).and_then(|s| s.parse::<u64>().ok()).unwrap_or(0);
+        let ticks = rest
+            .get(11)
+            .and_then(|s| s.parse::<u64>().ok())
+            .unwrap_or(0)
+            + rest
+                .get(12)
+                .and_then(|s| s.parse::<u64>().ok())
+                .unwrap_or(0);
         *out.entry(name).or_default() += ticks;
     }
     out
