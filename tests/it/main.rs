@@ -29,6 +29,8 @@ mod questions;
 mod recording;
 mod render;
 mod ros2;
+mod ros2_isolation;
+mod ros2_rclpy;
 mod scenes;
 mod schemas;
 mod sim_vlm;
