@@ -13,16 +13,6 @@ use std::process::Command;
 const SETUP: &str = "ip link set lo up && ip link set lo multicast on && \
                      ip route add 224.0.0.0/4 dev lo";
 
-/// `program args...` inside a fresh namespace (the command's stdio is the program's: `exec`).
-pub fn command(program: &str, args: &[&str]) -> Command {
-    let mut c = Command::new("unshare");
-    c.args(["-rn", "--", "sh", "-c"])
-        .arg(format!("{SETUP} && exec \"$0\" \"$@\""))
-        .arg(program)
-        .args(args);
-    c
-}
-
 /// A shell script inside a fresh namespace, after the set-up; `$1`, `$2`... are `args`.
 pub fn script(body: &str, args: &[&str]) -> Command {
     let mut c = Command::new("unshare");
