@@ -483,3 +483,177 @@ fn thread_ticks() -> BTreeMap<String, u64> {
     }
     out
 }
+
+/// `drive_to` over DDS to an rclpy node: the navigation core on `RosPlatform` (as `serve --ros`
+/// builds it, `eval::wiring::live_navigator`) drives to an object; the peer receives the Pose2D
+/// waypoints `drive_to` sends, with the values the core traced as sent. The peer's robot does not
+/// move, so the drive ends stalled or out of budget: what is asserted is the waypoint's path.
+#[test]
+fn rclpy_receives_the_pose2d_that_drive_to_sends() {
+    let Some(py) = ros_python() else {
+        eprintln!(
+            "skipping ros2_rclpy: EMBODIED_NAV_ROS_PYTHON is unset (scripts/test.sh sets it to a venv with the ROS 2 wheels)"
+        );
+        return;
+    };
+    let scratch = Scratch::new("rclpy-drive");
+    let dir = scratch.0.to_string_lossy().to_string();
+    let peer = python_script("ros2_peer.py");
+    let me = std::env::current_exe().expect("test binary path");
+    let me = me.to_string_lossy().to_string();
+    let mut cmd = netns::script(
+        DRIVE_SCRIPT,
+        &[
+            &py,
+            &peer,
+            &dir,
+            &me,
+            "ros2_rclpy::drive_child",
+            "--exact",
+            "--ignored",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ],
+    );
+    cmd.env("ROS_DOMAIN_ID", "73")
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env("EMBODIED_NAV_CHILD_DIR", &dir)
+        .env(
+            "RUST_LOG",
+            std::env::var("RUST_LOG").unwrap_or_else(|_| "warn,rustdds=off".into()),
+        );
+    let (out, killed) = output_within(cmd, RUN_LIMIT);
+    let peer_out = scratch.read("peer.jsonl");
+    let child = scratch.read("drive.json");
+    let context = format!(
+        "status {} (killed by the hang guard: {killed})\n--- child ---\n{child}\n--- peer ---\n{}\n--- peer stderr ---\n{}\n--- stderr ---\n{}",
+        out.status,
+        tail(&peer_out, 3000),
+        tail(&scratch.read("peer.err"), 2000),
+        tail(&String::from_utf8_lossy(&out.stderr), 4000)
+    );
+    assert!(!killed && out.status.success(), "{context}");
+    let child: Value = serde_json::from_str(&child).unwrap_or_else(|e| panic!("{e}\n{context}"));
+    let sent = child["pose2d_sent"].as_array().cloned().unwrap_or_default();
+    assert!(!sent.is_empty(), "drive_to sent no waypoint\n{context}");
+    assert!(
+        child["waypoints_sent"].as_u64().unwrap_or(0) >= 1,
+        "{context}"
+    );
+    let received: Vec<Value> = peer_out
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .filter(|v| v["event"] == "received" && v["topic"] == "/way_point_with_heading")
+        .collect();
+    assert!(
+        !received.is_empty(),
+        "the peer received no Pose2D\n{context}"
+    );
+    // The first waypoint drive_to sent reached the peer with its values.
+    let first = &sent[0];
+    let got = &received[0];
+    for k in ["x", "y", "theta"] {
+        let a = first[k].as_f64().unwrap_or(f64::NAN);
+        let b = got[k].as_f64().unwrap_or(f64::NAN);
+        assert!(
+            (a - b).abs() < 1e-9,
+            "{k}: sent {a}, received {b}\n{context}"
+        );
+    }
+    // Towards the chair (at x = 4 on the peer's floor, the robot at the origin facing +x).
+    assert!(
+        first["x"].as_f64().unwrap_or(0.0) > 1.0,
+        "a waypoint towards the object: {first}\n{context}"
+    );
+}
+
+const DRIVE_SCRIPT: &str = r#"
+py="$1"; peer="$2"; dir="$3"; shift 3
+"$py" "$peer" --duration-s 90 --report-every-s 0 --odom-hz 50 --scan-hz 5 --camera-hz 0 \
+  --traversable-hz 1 --scan-points 200 --x0 0.0 --y0 0.0 --yaw 0.0 \
+  > "$dir/peer.jsonl" 2> "$dir/peer.err" &
+p=$!
+"$@"
+rc=$?
+sleep 0.5
+kill -TERM $p 2>/dev/null
+wait $p
+exit $rc
+"#;
+
+/// The core's half of [`rclpy_receives_the_pose2d_that_drive_to_sends`], inside its namespace.
+#[test]
+#[ignore = "the child half of ros2_rclpy::rclpy_receives_the_pose2d_that_drive_to_sends, run inside its namespace"]
+fn drive_child() {
+    use embodied_nav_mcp::config::Config;
+    use embodied_nav_mcp::nav::NoControl;
+    use embodied_nav_mcp::nav::trace::Trace;
+    use embodied_nav_mcp::world::graph::{Observation, Provenance};
+    use std::sync::{Arc, Mutex};
+
+    let Some(dir) = std::env::var_os("EMBODIED_NAV_CHILD_DIR") else {
+        eprintln!("drive_child runs inside the namespace of its parent test only");
+        return;
+    };
+    let dir = std::path::PathBuf::from(dir);
+    let mut config = Config::default();
+    config.fill_from(&|var| {
+        (var == "ROS_DOMAIN_ID")
+            .then(|| std::env::var_os(var))
+            .flatten()
+    });
+    assert!(
+        config.ros.domain_id.is_some(),
+        "the parent sets ROS_DOMAIN_ID"
+    );
+    // A short drive: the peer's robot never moves, so the watch's stall ends it.
+    config.drive.step_budget_s = 8.0;
+    config.drive.stall_window_s = 3.0;
+    let platform = RosPlatform::connect(&config.ros, None).expect("RosPlatform::connect");
+    let sent = Arc::new(Mutex::new(Vec::<Value>::new()));
+    let s = sent.clone();
+    let trace = Trace::tap_only(Box::new(move |kind, _, event| {
+        if kind == "pose2d" {
+            s.lock().expect("test lock").push(event["body"].clone());
+        }
+    }));
+    let mut nav =
+        embodied_nav_mcp::eval::wiring::live_navigator(config, Box::new(platform), Some(trace))
+            .expect("navigator");
+    // Wait for the traversable area, a scan and odometry.
+    let start = Instant::now();
+    loop {
+        nav.platform_mut().advance(100_000_000);
+        nav.sync();
+        let r = nav.world().received;
+        if r.traversable > 0 && r.scans > 0 && r.odometry > 0 {
+            break;
+        }
+        assert!(start.elapsed() < CHILD_LIMIT, "sensors never came: {r:?}");
+    }
+    // A chair 4 m ahead, as ground would have minted it (a measured record).
+    let support: Vec<Vec3> = (0..40)
+        .map(|i| {
+            let a = i as f64 * 0.157;
+            Vec3::new(4.0 + 0.2 * a.cos(), 0.2 * a.sin(), 0.1 + 0.02 * i as f64)
+        })
+        .collect();
+    let now = nav.now_ns();
+    let handle = nav.observe(Observation::measured(
+        "chair",
+        0.9,
+        support,
+        now,
+        Provenance::Ground,
+    ));
+    let drive = nav
+        .drive_to(&handle.to_string(), &[], &mut NoControl)
+        .expect("drive_to");
+    let report = json!({
+        "status": format!("{:?}", drive.status),
+        "waypoints_sent": drive.waypoints_sent,
+        "pose2d_sent": *sent.lock().expect("test lock"),
+    });
+    std::fs::write(dir.join("drive.json"), report.to_string()).expect("write drive.json");
+}

@@ -47,6 +47,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 import rclpy  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import (  # noqa: E402
+    DurabilityPolicy,
     HistoryPolicy,
     QoSProfile,
     ReliabilityPolicy,
@@ -122,6 +123,24 @@ class Peer(Node):
             self.pub_terrain = self.create_publisher(
                 PointCloud2, args.terrain_topic, sensor_qos
             )
+
+        # The traversable area as the challenge's waypoint converter offers it: latched (reliable,
+        # transient local), a 0.2 m grid of floor points with z = 0.
+        self.pub_trav = None
+        if args.traversable_hz > 0:
+            latched = QoSProfile(
+                depth=1,
+                history=HistoryPolicy.KEEP_LAST,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            )
+            self.pub_trav = self.create_publisher(PointCloud2, args.traversable_topic, latched)
+            half = args.traversable_half_m
+            n = int(round(2 * half / 0.2)) + 1
+            grid = [(-half + 0.2 * i, -half + 0.2 * j, 0.0, 0.0) for i in range(n) for j in range(n)]
+            self.trav_points = len(grid)
+            self.trav_bytes = padded_xyzi(grid)
+            self.create_timer(1.0 / args.traversable_hz, self.tick_traversable)
 
         self.create_subscription(Pose2D, "/way_point_with_heading", self.on_waypoint, out_qos)
         self.create_subscription(Marker, "/selected_object_marker", self.on_marker, out_qos)
@@ -233,6 +252,21 @@ class Peer(Node):
         self.pub_terrain.publish(self.cloud_msg("map"))
         self.count(self.args.terrain_topic)
 
+    def tick_traversable(self):
+        m = PointCloud2()
+        m.header.stamp = stamp_of(self.stamp_ns())
+        m.header.frame_id = "map"
+        m.height = 1
+        m.width = self.trav_points
+        m.fields = xyzi_fields()
+        m.is_bigendian = False
+        m.point_step = 32
+        m.row_step = 32 * self.trav_points
+        m.data = self.trav_bytes
+        m.is_dense = True
+        self.pub_trav.publish(m)
+        self.count(self.args.traversable_topic)
+
     def tick_image(self):
         self.fresh_stamp()
         m = Image()
@@ -297,6 +331,9 @@ def parse():
     p.add_argument("--odom-hz", type=float, default=100.0)
     p.add_argument("--scan-hz", type=float, default=5.0)
     p.add_argument("--terrain-hz", type=float, default=0.0)
+    p.add_argument("--traversable-topic", default="/traversable_area")
+    p.add_argument("--traversable-hz", type=float, default=0.0, help="0 = off")
+    p.add_argument("--traversable-half-m", type=float, default=5.0, help="half side of the grid")
     p.add_argument("--camera-hz", type=float, default=5.0)
     p.add_argument("--scan-points", type=int, default=1000)
     p.add_argument("--width", type=int, default=480)
