@@ -402,7 +402,9 @@ fn environment_reads(src: &str) -> Vec<String> {
             }
             let through_env = code[..at].trim_end().ends_with("env::");
             let imported = word != "var" || code.contains("env::var;");
-            if through_env || imported {
+            // A unit test may read the test harness's variables (`EMBODIED_NAV_ROS_PYTHON`, the
+            // shared models' folder): they locate test peers and files, they set nothing.
+            if (through_env || imported) && !in_test(at) {
                 found.push(format!("env::{word}"));
             }
         }
@@ -433,7 +435,7 @@ fn environment_reads(src: &str) -> Vec<String> {
 }
 
 /// Issue #14 item 2: environment variables may fill a config field only in `src/config.rs`.
-/// (Fails until every env read below `config.rs` has moved there.)
+/// `#[cfg(test)]` code may read the harness's variables (where a test's peers and files are).
 #[test]
 fn only_config_reads_the_environment() {
     let src = src_dir();
@@ -525,6 +527,20 @@ fn the_mcp_and_environment_checkers_catch_violations() {
         )
         .len(),
         0
+    );
+    assert_eq!(
+        environment_reads(
+            "fn f() {}\n#[cfg(test)]\nmod tests {\n fn g() { let p = std::env::var(\"EMBODIED_NAV_ROS_PYTHON\"); }\n}"
+        )
+        .len(),
+        0,
+        "a unit test may find its peers through the harness's variables"
+    );
+    assert_eq!(
+        environment_reads("fn f() { let p = std::env::var(\"X\"); }\n#[cfg(test)]\nmod tests {}")
+            .len(),
+        1,
+        "but code outside the tests may not"
     );
     assert_eq!(environment_reads("let k = option_env!(\"HOME\");").len(), 1);
     assert_eq!(
