@@ -65,27 +65,32 @@ wait $p
 exit $rc
 "#;
 
-#[test]
-fn rclpy_and_ros_platform_exchange_sensors_and_outputs_both_ways() {
-    let Some(py) = ros_python() else {
-        eprintln!(
-            "skipping ros2_rclpy: EMBODIED_NAV_ROS_PYTHON is unset (scripts/test.sh sets it to a venv with the ROS 2 wheels)"
-        );
-        return;
-    };
-    let scratch = Scratch::new("rclpy");
+/// What a namespace run left: the child's JSON report, the peer's JSON lines, and a context
+/// string (every log's tail) for failure messages.
+struct Run {
+    child: Value,
+    peer_out: String,
+    context: String,
+}
+
+/// Run `script` (the peer in the background, then the child: this test binary re-run with the
+/// ignored test `child` inside the namespace) on DDS domain `domain`; the child writes `report`.
+/// `None` when the ROS 2 venv is unset (the caller says so and skips).
+fn run_with_peer(script: &str, child: &str, domain: &str, tag: &str, report: &str) -> Option<Run> {
+    let py = ros_python()?;
+    let scratch = Scratch::new(tag);
     let dir = scratch.0.to_string_lossy().to_string();
     let peer = python_script("ros2_peer.py");
     let me = std::env::current_exe().expect("test binary path");
     let me = me.to_string_lossy().to_string();
     let mut cmd = netns::script(
-        SCRIPT,
+        script,
         &[
             &py,
             &peer,
             &dir,
             &me,
-            "ros2_rclpy::platform_child",
+            child,
             "--exact",
             "--ignored",
             "--nocapture",
@@ -93,7 +98,7 @@ fn rclpy_and_ros_platform_exchange_sensors_and_outputs_both_ways() {
             "1",
         ],
     );
-    cmd.env("ROS_DOMAIN_ID", "71")
+    cmd.env("ROS_DOMAIN_ID", domain)
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .env("EMBODIED_NAV_CHILD_DIR", &dir)
         .env(
@@ -103,7 +108,7 @@ fn rclpy_and_ros_platform_exchange_sensors_and_outputs_both_ways() {
     let (out, killed) = output_within(cmd, RUN_LIMIT);
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
     let peer_out = scratch.read("peer.jsonl");
-    let child = scratch.read("child.json");
+    let child = scratch.read(report);
     let context = format!(
         "status {} (killed by the hang guard: {killed})\n--- child ---\n{child}\n--- peer ---\n{}\n--- peer stderr ---\n{}\n--- stderr ---\n{}",
         out.status,
@@ -113,6 +118,32 @@ fn rclpy_and_ros_platform_exchange_sensors_and_outputs_both_ways() {
     );
     assert!(!killed && out.status.success(), "{context}");
     let child: Value = serde_json::from_str(&child).unwrap_or_else(|e| panic!("{e}\n{context}"));
+    Some(Run {
+        child,
+        peer_out,
+        context,
+    })
+}
+
+const SKIP: &str = "skipping ros2_rclpy: EMBODIED_NAV_ROS_PYTHON is unset (scripts/test.sh sets it to a venv with the ROS 2 wheels)";
+
+#[test]
+fn rclpy_and_ros_platform_exchange_sensors_and_outputs_both_ways() {
+    let Some(Run {
+        child,
+        peer_out,
+        context,
+    }) = run_with_peer(
+        SCRIPT,
+        "ros2_rclpy::platform_child",
+        "71",
+        "rclpy",
+        "child.json",
+    )
+    else {
+        eprintln!("{SKIP}");
+        return;
+    };
     eprintln!("platform side: {child}");
 
     // Server side: all three topics counted, the image and the clouds as sent.
@@ -490,51 +521,21 @@ fn thread_ticks() -> BTreeMap<String, u64> {
 /// move, so the drive ends stalled or out of budget: what is asserted is the waypoint's path.
 #[test]
 fn rclpy_receives_the_pose2d_that_drive_to_sends() {
-    let Some(py) = ros_python() else {
-        eprintln!(
-            "skipping ros2_rclpy: EMBODIED_NAV_ROS_PYTHON is unset (scripts/test.sh sets it to a venv with the ROS 2 wheels)"
-        );
+    let Some(Run {
+        child,
+        peer_out,
+        context,
+    }) = run_with_peer(
+        DRIVE_SCRIPT,
+        "ros2_rclpy::drive_child",
+        "73",
+        "rclpy-drive",
+        "drive.json",
+    )
+    else {
+        eprintln!("{SKIP}");
         return;
     };
-    let scratch = Scratch::new("rclpy-drive");
-    let dir = scratch.0.to_string_lossy().to_string();
-    let peer = python_script("ros2_peer.py");
-    let me = std::env::current_exe().expect("test binary path");
-    let me = me.to_string_lossy().to_string();
-    let mut cmd = netns::script(
-        DRIVE_SCRIPT,
-        &[
-            &py,
-            &peer,
-            &dir,
-            &me,
-            "ros2_rclpy::drive_child",
-            "--exact",
-            "--ignored",
-            "--nocapture",
-            "--test-threads",
-            "1",
-        ],
-    );
-    cmd.env("ROS_DOMAIN_ID", "73")
-        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        .env("EMBODIED_NAV_CHILD_DIR", &dir)
-        .env(
-            "RUST_LOG",
-            std::env::var("RUST_LOG").unwrap_or_else(|_| "warn,rustdds=off".into()),
-        );
-    let (out, killed) = output_within(cmd, RUN_LIMIT);
-    let peer_out = scratch.read("peer.jsonl");
-    let child = scratch.read("drive.json");
-    let context = format!(
-        "status {} (killed by the hang guard: {killed})\n--- child ---\n{child}\n--- peer ---\n{}\n--- peer stderr ---\n{}\n--- stderr ---\n{}",
-        out.status,
-        tail(&peer_out, 3000),
-        tail(&scratch.read("peer.err"), 2000),
-        tail(&String::from_utf8_lossy(&out.stderr), 4000)
-    );
-    assert!(!killed && out.status.success(), "{context}");
-    let child: Value = serde_json::from_str(&child).unwrap_or_else(|e| panic!("{e}\n{context}"));
     let sent = child["pose2d_sent"].as_array().cloned().unwrap_or_default();
     assert!(!sent.is_empty(), "drive_to sent no waypoint\n{context}");
     assert!(
