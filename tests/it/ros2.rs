@@ -58,9 +58,10 @@ until grep -q 'http://' "$DIR/vlm.err" 2>/dev/null; do
   sleep 0.1
 done
 URL=$(grep -o 'http://[^ ]*' "$DIR/vlm.err" | head -n 1)
-"$BIN" sim ros --scene "$SCENE" --domain-id 37 --answers "$DIR/answers.jsonl" >/dev/null 2>"$DIR/sim.err" &
+"$BIN" sim ros --scene "$SCENE" --domain-id 37 --answers "$DIR/answers.jsonl" \
+  --record "$DIR/sim.mcap" --record-camera-every 4 >/dev/null 2>"$DIR/sim.err" &
 SIM=$!
-"$BIN" serve --ros --config "$CONF" --vlm-base-url "$URL" 2>"$DIR/serve.err"
+"$BIN" serve --ros --config "$CONF" --vlm-base-url "$URL" --record "$DIR/serve.mcap" 2>"$DIR/serve.err"
 RC=$?
 kill $SIM; wait $SIM
 kill $VLM; wait $VLM
@@ -194,7 +195,84 @@ fn ground_nearest_drive_publish_over_dds() {
         ["arrived", "moved"].contains(&drive["status"].as_str().unwrap_or("")),
         "{drive}"
     );
+    recordings_of_both_sides(&dir, waypoints);
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `sim ros --record` and `serve --ros --record` of the session above: the simulator's file has
+/// its clock, every sensor topic and the three outputs it received; the server's has what it
+/// received, the waypoints and the marker it sent, and the trace of the four tool calls.
+fn recordings_of_both_sides(dir: &Path, waypoints_received: usize) {
+    use embodied_nav_mcp::platform::record::TRACE_TOPIC;
+    use embodied_nav_mcp::platform::replay::Bag;
+    let count = |bag: &Bag, topic: &str| bag.topics().get(topic).map(|(_, n)| *n).unwrap_or(0);
+    let sim = Bag::open(dir.join("sim.mcap")).expect("sim ros --record wrote an MCAP file");
+    assert!(sim.warnings().is_empty(), "{:?}", sim.warnings());
+    for topic in [
+        "/clock",
+        "/camera/image",
+        "/registered_scan",
+        "/terrain_map",
+        "/traversable_area",
+        "/state_estimation",
+    ] {
+        assert!(
+            count(&sim, topic) > 0,
+            "sim.mcap has no {topic}: {:?}",
+            sim.topics()
+        );
+    }
+    assert!(
+        count(&sim, "/state_estimation") > 10 * count(&sim, "/camera/image"),
+        "odometry at 50 Hz, the camera at 2 Hz kept one in 4: {:?}",
+        sim.topics()
+    );
+    assert_eq!(
+        count(&sim, "/selected_object_marker"),
+        1,
+        "{:?}",
+        sim.topics()
+    );
+    assert_eq!(
+        count(&sim, "/way_point_with_heading") as usize,
+        waypoints_received,
+        "{:?}",
+        sim.topics()
+    );
+    let serve = Bag::open(dir.join("serve.mcap")).expect("serve --ros --record wrote an MCAP file");
+    assert!(serve.warnings().is_empty(), "{:?}", serve.warnings());
+    for topic in ["/camera/image", "/registered_scan", "/state_estimation"] {
+        assert!(
+            count(&serve, topic) > 0,
+            "serve.mcap has no {topic}: {:?}",
+            serve.topics()
+        );
+    }
+    assert_eq!(
+        count(&serve, "/selected_object_marker"),
+        1,
+        "{:?}",
+        serve.topics()
+    );
+    assert!(
+        count(&serve, "/way_point_with_heading") >= 1,
+        "{:?}",
+        serve.topics()
+    );
+    let calls: Vec<String> = serve
+        .messages()
+        .iter()
+        .filter(|m| m.topic == TRACE_TOPIC)
+        .filter_map(|m| serde_json::from_slice::<Value>(&m.data).ok())
+        .filter(|v| v["kind"] == "call")
+        .filter_map(|v| v["body"]["tool"].as_str().map(String::from))
+        .collect();
+    for tool in ["ground", "nearest", "drive_to", "publish"] {
+        assert!(
+            calls.iter().any(|c| c == tool),
+            "{tool} in the trace: {calls:?}"
+        );
+    }
 }
 
 const INNER_SCRIPT: &str = r#"
