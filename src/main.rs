@@ -207,8 +207,9 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             });
         }
         let ros = config.ros.clone();
-        let navigator = if let Some(scene_path) = &args.sim {
-            let scene = sim::scene_io::load_scene(scene_path)?;
+        let navigator = if args.sim.is_some() {
+            // --sim's scene, loaded once above for the simulated VLM too.
+            let scene = vlm_scene.clone().context("the --sim scene")?;
             let mut wiring = eval::wiring::SimSession::new(args.seed);
             wiring.world.pacing = match args.realtime {
                 Some(factor) => sim::world::Pacing::RealTime { factor },
