@@ -537,6 +537,9 @@ pub struct Config {
     pub ros: crate::platform::RosParams,
     /// `[record]`: what `--record FILE` keeps.
     pub record: crate::platform::RecordParams,
+    /// `[score]`: how `eval` scores episodes (tolerance, matching rule, nDTW, IoU hit); `serve`
+    /// ignores it.
+    pub score: crate::eval::score::ScoreParams,
 }
 
 /// Why a configuration file was refused.

@@ -1,11 +1,16 @@
-//! Evaluation: driving the server as an agent would and scoring what happened. For now the MCP
-//! client that launches `serve` as a subprocess ([`client`]) and the scripted [`demo`]; scoring,
-//! agents and the corpus runner come with the evaluation issues. `eval/` may name the simulator
-//! (ARCHITECTURE invariant 6) to score against ground truth.
+//! Evaluation: driving the server as an agent would and scoring what happened. The corpus of
+//! questions with their truth ([`corpus`]), scoring ([`score`]), the agents ([`agent`]), what an
+//! episode keeps ([`episode`]), and the MCP client that launches `serve` as a subprocess
+//! ([`client`]). `eval/` may name the simulator (ARCHITECTURE invariant 6) to score against ground
+//! truth.
 
+pub mod agent;
 pub mod bench;
 pub mod client;
+pub mod corpus;
 pub mod demo;
+pub mod episode;
 pub mod motion_bench;
 pub mod perception_bench;
+pub mod score;
 pub mod wiring;
