@@ -152,3 +152,40 @@ impl Score {
         }
     }
 }
+
+pub mod instruction;
+pub mod numerical;
+pub mod reference;
+
+use crate::config::GeometrySection;
+use crate::eval::corpus::{Question, Truth};
+use crate::eval::episode::Answer;
+use crate::sim::scene::Scene;
+
+/// Score one episode of `question` on `scene`: the answer it published and the trajectory driven.
+pub fn score_question(
+    question: &Question,
+    scene: &Scene,
+    answer: &Answer,
+    trajectory: &[Sample],
+    params: &ScoreParams,
+    geometry: &GeometrySection,
+) -> Score {
+    match &question.truth {
+        Truth::InstructionFollowing {
+            constraints,
+            reference_path,
+        } => Score::InstructionFollowing(instruction::score(
+            constraints,
+            reference_path,
+            scene,
+            trajectory,
+            params,
+            geometry,
+        )),
+        Truth::ObjectReference { target } => {
+            Score::ObjectReference(reference::score(*target, scene, answer.marker, params))
+        }
+        Truth::Numerical { count, .. } => Score::Numerical(numerical::score(*count, answer.count)),
+    }
+}
