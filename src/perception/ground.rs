@@ -20,7 +20,9 @@ use crate::world::scan_map::ScanMap;
 
 use super::faces::{Face, FaceError, FaceParams, faces};
 use super::grounder::{GroundError, Grounder};
-use super::lift::{LiftInput, LiftOutcome, LiftParams, lift};
+use super::lift::{
+    Gate, Lift, LiftInput, LiftOutcome, LiftParams, RangeSource, lift, lift_at_model_range,
+};
 use super::size_prior::SizePriors;
 use super::vocab::class_phrases;
 
@@ -108,18 +110,23 @@ pub fn lift_answers(
     let mut unmeasured_seen: Vec<(String, Bearing, Handle)> = Vec::new();
     for (face, boxes) in faces.iter().zip(per_face) {
         for b in boxes {
-            let l = lift(
-                ctx.scan_map,
-                ctx.priors,
-                ctx.params,
-                &LiftInput {
-                    face: &face.model,
-                    bbox_px: b.bbox_2d,
-                    sensor_pose,
-                    camera_offset_z_m: ctx.camera_offset_z_m,
-                    label: &b.label,
+            let input = LiftInput {
+                face: &face.model,
+                bbox_px: b.bbox_2d,
+                sensor_pose,
+                camera_offset_z_m: ctx.camera_offset_z_m,
+                label: &b.label,
+            };
+            let l = match (ctx.params.range_source, b.distance_m) {
+                (RangeSource::Lidar, _) => lift(ctx.scan_map, ctx.priors, ctx.params, &input),
+                (RangeSource::Model, Some(d)) if d.is_finite() && d > 0.0 => {
+                    lift_at_model_range(ctx.params, &input, d)
+                }
+                (RangeSource::Model, _) => Lift {
+                    bearing: lift_at_model_range(ctx.params, &input, 1.0).bearing,
+                    outcome: LiftOutcome::Gated(Gate::NoModelRange),
                 },
-            );
+            };
             let (handle, range_m, gate) = match &l.outcome {
                 LiftOutcome::Measured(m) if m.bbox.is_some() => {
                     let mut obs = Observation::measured(

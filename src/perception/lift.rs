@@ -67,6 +67,32 @@ pub struct LiftParams {
     pub min_depth_m: f64,
     /// The most depth such a completion adds (m). 1.0: ours.
     pub max_completed_depth_m: f64,
+    /// Where `ground`'s range comes from: `lidar` (the median of the returns in the cone: the
+    /// paper's lift) or `model` (the VLM's own `distance_m`, the paper's "w/o lift" ablation arm:
+    /// a box of the size the image implies at that distance, no gates but the elevation floor).
+    /// Default `lidar`. The 2 Hz detector's observations are lifted by the lidar either way.
+    pub range_source: RangeSource,
+}
+
+/// Where `ground` takes an object's range from (`[lift] range_source`).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum RangeSource {
+    /// The median of the lidar returns in a cone about the box centre's bearing.
+    #[default]
+    Lidar,
+    /// The VLM's own estimate (`distance_m` in its answer).
+    Model,
 }
 
 impl Default for LiftParams {
@@ -85,6 +111,7 @@ impl Default for LiftParams {
             min_fit_points: 4,
             min_depth_m: 0.15,
             max_completed_depth_m: 1.0,
+            range_source: RangeSource::Lidar,
         }
     }
 }
@@ -119,6 +146,8 @@ pub enum Gate {
         min_m: f64,
         max_m: f64,
     },
+    /// `range_source = "model"` and the VLM gave no `distance_m` for the box.
+    NoModelRange,
 }
 
 impl Gate {
@@ -128,6 +157,7 @@ impl Gate {
             Gate::ElevationFloor { .. } => "elevation_floor",
             Gate::EmptyCone { .. } => "empty_cone",
             Gate::ImpliedSize { .. } => "implied_size",
+            Gate::NoModelRange => "no_model_range",
         }
     }
 }
@@ -274,6 +304,67 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
             point: origin + bearing.direction() * range_m,
             cone_returns: surface.len(),
             bbox,
+            support,
+            view,
+        }),
+    }
+}
+
+/// The "w/o lift" arm's lift (`[lift] range_source = "model"`): the box at the VLM's own
+/// `distance_m` along the box centre's bearing, as wide and as tall as the image's box spans at that
+/// distance (as deep as it is wide), yawed to face the camera. Nothing from the lidar: the only gate
+/// is the elevation floor, so what the model says reaches the graph as a measurement.
+pub fn lift_at_model_range(params: &LiftParams, input: &LiftInput, distance_m: f64) -> Lift {
+    let [x0, y0, x1, y1] = input.bbox_px;
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let face = input.face;
+    let pose = &input.sensor_pose;
+    let origin = pose.position() + Vec3::new(0.0, 0.0, input.camera_offset_z_m);
+    let axis = to_map(pose, face.direction_of(cx, cy));
+    let bearing = Bearing {
+        origin,
+        azimuth_rad: axis.y.atan2(axis.x),
+        elevation_rad: axis.z.clamp(-1.0, 1.0).asin(),
+    };
+    if bearing.elevation_rad < params.elevation_floor_rad {
+        return Lift {
+            bearing,
+            outcome: LiftOutcome::Gated(Gate::ElevationFloor {
+                elevation_rad: bearing.elevation_rad,
+                floor_rad: params.elevation_floor_rad,
+            }),
+        };
+    }
+    let range_m = distance_m.max(params.min_depth_m);
+    let dir = |x: f64, y: f64| face.direction_of(x, y);
+    let width = 2.0 * range_m * (angle_between(dir(x0, cy), dir(x1, cy)) / 2.0).tan();
+    let height = 2.0 * range_m * (angle_between(dir(cx, y0), dir(cx, y1)) / 2.0).tan();
+    let point = origin + bearing.direction() * range_m;
+    let size = Vec3::new(
+        width.max(params.min_depth_m),
+        width.max(params.min_depth_m),
+        height.max(params.min_depth_m),
+    );
+    let bbox = OrientedBox::new(point, size, bearing.azimuth_rad);
+    // The box's corners stand in for the lidar support the graph fits and fuses.
+    let support: Vec<Vec3> = bbox
+        .corners_xy()
+        .iter()
+        .flat_map(|c| {
+            [
+                Vec3::new(c.x, c.y, point.z - size.z / 2.0),
+                Vec3::new(c.x, c.y, point.z + size.z / 2.0),
+            ]
+        })
+        .collect();
+    let view = view_extent(face, origin, input.bbox_px, range_m, bearing.elevation_rad);
+    Lift {
+        bearing,
+        outcome: LiftOutcome::Measured(Measured {
+            range_m,
+            point,
+            cone_returns: 0,
+            bbox: Some(bbox),
             support,
             view,
         }),
@@ -490,6 +581,40 @@ mod tests {
             "iou {} fitted {fitted:?}",
             iou_3d(&fitted, &chair)
         );
+    }
+
+    #[test]
+    fn the_model_range_arm_puts_the_box_where_the_model_says() {
+        // A chair 4 m ahead (camera at 0.985 m, the chair's centre at 0.48 m): its near face is
+        // ~3.75 m from the camera. Told 3.8 m, the box lands on the chair; told 6.8 m (the model
+        // 3 m long), the box lands 3 m further along the same bearing, with no lidar consulted.
+        let chair = OrientedBox::new(Vec3::new(4.0, 0.0, 0.48), Vec3::new(0.5, 0.5, 0.96), 0.0);
+        let (_, face, pose) = setup(&chair);
+        let input = LiftInput {
+            face: &face,
+            bbox_px: project_box(&face, &pose, &chair, 0.235),
+            sensor_pose: pose,
+            camera_offset_z_m: 0.235,
+            label: "chair",
+        };
+        let p = LiftParams {
+            range_source: RangeSource::Model,
+            ..LiftParams::default()
+        };
+        let at = |d: f64| match lift_at_model_range(&p, &input, d).outcome {
+            LiftOutcome::Measured(m) => m,
+            other => panic!("gated: {other:?}"),
+        };
+        let near = at(3.8);
+        let b = near.bbox.expect("a box");
+        assert!(chair.distance_xy(b.centre.xy()) < 0.3, "{b:?}");
+        // The image's box spans the chair's width and height at that range (within a pixel or so).
+        assert!((b.size.x - 0.5).abs() < 0.15 && (b.size.z - 0.96).abs() < 0.25, "{b:?}");
+        assert_eq!(near.support.len(), 8);
+        let far = at(6.8);
+        let shift = far.point - near.point;
+        assert!((shift.norm() - 3.0).abs() < 1e-9, "{shift:?}");
+        assert!(far.bbox.expect("a box").size.x > b.size.x * 1.6, "farther is bigger");
     }
 
     #[test]
