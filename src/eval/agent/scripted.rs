@@ -1,8 +1,693 @@
-//! The scripted agent. (Interface placeholder: the agent's branch replaces this body.)
+//! The scripted agent: the question's [`Plan`] (from the grammar in [`super::parse`]) executed
+//! through the tools, as a careful agent would, within the question's budget.
+//!
+//! - Every referring expression goes to `ground` without its relations ("the blue chair" for "the
+//!   blue chair closest to the cup"). The measured handles whose label names the phrase's class are
+//!   its candidates: those in view, and, when the phrase has no colour or size words (which only the
+//!   VLM can judge), those seen earlier. When none is measured, the agent `explore`s (it stops when
+//!   the question's phrases have been seen) and grounds again, at most
+//!   [`ScriptedParams::explores_per_phrase`] times.
+//! - Relations are resolved in order: closest / farthest through the `nearest` / `farthest` tools
+//!   (geometry decides); on, under, above, near, between and "with X on it" over the boxes the
+//!   results carry, with the thresholds of [`ScriptedParams`].
+//! - Instruction following: keep-outs first (`between` gives a passage handle for "the path
+//!   between"), then each clause in order: `drive_to` the object, or the passage of "pass between",
+//!   every drive avoiding the keep-outs; a drive that reports `moved` is continued.
+//! - Object reference: the referent is driven to (a closer look refines its box), then published.
+//!   Numerical: the phrase is grounded, the scene explored once more for instances out of view, the
+//!   relation applied, and the distinct handles published as a count.
+//!
+//! A question the grammar cannot parse is reported (`Ending::Unparsed`), never guessed; a phrase
+//! that never resolves ends the episode with `Ending::GaveUp`, after publishing what it has for an
+//! answer kind. The budget is the server's: a `question_budget_spent` refusal ends the episode.
+
+use std::collections::BTreeMap;
+
+use rmcp::model::CallToolResult;
+use serde_json::{Value, json};
 
 use super::AgentOutcome;
-use super::session::AgentSession;
+use super::plan::{Action, Clause, Plan, RefExpr, Relation};
+use super::session::{AgentSession, refusal_code};
+use crate::eval::corpus::QuestionKind;
+use crate::eval::episode::{Answer, AnswerBox, Ending};
+use crate::geometry::{OrientedBox, Vec2, Vec3, footprint_gap_m};
 
-pub async fn run(_session: &mut AgentSession, _question: &str) -> AgentOutcome {
-    unimplemented!("scripted agent branch")
+/// The scripted agent's judgement, in one place.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScriptedParams {
+    /// `explore` calls spent on one phrase that will not resolve before giving up on it. 2: ours.
+    pub explores_per_phrase: u32,
+    /// `drive_to` calls on one target while it reports `moved`. 3: ours.
+    pub drive_continues: u32,
+    /// "On": the referent's bottom within this of the anchor's top (m). 0.25: ours.
+    pub on_gap_m: f64,
+    /// "On" / "under" / "above": the referent's centre within the anchor's footprint grown by this
+    /// (m). 0.15: ours.
+    pub over_margin_m: f64,
+    /// "Near": footprints at most this far apart (m). 1.0: the design's near margin.
+    pub near_m: f64,
+    /// "Between A and B": the referent's centre at most this far from the segment joining their
+    /// centres, and projecting inside it (m). 1.0: ours.
+    pub between_lateral_m: f64,
+    /// `model_metric` arm: the side of the cube answered at the model's position (m). 0.5: ours.
+    pub model_metric_cube_m: f64,
+    /// Object reference: drive to the referent before publishing, to see it from close by.
+    pub approach_before_publish: bool,
+}
+
+impl Default for ScriptedParams {
+    fn default() -> Self {
+        Self {
+            explores_per_phrase: 2,
+            drive_continues: 3,
+            on_gap_m: 0.25,
+            over_margin_m: 0.15,
+            near_m: 1.0,
+            between_lateral_m: 1.0,
+            model_metric_cube_m: 0.5,
+            approach_before_publish: true,
+        }
+    }
+}
+
+/// Parse `question` and execute it.
+pub async fn run(session: &mut AgentSession, question: &str) -> AgentOutcome {
+    match super::parse::parse(question) {
+        Ok(plan) => run_plan(session, &plan, &ScriptedParams::default()).await,
+        Err(e) => AgentOutcome {
+            answer: Answer::default(),
+            ending: Ending::Unparsed {
+                error: e.to_string(),
+            },
+            plan: None,
+        },
+    }
+}
+
+/// Execute a parsed question.
+pub async fn run_plan(
+    session: &mut AgentSession,
+    plan: &Plan,
+    params: &ScriptedParams,
+) -> AgentOutcome {
+    let mut agent = Scripted {
+        session,
+        params,
+        known: BTreeMap::new(),
+        answer: Answer::default(),
+    };
+    let result = match plan.kind {
+        QuestionKind::InstructionFollowing => agent.instruct(&plan.clauses).await,
+        QuestionKind::ObjectReference => agent.find(&plan.clauses).await,
+        QuestionKind::Numerical => agent.count(&plan.clauses).await,
+    };
+    let ending = match result {
+        Ok(()) => Ending::Agent,
+        Err(Stop::Budget) => Ending::Budget,
+        Err(Stop::GaveUp(reason)) => Ending::GaveUp { reason },
+    };
+    AgentOutcome {
+        answer: agent.answer,
+        ending,
+        plan: Some(plan.clone()),
+    }
+}
+
+/// Why the agent stopped early.
+#[derive(Debug, Clone, PartialEq)]
+enum Stop {
+    /// The question's budget is spent: only `publish` would still be served.
+    Budget,
+    GaveUp(String),
+}
+
+/// An object as the agent knows it from results.
+#[derive(Debug, Clone, PartialEq)]
+struct Known {
+    handle: String,
+    label: String,
+    bbox: Option<OrientedBox>,
+}
+
+struct Scripted<'s> {
+    session: &'s mut AgentSession,
+    params: &'s ScriptedParams,
+    /// Every measured object any result has shown, by handle.
+    known: BTreeMap<String, Known>,
+    answer: Answer,
+}
+
+/// A result's structured content (refusals included).
+fn content(r: &CallToolResult) -> Value {
+    r.structured_content.clone().unwrap_or(Value::Null)
+}
+
+fn box_of(v: &Value) -> Option<OrientedBox> {
+    let f = |k: &str, i: usize| v.get(k)?.get(i)?.as_f64();
+    Some(OrientedBox::new(
+        Vec3::new(f("centre", 0)?, f("centre", 1)?, f("centre", 2)?),
+        Vec3::new(f("size", 0)?, f("size", 1)?, f("size", 2)?),
+        v.get("yaw_deg")?.as_f64()?.to_radians(),
+    ))
+}
+
+/// Whether a record's label names the phrase's head class: the head itself, or the head's last
+/// word when the record was labelled by the coarser class ("table" for "coffee table"). An
+/// "armchair" does not name "chair".
+fn names(label: &str, head: &str) -> bool {
+    let norm = |s: &str| s.trim().to_lowercase();
+    let (l, h) = (norm(label), norm(head));
+    l == h || h.ends_with(&format!(" {l}")) || l.ends_with(&format!(" {h}"))
+}
+
+impl Scripted<'_> {
+    /// Call a tool; a spent budget stops the episode (the caller may still publish).
+    async fn call(&mut self, tool: &str, args: Value) -> Result<CallToolResult, Stop> {
+        let r = self
+            .session
+            .call(tool, args)
+            .await
+            .map_err(|e| Stop::GaveUp(format!("{tool}: {e}")))?;
+        if r.is_error == Some(true) && refusal_code(&r) == "question_budget_spent" {
+            return Err(Stop::Budget);
+        }
+        Ok(r)
+    }
+
+    fn learn(&mut self, v: &Value) {
+        let (Some(handle), Some(label)) = (
+            v.get("handle").and_then(Value::as_str),
+            v.get("label").and_then(Value::as_str),
+        ) else {
+            return;
+        };
+        if v.get("measured").and_then(Value::as_bool) != Some(true) {
+            return;
+        }
+        self.known.insert(
+            handle.to_string(),
+            Known {
+                handle: handle.to_string(),
+                label: label.to_string(),
+                bbox: v.get("bbox").and_then(box_of),
+            },
+        );
+    }
+
+    /// `ground` the expression's phrase: the measured candidates naming its class (in view first,
+    /// then, without colour or size words, those seen earlier).
+    async fn ground(&mut self, e: &RefExpr) -> Result<Vec<Known>, Stop> {
+        let r = self.call("ground", json!({ "phrase": e.phrase })).await?;
+        if r.is_error == Some(true) {
+            return Ok(Vec::new());
+        }
+        let v = content(&r);
+        let live: Vec<Value> = v["candidates"].as_array().cloned().unwrap_or_default();
+        let earlier: Vec<Value> = v["earlier_seen"].as_array().cloned().unwrap_or_default();
+        for c in live.iter().chain(&earlier) {
+            self.learn(c);
+        }
+        let pick = |rows: &[Value], known: &BTreeMap<String, Known>| -> Vec<Known> {
+            rows.iter()
+                .filter_map(|c| known.get(c.get("handle")?.as_str()?))
+                .cloned()
+                .collect()
+        };
+        let mut out = pick(&live, &self.known);
+        if e.attributes.is_empty() {
+            for k in pick(&earlier, &self.known) {
+                if !out.iter().any(|o| o.handle == k.handle) {
+                    out.push(k);
+                }
+            }
+        }
+        // Prefer the records labelled as the class; a coarser or kin label only when none is.
+        if out.iter().any(|k| names(&k.label, &e.head)) {
+            out.retain(|k| names(&k.label, &e.head));
+        }
+        Ok(out)
+    }
+
+    /// `explore` once, avoiding `avoid`; whether it could run.
+    async fn explore(&mut self, avoid: &[String]) -> Result<bool, Stop> {
+        if !self.session.allows("explore") {
+            return Ok(false);
+        }
+        let r = self.call("explore", json!({ "avoid": avoid })).await?;
+        if r.is_error == Some(true) {
+            return Ok(false);
+        }
+        let v = content(&r);
+        if let Some(new) = v["new"].as_array() {
+            for n in new {
+                self.learn(n);
+            }
+        }
+        Ok(v["stopped"] != "navigation_cutoff")
+    }
+
+    /// The candidates of an expression's phrase, exploring while there are none.
+    async fn candidates(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Vec<Known>, Stop> {
+        let mut found = self.ground(e).await?;
+        let mut explores = 0;
+        while found.is_empty() && explores < self.params.explores_per_phrase {
+            explores += 1;
+            if !self.explore(avoid).await? {
+                break;
+            }
+            found = self.ground(e).await?;
+        }
+        Ok(found)
+    }
+
+    /// Every referent of `e`: its candidates, narrowed by each relation in turn.
+    async fn resolve_set(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Vec<Known>, Stop> {
+        let mut set = self.candidates(e, avoid).await?;
+        for rel in &e.relations {
+            if set.is_empty() {
+                break;
+            }
+            set = Box::pin(self.relate(set, rel, avoid)).await?;
+        }
+        Ok(set)
+    }
+
+    /// The one referent of `e` (the first of several: in view before seen earlier).
+    async fn resolve_one(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Known, Stop> {
+        let set = self.resolve_set(e, avoid).await?;
+        set.into_iter()
+            .next()
+            .ok_or_else(|| Stop::GaveUp(format!("nothing resolved {:?}", e.phrase)))
+    }
+
+    /// Narrow `set` by one relation.
+    async fn relate(
+        &mut self,
+        set: Vec<Known>,
+        rel: &Relation,
+        avoid: &[String],
+    ) -> Result<Vec<Known>, Stop> {
+        let p = self.params.clone();
+        match rel {
+            Relation::Closest { anchor } | Relation::Farthest { anchor } => {
+                let a = self.resolve_one(anchor, avoid).await?;
+                let set: Vec<Known> = set.into_iter().filter(|k| k.handle != a.handle).collect();
+                if set.len() <= 1 {
+                    return Ok(set);
+                }
+                let tool = if matches!(rel, Relation::Closest { .. }) {
+                    "nearest"
+                } else {
+                    "farthest"
+                };
+                let handles: Vec<&str> = set.iter().map(|k| k.handle.as_str()).collect();
+                let r = self
+                    .call(tool, json!({ "candidates": handles, "anchor": a.handle }))
+                    .await?;
+                let chosen = content(&r)["handle"].as_str().map(str::to_string);
+                Ok(match chosen {
+                    Some(h) if r.is_error != Some(true) => {
+                        set.into_iter().filter(|k| k.handle == h).collect()
+                    }
+                    _ => set,
+                })
+            }
+            Relation::Between { a, b } => {
+                let a = self.resolve_one(a, avoid).await?;
+                let b = self.resolve_one(b, avoid).await?;
+                let (Some(ba), Some(bb)) = (a.bbox, b.bbox) else {
+                    return Ok(set);
+                };
+                let (pa, pb) = (ba.centre.xy(), bb.centre.xy());
+                let mut scored: Vec<(f64, Known)> = set
+                    .into_iter()
+                    .filter(|k| k.handle != a.handle && k.handle != b.handle)
+                    .filter_map(|k| {
+                        let c = k.bbox?.centre.xy();
+                        let lateral = between_offset(pa, pb, c)?;
+                        (lateral <= p.between_lateral_m).then_some((lateral, k))
+                    })
+                    .collect();
+                scored.sort_by(|x, y| x.0.total_cmp(&y.0));
+                Ok(scored.into_iter().map(|(_, k)| k).collect())
+            }
+            Relation::On { anchor }
+            | Relation::Under { anchor }
+            | Relation::Above { anchor }
+            | Relation::Near { anchor } => {
+                let anchors = Box::pin(self.resolve_set(anchor, avoid)).await?;
+                let boxes: Vec<(String, OrientedBox)> = anchors
+                    .iter()
+                    .filter_map(|k| Some((k.handle.clone(), k.bbox?)))
+                    .collect();
+                let mut scored: Vec<(f64, Known)> = set
+                    .into_iter()
+                    .filter_map(|k| {
+                        let kb = k.bbox?;
+                        let best = boxes
+                            .iter()
+                            .filter(|(h, _)| *h != k.handle)
+                            .filter_map(|(_, ab)| spatial(rel, &kb, ab, &p))
+                            .fold(f64::INFINITY, f64::min);
+                        best.is_finite().then_some((best, k))
+                    })
+                    .collect();
+                scored.sort_by(|x, y| x.0.total_cmp(&y.0));
+                Ok(scored.into_iter().map(|(_, k)| k).collect())
+            }
+            Relation::With { object } => {
+                let things = Box::pin(self.resolve_set(object, avoid)).await?;
+                let on = Relation::On {
+                    anchor: object.clone(),
+                };
+                Ok(set
+                    .into_iter()
+                    .filter(|k| {
+                        let Some(kb) = k.bbox else { return false };
+                        things.iter().any(|t| {
+                            t.handle != k.handle
+                                && t.bbox.and_then(|tb| spatial(&on, &tb, &kb, &p)).is_some()
+                        })
+                    })
+                    .collect())
+            }
+        }
+    }
+
+    /// Drive to `handle` avoiding `avoid`, continuing while it reports `moved`.
+    async fn drive(&mut self, handle: &str, avoid: &[String]) -> Result<(), Stop> {
+        for _ in 0..self.params.drive_continues.max(1) {
+            let r = self
+                .call("drive_to", json!({ "handle": handle, "avoid": avoid }))
+                .await?;
+            if r.is_error == Some(true) {
+                let code = refusal_code(&r);
+                if code == "navigation_cutoff" {
+                    return Err(Stop::GaveUp("navigation cutoff".into()));
+                }
+                return Ok(());
+            }
+            if content(&r)["status"] != "moved" {
+                return Ok(());
+            }
+        }
+        Ok(())
+    }
+
+    /// Instruction following: keep-outs, then each clause in order.
+    async fn instruct(&mut self, clauses: &[Clause]) -> Result<(), Stop> {
+        let mut avoid: Vec<String> = Vec::new();
+        for c in clauses.iter().filter(|c| c.action.is_keep_out()) {
+            match (c.action, c.objects.as_slice()) {
+                (Action::AvoidBetween, [a, b]) => {
+                    let (Ok(a), Ok(b)) = (
+                        self.resolve_one(a, &avoid).await,
+                        self.resolve_one(b, &avoid).await,
+                    ) else {
+                        continue;
+                    };
+                    let r = self
+                        .call("between", json!({ "a": a.handle, "b": b.handle }))
+                        .await?;
+                    if let Some(p) = content(&r)["passage"].as_str()
+                        && r.is_error != Some(true)
+                    {
+                        avoid.push(p.to_string());
+                    }
+                }
+                (Action::AvoidNear, [x]) => {
+                    if let Ok(x) = self.resolve_one(x, &avoid).await {
+                        avoid.push(x.handle);
+                    }
+                }
+                _ => {}
+            }
+        }
+        for c in clauses.iter().filter(|c| !c.action.is_keep_out()) {
+            match (c.action, c.objects.as_slice()) {
+                (Action::PassBetween, [a, b]) => {
+                    let a = self.resolve_one(a, &avoid).await?;
+                    let b = self.resolve_one(b, &avoid).await?;
+                    let r = self
+                        .call("between", json!({ "a": a.handle, "b": b.handle }))
+                        .await?;
+                    match content(&r)["passage"].as_str() {
+                        Some(p) if r.is_error != Some(true) => {
+                            let p = p.to_string();
+                            self.drive(&p, &avoid).await?;
+                        }
+                        _ => {
+                            return Err(Stop::GaveUp(format!(
+                                "no passage between {} and {}",
+                                a.handle, b.handle
+                            )));
+                        }
+                    }
+                }
+                (_, [x]) => {
+                    let x = self.resolve_one(x, &avoid).await?;
+                    self.drive(&x.handle, &avoid).await?;
+                }
+                (action, objects) => {
+                    return Err(Stop::GaveUp(format!(
+                        "a {action:?} clause with {} objects",
+                        objects.len()
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Object reference: resolve, look from close by, publish.
+    async fn find(&mut self, clauses: &[Clause]) -> Result<(), Stop> {
+        let Some(e) = clauses
+            .iter()
+            .find(|c| c.action == Action::Find)
+            .and_then(|c| c.objects.first())
+        else {
+            return Err(Stop::GaveUp("no referring expression to find".into()));
+        };
+        let target = self.resolve_one(e, &[]).await;
+        let target = match target {
+            Ok(t) => t,
+            // Budget spent or nothing resolved: answer the best candidate of the phrase, if any.
+            Err(stop) => {
+                let fallback = self
+                    .known
+                    .values()
+                    .find(|k| names(&k.label, &e.head))
+                    .cloned();
+                match fallback {
+                    Some(k) => {
+                        self.publish_object(&k).await?;
+                        return Err(stop);
+                    }
+                    None => return Err(stop),
+                }
+            }
+        };
+        if self.params.approach_before_publish && !self.session.options.model_metric {
+            self.drive(&target.handle, &[]).await?;
+        }
+        self.publish_object(&target).await
+    }
+
+    async fn publish_object(&mut self, k: &Known) -> Result<(), Stop> {
+        if self.session.options.model_metric {
+            // The model's own answer: a fixed cube where the handle's box is centred (at the
+            // model's distance on the model-range server), not the graph's box.
+            if let Some(b) = k.bbox {
+                let s = self.params.model_metric_cube_m;
+                self.answer.marker = Some(AnswerBox {
+                    centre: [b.centre.x, b.centre.y, b.centre.z],
+                    size: [s, s, s],
+                    yaw_deg: 0.0,
+                });
+            }
+            return Ok(());
+        }
+        let r = self
+            .session
+            .call(
+                "publish",
+                json!({ "handles": [k.handle], "mode": "object" }),
+            )
+            .await
+            .map_err(|e| Stop::GaveUp(format!("publish: {e}")))?;
+        if r.is_error == Some(true) {
+            return Err(Stop::GaveUp(format!(
+                "publish refused: {}",
+                refusal_code(&r)
+            )));
+        }
+        let v = content(&r);
+        self.answer.marker = v.get("bbox").and_then(|b| {
+            let o = box_of(b)?;
+            Some(AnswerBox {
+                centre: [o.centre.x, o.centre.y, o.centre.z],
+                size: [o.size.x, o.size.y, o.size.z],
+                yaw_deg: b.get("yaw_deg")?.as_f64()?,
+            })
+        });
+        Ok(())
+    }
+
+    /// Numerical: every instance of the phrase, seen now or after one more look round, narrowed by
+    /// the relations, published as a count.
+    async fn count(&mut self, clauses: &[Clause]) -> Result<(), Stop> {
+        let Some(e) = clauses
+            .iter()
+            .find(|c| c.action == Action::Count)
+            .and_then(|c| c.objects.first())
+        else {
+            return Err(Stop::GaveUp("nothing to count".into()));
+        };
+        let bare = RefExpr {
+            relations: Vec::new(),
+            ..e.clone()
+        };
+        let mut seen = self.candidates(&bare, &[]).await?;
+        if self.explore(&[]).await? {
+            for k in self.ground(&bare).await? {
+                if !seen.iter().any(|s| s.handle == k.handle) {
+                    seen.push(k);
+                }
+            }
+        }
+        let mut set = seen;
+        for rel in &e.relations {
+            if set.is_empty() {
+                break;
+            }
+            set = self.relate(set, rel, &[]).await?;
+        }
+        // Between keeps the nearest to the segment first; a count keeps every one inside it.
+        if set.is_empty() {
+            return Err(Stop::GaveUp(format!("no {} to count", e.head)));
+        }
+        let handles: Vec<&str> = set.iter().map(|k| k.handle.as_str()).collect();
+        let r = self
+            .session
+            .call("publish", json!({ "handles": handles, "mode": "count" }))
+            .await
+            .map_err(|e| Stop::GaveUp(format!("publish: {e}")))?;
+        if r.is_error == Some(true) {
+            return Err(Stop::GaveUp(format!(
+                "publish refused: {}",
+                refusal_code(&r)
+            )));
+        }
+        self.answer.count = content(&r)["count"].as_i64();
+        Ok(())
+    }
+}
+
+/// How far `c` lies from the segment `a`-`b`, when it projects inside it (strictly between the
+/// two ends, 5% margin each side); `None` outside.
+fn between_offset(a: Vec2, b: Vec2, c: Vec2) -> Option<f64> {
+    let d = b - a;
+    let len2 = d.dot(d);
+    if len2 <= 1e-9 {
+        return None;
+    }
+    let t = (c - a).dot(d) / len2;
+    (0.05..=0.95).contains(&t).then(|| (a + d * t).distance(c))
+}
+
+/// Whether `k` stands in the spatial relation to `anchor`, and how well (smaller is better).
+fn spatial(
+    rel: &Relation,
+    k: &OrientedBox,
+    anchor: &OrientedBox,
+    p: &ScriptedParams,
+) -> Option<f64> {
+    let over = anchor.distance_xy(k.centre.xy()) <= p.over_margin_m;
+    match rel {
+        Relation::On { .. } => {
+            let gap = (k.z_min() - anchor.z_max()).abs();
+            (over && gap <= p.on_gap_m).then_some(gap)
+        }
+        Relation::Under { .. } => {
+            (over && k.centre.z < anchor.centre.z && k.z_max() <= anchor.z_max() + p.on_gap_m)
+                .then_some(anchor.z_max() - k.z_max())
+        }
+        Relation::Above { .. } => {
+            (over && k.z_min() >= anchor.z_max() - p.on_gap_m).then_some(k.z_min() - anchor.z_max())
+        }
+        Relation::Near { .. } => {
+            let gap = footprint_gap_m(k, anchor);
+            (gap <= p.near_m).then_some(gap)
+        }
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube(x: f64, y: f64, z: f64, s: f64) -> OrientedBox {
+        OrientedBox::new(Vec3::new(x, y, z), Vec3::new(s, s, s), 0.0)
+    }
+
+    #[test]
+    fn spatial_relations_follow_the_boxes() {
+        let p = ScriptedParams::default();
+        let anchor = OrientedBox::new(Vec3::new(0.0, 0.0, 0.375), Vec3::new(1.2, 0.8, 0.75), 0.0);
+        let anchor_rel = RefExpr {
+            phrase: "table".into(),
+            head: "table".into(),
+            attributes: vec![],
+            relations: vec![],
+            plural: false,
+        };
+        let on = Relation::On {
+            anchor: anchor_rel.clone(),
+        };
+        let under = Relation::Under {
+            anchor: anchor_rel.clone(),
+        };
+        let near = Relation::Near {
+            anchor: anchor_rel.clone(),
+        };
+        let above = Relation::Above { anchor: anchor_rel };
+        // A cup resting on the table top (bottom at 0.75 m, over the footprint).
+        let cup = cube(0.3, 0.1, 0.8, 0.1);
+        assert!(spatial(&on, &cup, &anchor, &p).is_some());
+        assert!(spatial(&under, &cup, &anchor, &p).is_none());
+        // A box on the floor under the table.
+        let bin = cube(0.0, 0.0, 0.15, 0.3);
+        assert!(spatial(&under, &bin, &anchor, &p).is_some());
+        assert!(spatial(&on, &bin, &anchor, &p).is_none());
+        // A chair beside it: near (0.3 m gap), not on.
+        let chair = cube(1.2, 0.0, 0.45, 0.9 - 0.3);
+        assert!(spatial(&near, &chair, &anchor, &p).is_some());
+        assert!(spatial(&on, &chair, &anchor, &p).is_none());
+        // A lamp hanging 1 m over the table is above it.
+        let lamp = cube(0.0, 0.0, 1.9, 0.3);
+        assert!(spatial(&above, &lamp, &anchor, &p).is_some());
+        // 3 m away is not near.
+        assert!(spatial(&near, &cube(3.5, 0.0, 0.4, 0.5), &anchor, &p).is_none());
+    }
+
+    #[test]
+    fn between_is_inside_the_segment() {
+        let (a, b) = (Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0));
+        assert_eq!(between_offset(a, b, Vec2::new(2.0, 0.5)), Some(0.5));
+        assert_eq!(between_offset(a, b, Vec2::new(5.0, 0.0)), None);
+        assert_eq!(between_offset(a, b, Vec2::new(-0.5, 0.0)), None);
+        assert_eq!(between_offset(a, a, Vec2::new(1.0, 0.0)), None);
+    }
+
+    #[test]
+    fn labels_name_their_class_and_not_kin() {
+        assert!(names("chair", "chair"));
+        assert!(names("Chair", "chair"));
+        assert!(names("table", "coffee table"));
+        assert!(names("coffee table", "table"));
+        assert!(!names("armchair", "chair"));
+        assert!(!names("table lamp", "lamp table"));
+    }
 }
