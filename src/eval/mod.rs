@@ -13,4 +13,5 @@ pub mod episode;
 pub mod motion_bench;
 pub mod perception_bench;
 pub mod score;
+pub mod stats;
 pub mod wiring;

@@ -85,8 +85,9 @@ pub struct ConstraintOutcome {
     /// When it was first met or entered (s), if ever.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub at_s: Option<f64>,
-    /// Destinations and "pass near": the closest the trajectory came to the object's footprint
-    /// (m). "Stop at": the resting distance.
+    /// Destinations, "pass near" and "avoid near": the closest the trajectory came to the
+    /// object's footprint (m). "Stop at": the resting distance. "Between" (pass and avoid): the
+    /// closest to the passage segment (under the tolerance rule, to its midpoint).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub closest_m: Option<f64>,
 }
@@ -154,6 +155,7 @@ impl Score {
 }
 
 pub mod instruction;
+pub mod ndtw;
 pub mod numerical;
 pub mod reference;
 
@@ -187,5 +189,49 @@ pub fn score_question(
             Score::ObjectReference(reference::score(*target, scene, answer.marker, params))
         }
         Truth::Numerical { count, .. } => Score::Numerical(numerical::score(*count, answer.count)),
+    }
+}
+
+/// Hand-made scenes and trajectories for the scoring tests.
+#[cfg(test)]
+pub(crate) mod testing {
+    use super::Sample;
+    use crate::sim::scene::{Rgb, Scene, SceneObject, Spawn};
+
+    /// A 1 x 1 x 1 m box standing on the floor at (x, y), axis-aligned.
+    pub fn unit_object(id: u32, x: f64, y: f64) -> SceneObject {
+        object(id, [x, y, 0.5], [1.0, 1.0, 1.0], 0.0)
+    }
+
+    pub fn object(id: u32, centre: [f64; 3], size: [f64; 3], heading_rad: f64) -> SceneObject {
+        SceneObject {
+            id,
+            label: format!("thing {id}"),
+            centre,
+            size,
+            heading_rad,
+            colour: Rgb(128, 128, 128),
+            colour_name: None,
+            attributes: Default::default(),
+        }
+    }
+
+    pub fn scene(objects: Vec<SceneObject>) -> Scene {
+        Scene {
+            name: "score_test".into(),
+            description: None,
+            spawn: Spawn::default(),
+            objects,
+            structures: Vec::new(),
+            traversable: None,
+        }
+    }
+
+    /// Samples from (x, y, t_s) triples.
+    pub fn path(points: &[(f64, f64, f64)]) -> Vec<Sample> {
+        points
+            .iter()
+            .map(|&(x, y, t_s)| Sample { t_s, x, y })
+            .collect()
     }
 }
