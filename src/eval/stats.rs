@@ -99,7 +99,7 @@ pub fn paired_t(a: &[f64], b: &[f64]) -> Option<PairedT> {
 /// Two-sided tail probability `P(|T| >= |t|)` of Student's t with `df` degrees of freedom
 /// (df > 0; NaN otherwise).
 pub fn t_two_sided_p(t: f64, df: f64) -> f64 {
-    if !(df > 0.0) || t.is_nan() {
+    if df.is_nan() || df <= 0.0 || t.is_nan() {
         return f64::NAN;
     }
     if t.is_infinite() {

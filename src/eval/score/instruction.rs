@@ -203,45 +203,54 @@ fn judge_positive(c: &Constraint, scene: &Scene, points: &[Point], params: &Scor
     }
 }
 
-/// The keep-out's region and the distance `closest_m` reports for it.
-fn keep_out_region(
-    c: &Constraint,
-    scene: &Scene,
-    geometry: &GeometrySection,
-) -> Option<(KeepOut, Box<dyn Fn(Vec2) -> f64>)> {
-    match *c {
-        Constraint::AvoidNear { object } => {
-            let b = object_box(scene, object)?;
-            Some((
-                KeepOut::near(&b, geometry.near_margin_m),
-                Box::new(move |p: Vec2| footprint_distance(p.x, p.y, &b)),
-            ))
+/// A keep-out's object geometry: what `KeepOut` it makes and what `closest_m` measures to.
+enum KeepOutShape {
+    Near(OrientedBox),
+    Between(Passage),
+}
+
+impl KeepOutShape {
+    fn of(c: &Constraint, scene: &Scene) -> Option<Self> {
+        match *c {
+            Constraint::AvoidNear { object } => object_box(scene, object).map(Self::Near),
+            Constraint::AvoidBetween { a, b } => Some(Self::Between(passage_segment(
+                &object_box(scene, a)?,
+                &object_box(scene, b)?,
+            ))),
+            _ => None,
         }
-        Constraint::AvoidBetween { a, b } => {
-            let passage = passage_segment(&object_box(scene, a)?, &object_box(scene, b)?);
-            Some((
-                KeepOut::corridor(&passage, geometry.corridor_half_width_m),
-                Box::new(move |p: Vec2| passage.segment.distance_to(p)),
-            ))
+    }
+
+    fn zone(&self, geometry: &GeometrySection) -> KeepOut {
+        match self {
+            Self::Near(b) => KeepOut::near(b, geometry.near_margin_m),
+            Self::Between(p) => KeepOut::corridor(p, geometry.corridor_half_width_m),
         }
-        _ => None,
+    }
+
+    fn distance(&self, p: Vec2) -> f64 {
+        match self {
+            Self::Near(b) => footprint_distance(p.x, p.y, b),
+            Self::Between(passage) => passage.segment.distance_to(p),
+        }
     }
 }
 
-/// The first index where the trajectory steps from outside `zone` to inside, and the closest
-/// distance.
+/// The first index where the trajectory steps from outside the keep-out to inside, and the
+/// closest distance.
 fn judge_keep_out(
     c: &Constraint,
     scene: &Scene,
     points: &[Point],
     geometry: &GeometrySection,
 ) -> (Option<usize>, Option<f64>) {
-    let Some((zone, distance)) = keep_out_region(c, scene, geometry) else {
+    let Some(shape) = KeepOutShape::of(c, scene) else {
         return (None, None);
     };
+    let zone = shape.zone(geometry);
     let entered =
         (1..points.len()).find(|&i| !zone.contains(points[i - 1].p) && zone.contains(points[i].p));
-    (entered, min_over(points, distance))
+    (entered, min_over(points, |p| shape.distance(p)))
 }
 
 /// Score an instruction-following episode (the rules are the module doc's).

@@ -47,17 +47,19 @@ pub fn resample(path: &[[f64; 2]], spacing_m: f64) -> Vec<[f64; 2]> {
     for w in path.windows(2) {
         let len = dist(w[0], w[1]);
         let end = start + len;
-        while len > 0.0 {
-            let s = k as f64 * spacing_m;
-            if s > end || s >= total - eps {
-                break;
+        if len > 0.0 {
+            loop {
+                let s = k as f64 * spacing_m;
+                if s > end || s >= total - eps {
+                    break;
+                }
+                let f = (s - start) / len;
+                out.push([
+                    w[0][0] + (w[1][0] - w[0][0]) * f,
+                    w[0][1] + (w[1][1] - w[0][1]) * f,
+                ]);
+                k += 1;
             }
-            let f = (s - start) / len;
-            out.push([
-                w[0][0] + (w[1][0] - w[0][0]) * f,
-                w[0][1] + (w[1][1] - w[0][1]) * f,
-            ]);
-            k += 1;
         }
         start = end;
     }
@@ -91,7 +93,7 @@ pub fn dtw(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
 /// nDTW of `driven` against `reference` after resampling both to `spacing_m`, with distance
 /// threshold `threshold_m`. 0 when either path is empty or the threshold is not positive.
 pub fn ndtw(driven: &[[f64; 2]], reference: &[[f64; 2]], spacing_m: f64, threshold_m: f64) -> f64 {
-    if driven.is_empty() || reference.is_empty() || !(threshold_m > 0.0) {
+    if driven.is_empty() || reference.is_empty() || threshold_m.is_nan() || threshold_m <= 0.0 {
         return 0.0;
     }
     let q = resample(driven, spacing_m);
