@@ -609,12 +609,18 @@ mod tests {
         let b = near.bbox.expect("a box");
         assert!(chair.distance_xy(b.centre.xy()) < 0.3, "{b:?}");
         // The image's box spans the chair's width and height at that range (within a pixel or so).
-        assert!((b.size.x - 0.5).abs() < 0.15 && (b.size.z - 0.96).abs() < 0.25, "{b:?}");
+        assert!(
+            (b.size.x - 0.5).abs() < 0.15 && (b.size.z - 0.96).abs() < 0.25,
+            "{b:?}"
+        );
         assert_eq!(near.support.len(), 8);
         let far = at(6.8);
         let shift = far.point - near.point;
         assert!((shift.norm() - 3.0).abs() < 1e-9, "{shift:?}");
-        assert!(far.bbox.expect("a box").size.x > b.size.x * 1.6, "farther is bigger");
+        assert!(
+            far.bbox.expect("a box").size.x > b.size.x * 1.6,
+            "farther is bigger"
+        );
     }
 
     #[test]

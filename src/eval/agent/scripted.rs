@@ -95,6 +95,7 @@ pub async fn run_plan(
         session,
         params,
         known: BTreeMap::new(),
+        approached: Default::default(),
         answer: Answer::default(),
     };
     let result = match plan.kind {
@@ -135,6 +136,8 @@ struct Scripted<'s> {
     params: &'s ScriptedParams,
     /// Every measured object any result has shown, by handle.
     known: BTreeMap<String, Known>,
+    /// Phrases whose relation anchor the agent has already driven to.
+    approached: std::collections::BTreeSet<String>,
     answer: Answer,
 }
 
@@ -190,7 +193,7 @@ impl Scripted<'_> {
             Known {
                 handle: handle.to_string(),
                 label: label.to_string(),
-                bbox: v.get("bbox").and_then(box_of),
+                bbox: v.get("box").and_then(box_of),
             },
         );
     }
@@ -261,8 +264,26 @@ impl Scripted<'_> {
         Ok(found)
     }
 
-    /// Every referent of `e`: its candidates, narrowed by each relation in turn.
+    /// Every referent of `e`: its candidates, narrowed by each relation in turn. When the
+    /// relations leave nothing, the agent drives to the first relation's anchor once (a box
+    /// measured from afar can be wrong, and what rests on it may be out of sight) and tries again.
     async fn resolve_set(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Vec<Known>, Stop> {
+        let set = self.narrowed(e, avoid).await?;
+        if !set.is_empty() || e.relations.is_empty() || !self.approached.insert(e.phrase.clone())
+        {
+            return Ok(set);
+        }
+        let Some(anchor) = e.relations[0].anchors().first().map(|a| (*a).clone()) else {
+            return Ok(set);
+        };
+        let Ok(a) = Box::pin(self.resolve_one(&anchor, avoid)).await else {
+            return Ok(set);
+        };
+        self.drive(&a.handle, avoid).await?;
+        self.narrowed(e, avoid).await
+    }
+
+    async fn narrowed(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Vec<Known>, Stop> {
         let mut set = self.candidates(e, avoid).await?;
         for rel in &e.relations {
             if set.is_empty() {
@@ -345,6 +366,7 @@ impl Scripted<'_> {
                     .into_iter()
                     .filter_map(|k| {
                         let kb = k.bbox?;
+                        eprintln!("DEBUG {} {} {:?} vs {:?}", k.handle, k.label, kb, boxes);
                         let best = boxes
                             .iter()
                             .filter(|(h, _)| *h != k.handle)
@@ -523,7 +545,7 @@ impl Scripted<'_> {
             )));
         }
         let v = content(&r);
-        self.answer.marker = v.get("bbox").and_then(|b| {
+        self.answer.marker = v.get("box").and_then(|b| {
             let o = box_of(b)?;
             Some(AnswerBox {
                 centre: [o.centre.x, o.centre.y, o.centre.z],

@@ -1,0 +1,124 @@
+//! The scripted agent as a real MCP client of `serve --sim` on the flat, on hand-built plans (the
+//! parser has its own suite): each kind of question ends with the answer the scene's truth gives.
+
+use embodied_nav_mcp::eval::agent::plan::{Action, Clause, Plan, RefExpr, Relation};
+use embodied_nav_mcp::eval::agent::scripted::{ScriptedParams, run_plan};
+use embodied_nav_mcp::eval::agent::session::{AgentOptions, AgentSession};
+use embodied_nav_mcp::eval::corpus::QuestionKind;
+use embodied_nav_mcp::eval::episode::Ending;
+use embodied_nav_mcp::eval::score::ScoreParams;
+use embodied_nav_mcp::eval::score::reference;
+use embodied_nav_mcp::sim::scene_io::load_scene;
+
+use crate::common::{fixture, runtime, serve_sim};
+
+fn np(phrase: &str, head: &str) -> RefExpr {
+    RefExpr {
+        phrase: phrase.into(),
+        head: head.into(),
+        attributes: vec![],
+        relations: vec![],
+        plural: false,
+    }
+}
+
+fn with(mut e: RefExpr, r: Relation) -> RefExpr {
+    e.relations.push(r);
+    e
+}
+
+fn tools(s: &AgentSession) -> Vec<&str> {
+    s.calls.iter().map(|c| c.tool.as_str()).collect()
+}
+
+#[test]
+fn the_cup_on_the_dining_table_is_found_and_published() {
+    let rt = runtime();
+    let scene = load_scene(std::path::Path::new(&fixture("flat.json"))).unwrap();
+    rt.block_on(async {
+        let server = serve_sim("flat.json", &["--think-time", "30"]).await;
+        let mut s = AgentSession::new(server, AgentOptions::default());
+        let plan = Plan {
+            kind: QuestionKind::ObjectReference,
+            clauses: vec![Clause {
+                action: Action::Find,
+                objects: vec![with(
+                    np("cup", "cup"),
+                    Relation::On {
+                        anchor: np("dining table", "dining table"),
+                    },
+                )],
+            }],
+        };
+        let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
+        assert_eq!(out.ending, Ending::Agent, "calls {:?}", tools(&s));
+        // Object 35 is the red cup on the dining table; 19 is the white one on the coffee table.
+        let score = reference::score(35, &scene, out.answer.marker, &ScoreParams::default());
+        assert!(score.hit, "{score:?} calls {:?}", tools(&s));
+        assert_eq!(tools(&s).last(), Some(&"publish"));
+        s.server.shutdown().await.unwrap();
+    });
+}
+
+#[test]
+fn chairs_near_the_dining_table_are_counted() {
+    let rt = runtime();
+    rt.block_on(async {
+        let server = serve_sim("flat.json", &["--think-time", "30"]).await;
+        let mut s = AgentSession::new(server, AgentOptions::default());
+        let mut chairs = with(
+            np("chairs", "chair"),
+            Relation::Near {
+                anchor: np("dining table", "dining table"),
+            },
+        );
+        chairs.plural = true;
+        let plan = Plan {
+            kind: QuestionKind::Numerical,
+            clauses: vec![Clause {
+                action: Action::Count,
+                objects: vec![chairs],
+            }],
+        };
+        let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
+        assert_eq!(out.ending, Ending::Agent, "calls {:?}", tools(&s));
+        // Chairs 30 to 33 stand round the dining table; 51 (the red one) is 2 m away by the bed.
+        assert_eq!(out.answer.count, Some(4), "calls {:?}", s.calls);
+        s.server.shutdown().await.unwrap();
+    });
+}
+
+#[test]
+fn no_tools_never_sends_a_search_tool() {
+    let rt = runtime();
+    rt.block_on(async {
+        let server = serve_sim("flat.json", &[]).await;
+        let options = AgentOptions {
+            no_tools: true,
+            ..AgentOptions::default()
+        };
+        let mut s = AgentSession::new(server, options);
+        // A wardrobe is out of view from the spawn: the agent would explore, but may not.
+        let plan = Plan {
+            kind: QuestionKind::ObjectReference,
+            clauses: vec![Clause {
+                action: Action::Find,
+                objects: vec![np("wardrobe", "wardrobe")],
+            }],
+        };
+        let _ = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
+        assert!(
+            !tools(&s)
+                .iter()
+                .any(|t| ["explore", "expand_vocab", "verify_present"].contains(t)),
+            "{:?}",
+            tools(&s)
+        );
+        // And a direct attempt is refused by the session without reaching the server.
+        let r = s.call("explore", serde_json::json!({})).await.unwrap();
+        assert_eq!(r.is_error, Some(true));
+        let code = r.structured_content.as_ref().unwrap()["code"].clone();
+        assert_eq!(code, "arm_forbids");
+        s.server.shutdown().await.unwrap();
+    });
+}
