@@ -52,7 +52,7 @@
 //!              | ("on" | "on top of" | "atop" | "upon") anchor                     -> on
 //!              | ("under" | "beneath" | "below" | "underneath") anchor             -> under
 //!              | ("above" | "over") anchor                                         -> above
-//!              | ("near" | "by" | "beside" | "next to" | "close to" | "alongside") anchor -> near
+//!              | ("near" | "by" | "beside" | "next to" | "close to" | "around") anchor    -> near
 //!              | ("with" | "has" | "have" | "having") anchor [("on" | "on top of") ("it" | "them")]
 //!                                                                                  -> with )
 //! filler      := "that" | "which" | "is" | "are" | "located" | "sitting" | "placed" | "there" | ...
@@ -66,6 +66,7 @@
 //!   plant on the kitchen island that is closest to the fridge"). Anchors carry no relations,
 //!   except the first object of "between A ... and B", which is closed off by the "and".
 //!   Objects a clause names directly ("go near the trash can near the window") take relations.
+//! * **"around" is `near`** as a relation ("the chairs around the table"); "go around" is refused.
 //! * **"next to" is `near`** (footprints within the near distance), not `closest`: it names a
 //!   neighbourhood, and "closest to" is said when a superlative is meant.
 //! * **"the two tables"** as the two ends of a "between" gives both objects as the same plural
@@ -113,7 +114,10 @@ pub fn parse(question: &str) -> Result<Plan, ParseError> {
         Some(p.parse_find(None)?)
     } else if p.eat_any(FIND_STARTS).is_some() {
         Some(p.parse_find(None)?)
-    } else if p.word(0).is_some_and(|w| is_det(w) || is_attribute(w) || number(w).is_some()) {
+    } else if p
+        .word(0)
+        .is_some_and(|w| is_det(w) || is_attribute(w) || number(w).is_some())
+    {
         // A bare object reference: "The pillow on the sofa closest to the lamp."
         Some(p.parse_find(None)?)
     } else {
@@ -138,10 +142,7 @@ pub fn parse(question: &str) -> Result<Plan, ParseError> {
 /// `embodied-nav-mcp eval parse`: one question per input line (blank lines skipped), one JSON line
 /// out for each: the [`Plan`], or `{"error": ..., "at": ..., "question": ...}`. Returns
 /// (parsed, failed).
-pub fn parse_lines(
-    input: impl BufRead,
-    mut output: impl Write,
-) -> std::io::Result<(usize, usize)> {
+pub fn parse_lines(input: impl BufRead, mut output: impl Write) -> std::io::Result<(usize, usize)> {
     let (mut parsed, mut failed) = (0, 0);
     for line in input.lines() {
         let line = line?;
@@ -287,7 +288,9 @@ const GO_VERBS: &[&str] = &[
 ];
 
 /// Adverbs a go-verb may carry before its preposition ("go over to", "head straight to").
-const GO_ADVERBS: &[&str] = &["over", "up", "back", "straight", "directly", "right", "forward", "on"];
+const GO_ADVERBS: &[&str] = &[
+    "over", "up", "back", "straight", "directly", "right", "forward", "on",
+];
 
 const GO_TO: &[&str] = &["to", "into", "onto"];
 const GO_NEAR: &[&str] = &[
@@ -456,12 +459,7 @@ const FARTHEST: &[&str] = &[
     "most distant from",
     "the most distant from",
 ];
-const ON: &[&str] = &[
-    "on top of",
-    "on",
-    "atop",
-    "upon",
-];
+const ON: &[&str] = &["on top of", "on", "atop", "upon"];
 const UNDER: &[&str] = &["under", "beneath", "below", "underneath"];
 const ABOVE: &[&str] = &["above", "over"];
 const NEAR: &[&str] = &[
@@ -474,6 +472,7 @@ const NEAR: &[&str] = &[
     "by",
     "beside",
     "alongside",
+    "around",
 ];
 const WITH: &[&str] = &[
     "with",
@@ -572,7 +571,6 @@ const UNSUPPORTED: &[&str] = &[
     "in",
     "within",
     "against",
-    "around",
     "beyond",
     "outside",
     "into",
@@ -651,22 +649,152 @@ const ORDINALS: &[&str] = &[
 /// Words that end a noun phrase (relation words, conjunctions, prepositions, verbs).
 fn is_head_stop(w: &str) -> bool {
     const STOPS: &[&str] = &[
-        "and", "or", "but", "nor", "then", "while", "before", "after", "without", "via", "if",
-        "when", "so", "than", "as", "that", "which", "who", "where", "is", "are", "was", "were",
-        "be", "could", "do", "does", "don't", "should", "will", "would", "not", "there",
-        "here", "please", "to", "from", "at", "in", "of", "on", "onto", "upon", "atop", "into",
-        "under", "beneath", "below", "underneath", "above", "over", "near", "by", "beside",
-        "besides", "next", "close", "closest", "nearest", "closer", "nearer", "farthest",
-        "furthest", "most", "between", "with", "has", "have", "having", "holding", "supporting",
-        "carrying", "alongside", "adjacent", "behind", "opposite", "facing", "inside", "within",
-        "outside", "against", "along", "around", "beyond", "past", "through", "toward",
-        "towards", "across", "left", "right", "front", "go", "move", "navigate", "walk",
-        "drive", "travel", "proceed", "approach", "avoid", "pass", "take", "stay", "keep",
-        "stop", "finally", "first", "avoiding", "passing", "going", "staying", "keeping",
-        "taking", "using", "heading", "moving", "walking", "stopping", "ending", "sits", "sit",
-        "stands", "stand", "lies", "lie", "rests", "rest", "located", "placed", "positioned",
-        "situated", "sitting", "standing", "lying", "resting", "found", "kept", "hanging",
-        "mounted", "exist", "appear", "altogether", "overall", "the", "a", "an",
+        "and",
+        "or",
+        "but",
+        "nor",
+        "then",
+        "while",
+        "before",
+        "after",
+        "without",
+        "via",
+        "if",
+        "when",
+        "so",
+        "than",
+        "as",
+        "that",
+        "which",
+        "who",
+        "where",
+        "is",
+        "are",
+        "was",
+        "were",
+        "be",
+        "could",
+        "do",
+        "does",
+        "don't",
+        "should",
+        "will",
+        "would",
+        "not",
+        "there",
+        "here",
+        "please",
+        "to",
+        "from",
+        "at",
+        "in",
+        "of",
+        "on",
+        "onto",
+        "upon",
+        "atop",
+        "into",
+        "under",
+        "beneath",
+        "below",
+        "underneath",
+        "above",
+        "over",
+        "near",
+        "by",
+        "beside",
+        "besides",
+        "next",
+        "close",
+        "closest",
+        "nearest",
+        "closer",
+        "nearer",
+        "farthest",
+        "furthest",
+        "most",
+        "between",
+        "with",
+        "has",
+        "have",
+        "having",
+        "holding",
+        "supporting",
+        "carrying",
+        "alongside",
+        "adjacent",
+        "behind",
+        "opposite",
+        "facing",
+        "inside",
+        "within",
+        "outside",
+        "against",
+        "along",
+        "around",
+        "beyond",
+        "past",
+        "through",
+        "toward",
+        "towards",
+        "across",
+        "left",
+        "right",
+        "go",
+        "move",
+        "navigate",
+        "walk",
+        "drive",
+        "travel",
+        "proceed",
+        "approach",
+        "avoid",
+        "pass",
+        "take",
+        "stay",
+        "keep",
+        "stop",
+        "finally",
+        "first",
+        "avoiding",
+        "passing",
+        "going",
+        "staying",
+        "keeping",
+        "taking",
+        "using",
+        "heading",
+        "moving",
+        "walking",
+        "stopping",
+        "ending",
+        "sits",
+        "sit",
+        "stands",
+        "stand",
+        "lies",
+        "lie",
+        "rests",
+        "rest",
+        "located",
+        "placed",
+        "positioned",
+        "situated",
+        "sitting",
+        "standing",
+        "lying",
+        "resting",
+        "found",
+        "kept",
+        "hanging",
+        "mounted",
+        "exist",
+        "appear",
+        "altogether",
+        "overall",
+        "the",
+        "a",
+        "an",
     ];
     STOPS.contains(&w)
 }
@@ -681,7 +809,10 @@ fn is_attribute(w: &str) -> bool {
 
 fn is_det(w: &str) -> bool {
     DETS.contains(&w)
-        || ["these", "those", "all", "both", "several", "multiple", "many", "some"].contains(&w)
+        || [
+            "these", "those", "all", "both", "several", "multiple", "many", "some",
+        ]
+        .contains(&w)
 }
 
 /// A number word or digits.
@@ -717,7 +848,9 @@ fn tokenise(question: &str) -> Vec<Tok> {
         if w.is_empty() {
             return;
         }
-        let contracted = ["that", "where", "what", "it", "there", "here", "who", "which"];
+        let contracted = [
+            "that", "where", "what", "it", "there", "here", "who", "which",
+        ];
         if w == "dont" {
             toks.push(Tok::Word("don't".into()));
         } else if let Some(stem) = w.strip_suffix("'s")
@@ -919,9 +1052,18 @@ impl Parser {
                 }
             }
             // "can" ends the phrase only as a verb ("can be found"): "trash can" is an object.
-            let can_verb =
-                w == "can" && self.word(1).is_some_and(|n| ["be", "you", "i", "we"].contains(&n));
-            if is_head_stop(&w) || can_verb {
+            let can_verb = w == "can"
+                && self
+                    .word(1)
+                    .is_some_and(|n| ["be", "you", "i", "we"].contains(&n));
+            // "the standing lamp": a participle first in the phrase is a modifier.
+            let modifier = head.is_empty()
+                && phrase.is_empty()
+                && [
+                    "sitting", "standing", "lying", "hanging", "mounted", "found",
+                ]
+                .contains(&w.as_str());
+            if (is_head_stop(&w) && !modifier) || can_verb {
                 break;
             }
             self.pos += 1;
@@ -1007,9 +1149,9 @@ impl Parser {
     fn skip_fillers(&mut self) {
         loop {
             if self.at(&["the"])
-                && self
-                    .word(1)
-                    .is_some_and(|w| ["closest", "nearest", "farthest", "furthest", "most"].contains(&w))
+                && self.word(1).is_some_and(|w| {
+                    ["closest", "nearest", "farthest", "furthest", "most"].contains(&w)
+                })
             {
                 self.pos += 1;
                 continue;
@@ -1114,7 +1256,13 @@ impl Parser {
     /// (objects of a pass/avoid clause); otherwise only the first (closed off by "and").
     fn parse_between(&mut self, full: bool) -> Result<(RefExpr, RefExpr), ParseError> {
         let a = self.parse_refexpr_stopping_at_and()?;
-        let and_np = self.at(&["and"]) && self.word(1).is_some_and(np_can_start);
+        // "between the two sofas and head to the piano": "and" then a verb ends the between.
+        let and_np = self.at(&["and"]) && self.word(1).is_some_and(np_can_start) && {
+            self.pos += 1;
+            let verb = self.at_clause_start();
+            self.pos -= 1;
+            !verb
+        };
         if !and_np {
             if a.plural {
                 return Ok((a.clone(), a));
@@ -1149,7 +1297,10 @@ impl Parser {
     /// "the path" / "the area" ... at word offset `k` (after an optional "the"), followed by a
     /// relation word.
     fn path_noun_at(&self, k: usize) -> bool {
-        let k = if self.word(k).is_some_and(|w| ["the", "a", "your"].contains(&w)) {
+        let k = if self
+            .word(k)
+            .is_some_and(|w| ["the", "a", "your"].contains(&w))
+        {
             k + 1
         } else {
             k
@@ -1162,8 +1313,20 @@ impl Parser {
         }
         let next = self.word(k + 1).unwrap_or_default();
         [
-            "between", "in", "near", "by", "past", "close", "next", "beside", "alongside",
-            "along", "around", "of", "to", "that",
+            "between",
+            "in",
+            "near",
+            "by",
+            "past",
+            "close",
+            "next",
+            "beside",
+            "alongside",
+            "along",
+            "around",
+            "of",
+            "to",
+            "that",
         ]
         .contains(&next)
     }
@@ -1172,12 +1335,15 @@ impl Parser {
         if !self.path_noun_at(0) {
             return false;
         }
-        if self.word(0).is_some_and(|w| ["the", "a", "your"].contains(&w)) {
+        if self
+            .word(0)
+            .is_some_and(|w| ["the", "a", "your"].contains(&w))
+        {
             self.pos += 1;
         }
         self.pos += 1;
         // "the path that goes between", "the area that is near"
-        self.eat(&["that", "goes"]) || self.eat(&["that", "runs"]) || self.eat(&["that", "is"]);
+        self.eat_any(&["that goes", "that runs", "that is"]);
         true
     }
 
@@ -1388,7 +1554,10 @@ impl Parser {
             if through {
                 return self.err("expected \"between\" after \"through\"");
             }
-            if self.eat_any(&["past", "by", "alongside", "along"]).is_some() {
+            if self
+                .eat_any(&["past", "by", "alongside", "along"])
+                .is_some()
+            {
                 let o = self.parse_refexpr()?;
                 out.push(Self::clause(Action::PassNear, vec![o]));
                 return self.to_tail(out);
@@ -1471,9 +1640,33 @@ impl Parser {
 /// "bus", "mattress", "scissors") are left alone.
 fn singularise(w: &str) -> (String, bool) {
     const SAME: &[&str] = &[
-        "glass", "bus", "gas", "lens", "canvas", "atlas", "chassis", "series", "species", "news",
-        "iris", "cactus", "virus", "status", "campus", "octopus", "walrus", "citrus", "hummus",
-        "bonus", "abacus", "christmas", "this", "its", "yes", "plus", "dice",
+        "glass",
+        "bus",
+        "gas",
+        "lens",
+        "canvas",
+        "atlas",
+        "chassis",
+        "series",
+        "species",
+        "news",
+        "iris",
+        "cactus",
+        "virus",
+        "status",
+        "campus",
+        "octopus",
+        "walrus",
+        "citrus",
+        "hummus",
+        "bonus",
+        "abacus",
+        "christmas",
+        "this",
+        "its",
+        "yes",
+        "plus",
+        "dice",
     ];
     // Plural only in form; not more than one referent.
     const PLURAL_TANTUM: &[&str] = &[
@@ -1546,8 +1739,19 @@ fn singularise(w: &str) -> (String, bool) {
         "quiches",
     ];
     const SES_ES: &[&str] = &[
-        "buses", "lenses", "canvases", "gases", "atlases", "irises", "cactuses", "walruses",
-        "octopuses", "viruses", "bonuses", "campuses", "statuses",
+        "buses",
+        "lenses",
+        "canvases",
+        "gases",
+        "atlases",
+        "irises",
+        "cactuses",
+        "walruses",
+        "octopuses",
+        "viruses",
+        "bonuses",
+        "campuses",
+        "statuses",
     ];
     let same = (w.to_owned(), false);
     if SAME.contains(&w) || PLURAL_TANTUM.contains(&w) || w.len() <= 2 {
@@ -1561,7 +1765,7 @@ fn singularise(w: &str) -> (String, bool) {
             return (format!("{stem}{s}"), true);
         }
     }
-    let drop = |n: usize| (w[..w.len() - n].to_owned(), true);
+    let strip = |n: usize| (w[..w.len() - n].to_owned(), true);
     const US_IS_PLURAL: &[&str] = &["menus", "emus", "gnus", "tutus", "skis", "taxis", "kiwis"];
     if !w.ends_with('s')
         || w.ends_with("ss")
@@ -1571,23 +1775,27 @@ fn singularise(w: &str) -> (String, bool) {
     }
     if let Some(stem) = w.strip_suffix("ies") {
         if w.len() <= 4 || IE.contains(&format!("{stem}ie").as_str()) {
-            return drop(1);
+            return strip(1);
         }
         return (format!("{stem}y"), true);
     }
     if w.ends_with("oes") {
-        return if OES.contains(&w) { drop(2) } else { drop(1) };
+        return if OES.contains(&w) { strip(2) } else { strip(1) };
     }
     if w.ends_with("ches") || w.ends_with("shes") {
-        return if CHES_S.contains(&w) { drop(1) } else { drop(2) };
+        return if CHES_S.contains(&w) {
+            strip(1)
+        } else {
+            strip(2)
+        };
     }
     if w.ends_with("xes") || w.ends_with("sses") || w.ends_with("zzes") {
-        return drop(2);
+        return strip(2);
     }
     if w.ends_with("ses") && SES_ES.contains(&w) {
-        return drop(2);
+        return strip(2);
     }
-    drop(1)
+    strip(1)
 }
 
 #[cfg(test)]

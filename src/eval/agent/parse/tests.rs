@@ -197,7 +197,10 @@ fn go_to_avoiding_the_path_between() {
         ok("Go to the bed, avoiding the path between the wardrobe and the desk."),
         instr(vec![
             c(Action::GoTo, vec![e("bed", "bed")]),
-            c(Action::AvoidBetween, vec![e("wardrobe", "wardrobe"), e("desk", "desk")]),
+            c(
+                Action::AvoidBetween,
+                vec![e("wardrobe", "wardrobe"), e("desk", "desk")]
+            ),
         ])
     );
 }
@@ -250,7 +253,11 @@ fn count_with_on_them() {
 fn how_many_near() {
     assert_eq!(
         ok("How many chairs are near the dining table?"),
-        count(e("chairs", "chair").pl().rel(near(e("dining table", "dining table"))))
+        count(
+            e("chairs", "chair")
+                .pl()
+                .rel(near(e("dining table", "dining table")))
+        )
     );
 }
 
@@ -354,7 +361,10 @@ fn participle_pass_goes_before_its_destination() {
     assert_eq!(
         ok("Head to the door, passing between the sofa and the armchair."),
         instr(vec![
-            c(Action::PassBetween, vec![e("sofa", "sofa"), e("armchair", "armchair")]),
+            c(
+                Action::PassBetween,
+                vec![e("sofa", "sofa"), e("armchair", "armchair")]
+            ),
             c(Action::GoTo, vec![e("door", "door")]),
         ])
     );
@@ -363,9 +373,14 @@ fn participle_pass_goes_before_its_destination() {
 #[test]
 fn negations_and_keep_away() {
     assert_eq!(
-        ok("Don't go between the bed and the dresser, then stay away from the lamp; end at the door"),
+        ok(
+            "Don't go between the bed and the dresser, then stay away from the lamp; end at the door"
+        ),
         instr(vec![
-            c(Action::AvoidBetween, vec![e("bed", "bed"), e("dresser", "dresser")]),
+            c(
+                Action::AvoidBetween,
+                vec![e("bed", "bed"), e("dresser", "dresser")]
+            ),
             c(Action::AvoidNear, vec![e("lamp", "lamp")]),
             c(Action::StopAt, vec![e("door", "door")]),
         ])
@@ -375,7 +390,9 @@ fn negations_and_keep_away() {
 #[test]
 fn pass_forms() {
     assert_eq!(
-        ok("Walk past the piano, go through the space between the two plants and approach the sofa"),
+        ok(
+            "Walk past the piano, go through the space between the two plants and approach the sofa"
+        ),
         instr(vec![
             c(Action::PassNear, vec![e("piano", "piano")]),
             c(
@@ -506,10 +523,41 @@ fn parse_lines_writes_one_json_line_per_question() {
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 3);
     let first: Plan = serde_json::from_str(lines[0]).unwrap();
-    assert_eq!(first, find(e("chair", "chair").rel(closest(e("bed", "bed")))));
+    assert_eq!(
+        first,
+        find(e("chair", "chair").rel(closest(e("bed", "bed"))))
+    );
     let err: serde_json::Value = serde_json::from_str(lines[1]).unwrap();
     assert_eq!(err["error"], "unknown verb");
     assert_eq!(err["at"], "fly to the moon");
     assert_eq!(err["question"], "Fly to the moon");
     assert!(lines[2].contains("\"kind\":\"numerical\""), "{}", lines[2]);
+}
+
+#[test]
+fn participle_modifiers_and_can() {
+    assert_eq!(
+        ok("How many trash cans can be found near the standing lamp?"),
+        count(
+            e("trash cans", "trash can")
+                .pl()
+                .rel(near(e("standing lamp", "standing lamp")))
+        )
+    );
+    assert_eq!(
+        ok("Find the lamp standing next to the bed."),
+        find(e("lamp", "lamp").rel(near(e("bed", "bed"))))
+    );
+}
+
+#[test]
+fn and_then_a_verb_ends_a_plural_between() {
+    let sofas = e("sofas", "sofa").pl();
+    assert_eq!(
+        ok("Keep away from the path between the two sofas and head to the front door."),
+        instr(vec![
+            c(Action::AvoidBetween, vec![sofas.clone(), sofas]),
+            c(Action::GoTo, vec![e("front door", "front door")]),
+        ])
+    );
 }
