@@ -1063,7 +1063,40 @@ impl Parser {
                     "sitting", "standing", "lying", "hanging", "mounted", "found",
                 ]
                 .contains(&w.as_str());
-            if (is_head_stop(&w) && !modifier) || can_verb {
+            // "stand" / "rest" end the phrase only as verbs ("stands on"): "TV stand" is an object.
+            let noun_verb = ["stand", "stands", "rest", "rests"].contains(&w.as_str())
+                && !self.word(1).is_some_and(|n| {
+                    [
+                        "on",
+                        "near",
+                        "by",
+                        "beside",
+                        "next",
+                        "close",
+                        "under",
+                        "beneath",
+                        "below",
+                        "underneath",
+                        "above",
+                        "over",
+                        "between",
+                        "in",
+                        "at",
+                        "against",
+                        "behind",
+                        "closest",
+                        "nearest",
+                        "farthest",
+                        "furthest",
+                        "atop",
+                        "upon",
+                        "alongside",
+                        "around",
+                        "opposite",
+                    ]
+                    .contains(&n)
+                });
+            if (is_head_stop(&w) && !modifier && !noun_verb) || can_verb {
                 break;
             }
             self.pos += 1;

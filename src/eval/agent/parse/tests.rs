@@ -561,3 +561,22 @@ fn and_then_a_verb_ends_a_plural_between() {
         ])
     );
 }
+
+#[test]
+fn stand_is_a_noun_unless_a_relation_follows() {
+    assert_eq!(
+        ok("Pass by the coffee table, then go to the TV stand."),
+        instr(vec![
+            c(Action::PassNear, vec![e("coffee table", "coffee table")]),
+            c(Action::GoTo, vec![e("tv stand", "tv stand")]),
+        ])
+    );
+    assert_eq!(
+        ok("How many TV stands are there?"),
+        count(e("tv stands", "tv stand").pl())
+    );
+    assert_eq!(
+        ok("Find the vase that stands on the shelf"),
+        find(e("vase", "vase").rel(on(e("shelf", "shelf"))))
+    );
+}
