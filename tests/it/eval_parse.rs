@@ -321,3 +321,22 @@ fn spot_checks() {
         }
     }
 }
+
+/// `EVAL_PARSE_FILE=questions.txt cargo test --test it eval_parse::file_from_env -- --nocapture`:
+/// the grammar over any file of questions, one a line (a generated corpus's, say); every line
+/// must parse. Without the variable the test has nothing to do.
+#[test]
+fn file_from_env() {
+    let Ok(path) = std::env::var("EVAL_PARSE_FILE") else {
+        return;
+    };
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut out = Vec::new();
+    let (parsed, failed) = parse_lines(text.as_bytes(), &mut out).unwrap();
+    let out = String::from_utf8(out).unwrap();
+    for l in out.lines().filter(|l| l.contains("\"error\"")) {
+        eprintln!("{l}");
+    }
+    eprintln!("{path}: {parsed} parsed, {failed} refused");
+    assert_eq!(failed, 0);
+}

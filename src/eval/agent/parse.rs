@@ -110,15 +110,13 @@ pub fn parse(question: &str) -> Result<Plan, ParseError> {
     }
     let find = if p.eat(&["which", "of", "the"]) || p.eat(&["which", "of"]) {
         Some(p.parse_find(Some(false))?)
-    } else if p.eat(&["which"]) {
-        Some(p.parse_find(None)?)
-    } else if p.eat_any(FIND_STARTS).is_some() {
-        Some(p.parse_find(None)?)
-    } else if p
-        .word(0)
-        .is_some_and(|w| is_det(w) || is_attribute(w) || number(w).is_some())
-    {
+    } else if p.eat(&["which"])
+        || p.eat_any(FIND_STARTS).is_some()
         // A bare object reference: "The pillow on the sofa closest to the lamp."
+        || p
+            .word(0)
+            .is_some_and(|w| is_det(w) || is_attribute(w) || number(w).is_some())
+    {
         Some(p.parse_find(None)?)
     } else {
         None
@@ -1464,7 +1462,7 @@ impl Parser {
     }
 
     /// After a pass clause: "... to the Y" / "... on the way to the Y" is a go_to.
-    fn to_tail(&mut self, out: &mut Vec<Clause>) -> Result<(), ParseError> {
+    fn destination_tail(&mut self, out: &mut Vec<Clause>) -> Result<(), ParseError> {
         if self
             .eat_any(&["on the way to", "on your way to", "on its way to", "to"])
             .is_some()
@@ -1531,7 +1529,7 @@ impl Parser {
             } else {
                 return self.err("expected \"between\" or \"near\" after \"the path\"");
             }
-            return self.to_tail(out);
+            return self.destination_tail(out);
         }
         if self.eat_any(&["pass", "cross"]).is_some() {
             self.eat_any(&["through the space", "through the gap", "through", "right"]);
@@ -1543,7 +1541,7 @@ impl Parser {
                 let o = self.parse_refexpr()?;
                 out.push(Self::clause(Action::PassNear, vec![o]));
             }
-            return self.to_tail(out);
+            return self.destination_tail(out);
         }
         if self.eat_any(STOP_VERBS).is_some() {
             if self.eat_any(STOP_PREPS).is_none() {
@@ -1582,7 +1580,7 @@ impl Parser {
             if self.eat_any(BETWEEN).is_some() {
                 let objects = self.between_objects()?;
                 out.push(Self::clause(Action::PassBetween, objects));
-                return self.to_tail(out);
+                return self.destination_tail(out);
             }
             if through {
                 return self.err("expected \"between\" after \"through\"");
@@ -1593,7 +1591,7 @@ impl Parser {
             {
                 let o = self.parse_refexpr()?;
                 out.push(Self::clause(Action::PassNear, vec![o]));
-                return self.to_tail(out);
+                return self.destination_tail(out);
             }
             return self.err("expected \"to\", \"near\", \"between\" or \"past\" after the verb");
         }
