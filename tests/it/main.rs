@@ -11,6 +11,7 @@ mod support;
 
 mod controller;
 mod eval_scripted;
+mod eval_parse;
 mod imports;
 mod invariants;
 mod label_matcher;
