@@ -42,6 +42,8 @@ enum Command {
     Sim(sim::cli::SimCommand),
     /// Benchmarks that print figures (render, lidar sweep, terrain update, episode).
     Bench(sim::bench::BenchArgs),
+    /// Evaluate: run a corpus's questions with an agent and arms, and report (`eval --help`).
+    Eval(eval::cli::EvalArgs),
 }
 
 #[derive(Args)]
@@ -294,6 +296,7 @@ fn main() -> std::process::ExitCode {
         }),
         Command::Sim(cmd) => sim::cli::run(cmd),
         Command::Bench(args) => bench(args),
+        Command::Eval(args) => eval::cli::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

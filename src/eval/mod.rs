@@ -5,12 +5,17 @@
 //! truth.
 
 pub mod agent;
+pub mod arms;
 pub mod bench;
+pub mod cli;
 pub mod client;
 pub mod corpus;
 pub mod demo;
 pub mod episode;
 pub mod motion_bench;
 pub mod perception_bench;
+pub mod plot;
+pub mod report;
+pub mod runner;
 pub mod score;
 pub mod wiring;

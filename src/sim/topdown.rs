@@ -43,6 +43,9 @@ const TRAJECTORY: Px<u8> = Px([0, 90, 255]);
 const WAYPOINT: Px<u8> = Px([255, 140, 0]);
 const REST_POSE: Px<u8> = Px([200, 0, 200]);
 const POINT: Px<u8> = Px([230, 0, 90]);
+const REFERENCE: Px<u8> = Px([0, 160, 70]);
+const KEEP_OUT: Px<u8> = Px([215, 30, 30]);
+const DESTINATION: Px<u8> = Px([0, 130, 60]);
 
 /// What to draw over the scene.
 #[derive(Debug, Clone)]
@@ -64,6 +67,12 @@ pub struct TopdownOverlay {
     pub show_ids: bool,
     /// Boxes to outline over everything (an answer, a belief), each with its colour.
     pub highlights: Vec<(OrientedBox, [u8; 3])>,
+    /// A reference path (e.g. an evaluation question's), drawn under the trajectory.
+    pub reference_path: Vec<Vec2>,
+    /// Closed polygons the robot must stay out of (keep-outs), outlined.
+    pub keep_outs: Vec<Vec<Vec2>>,
+    /// Destinations (diamonds).
+    pub destinations: Vec<Vec2>,
 }
 
 impl Default for TopdownOverlay {
@@ -77,6 +86,9 @@ impl Default for TopdownOverlay {
             points: Vec::new(),
             show_ids: true,
             highlights: Vec::new(),
+            reference_path: Vec::new(),
+            keep_outs: Vec::new(),
+            destinations: Vec::new(),
         }
     }
 }
@@ -282,6 +294,9 @@ fn extent(scene: &Scene, overlay: &TopdownOverlay, traversable: &[Vec2]) -> (Vec
         .chain(&overlay.trajectory)
         .chain(&overlay.waypoints)
         .chain(&overlay.rest_poses)
+        .chain(&overlay.reference_path)
+        .chain(&overlay.destinations)
+        .chain(overlay.keep_outs.iter().flatten())
     {
         add(*p);
     }
@@ -382,6 +397,17 @@ pub fn draw(scene: &Scene, overlay: &TopdownOverlay) -> RgbImage {
         put(&mut img, x.floor() as i64, y.floor() as i64, POINT);
     }
 
+    // Keep-outs and the reference path under the trajectory.
+    for poly in &overlay.keep_outs {
+        for i in 0..poly.len() {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            line(&mut img, frame.px(a), frame.px(b), 2, KEEP_OUT);
+        }
+    }
+    for seg in overlay.reference_path.windows(2) {
+        line(&mut img, frame.px(seg[0]), frame.px(seg[1]), 4, REFERENCE);
+    }
+
     // Trajectory, then markers on top.
     for seg in overlay.trajectory.windows(2) {
         line(&mut img, frame.px(seg[0]), frame.px(seg[1]), 2, TRAJECTORY);
@@ -412,6 +438,14 @@ pub fn draw(scene: &Scene, overlay: &TopdownOverlay) -> RgbImage {
     }
     for (b, c) in &overlay.highlights {
         outline_box(&mut img, &frame, b, 3, Px(*c));
+    }
+    for p in &overlay.destinations {
+        let (x, y) = frame.px(*p);
+        let d = 9.0;
+        let corners = [(x, y - d), (x + d, y), (x, y + d), (x - d, y)];
+        for i in 0..4 {
+            line(&mut img, corners[i], corners[(i + 1) % 4], 3, DESTINATION);
+        }
     }
 
     if overlay.show_ids {
@@ -668,6 +702,38 @@ mod tests {
         assert_eq!(at(-2.49, -1.0), Px([40, 80, 200]));
         // The trajectory passes through (0, -0.5).
         assert_eq!(at(0.0, -0.5), TRAJECTORY);
+    }
+
+    #[test]
+    fn the_reference_path_keep_outs_and_destinations_are_drawn() {
+        let scene = empty("eval");
+        let overlay = TopdownOverlay {
+            px_per_m: 20.0,
+            show_ids: false,
+            traversable: Some(Vec::new()),
+            reference_path: vec![Vec2::new(-2.0, 1.0), Vec2::new(2.0, 1.0)],
+            keep_outs: vec![vec![
+                Vec2::new(-1.0, -1.0),
+                Vec2::new(1.0, -1.0),
+                Vec2::new(1.0, -2.0),
+                Vec2::new(-1.0, -2.0),
+            ]],
+            destinations: vec![Vec2::new(2.0, -2.0)],
+            ..Default::default()
+        };
+        let img = draw(&scene, &overlay);
+        // Extent x -2..2, y -2..1 (the spawn at 0, 0 inside), 0.5 m margin: 5 x 4 m at 20 px/m.
+        assert_eq!((img.width(), img.height()), (100, 80));
+        let at = |x: f64, y: f64| {
+            let (c, r) = (((x + 2.5) * 20.0) as u32, ((1.5 - y) * 20.0) as u32);
+            *img.get_pixel(c, r)
+        };
+        assert_eq!(at(0.5, 1.0), REFERENCE);
+        assert_eq!(at(0.0, -1.0), KEEP_OUT, "the keep-out's edge");
+        assert_eq!(at(0.5, -1.5), BACKGROUND, "outlined, not filled");
+        // The diamond's right corner, 9 px east of the destination.
+        let (c, r) = (((2.0 + 2.5) * 20.0) as u32 + 8, ((1.5 + 2.0) * 20.0) as u32);
+        assert_eq!(*img.get_pixel(c, r), DESTINATION);
     }
 
     /// Writes `target/render-demo/topdown.png` for a person to look at.

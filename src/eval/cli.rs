@@ -1,0 +1,156 @@
+//! `embodied-nav-mcp eval`: run a corpus (`eval --corpus DIR --out DIR ...`), join shards
+//! (`eval merge`), rewrite the report (`eval report`). Reports go to files under `--out`; progress
+//! and the wall time go to stderr.
+
+use std::path::PathBuf;
+
+use clap::{Args, Subcommand};
+
+use crate::eval::agent::AgentKind;
+use crate::eval::runner::{self, RunParams, Shard};
+
+/// `eval`: without a subcommand, run episodes.
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct EvalArgs {
+    #[command(subcommand)]
+    pub command: Option<EvalCommand>,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum EvalCommand {
+    /// Join the output folders of `--shard` runs into one and write its report.
+    Merge(MergeArgs),
+    /// Rewrite report.md, episodes.csv and summary.png from the episodes already in --out.
+    Report(ReportArgs),
+}
+
+/// Run every (question, arm, repeat) of a corpus as an episode of `serve --sim`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The corpus folder (one JSON file per scene, docs/corpus.md).
+    #[arg(long, value_name = "DIR", required = true)]
+    pub corpus: Option<PathBuf>,
+    /// The agent: `scripted`.
+    #[arg(long, default_value = "scripted")]
+    pub agent: String,
+    /// Comma-separated arms: full, no_lift, no_platform_model, naive, model_metric, no_tools.
+    #[arg(long, default_value = "full")]
+    pub arms: String,
+    /// Episodes of each question and arm, on different seeds.
+    #[arg(long, default_value_t = 1)]
+    pub repeats: u32,
+    /// The run's seed (each episode's is derived from it, the question and the repeat).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder (episodes, traces, PNGs, report); a run into a folder resumes it.
+    #[arg(long, value_name = "DIR", required = true)]
+    pub out: Option<PathBuf>,
+    /// Episodes at once (default: the available cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Run one slice K/N of the episode list (K from 1); join slices with `eval merge`.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
+    /// The servers' configuration (TOML); each arm's overrides are merged over it, and its
+    /// `[score]` section sets how episodes are scored.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Do not draw a top-down PNG per episode.
+    #[arg(long)]
+    pub no_png: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The merged folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// The shards' output folders.
+    #[arg(value_name = "SHARD_DIR", required = true)]
+    pub shards: Vec<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// The output folder of a run.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// The agent called `name`.
+pub fn parse_agent(name: &str) -> anyhow::Result<AgentKind> {
+    match name {
+        "scripted" => Ok(AgentKind::Scripted),
+        other => anyhow::bail!("unknown agent {other:?}; the agents are: scripted"),
+    }
+}
+
+/// Run `eval`, launching `binary` as the server.
+pub fn run_with_binary(args: EvalArgs, binary: PathBuf) -> anyhow::Result<()> {
+    match args.command {
+        Some(EvalCommand::Merge(m)) => {
+            let n = runner::merge(&m.out, &m.shards)?;
+            eprintln!(
+                "merged {n} episodes from {} shards into {}; report: {}",
+                m.shards.len(),
+                m.out.display(),
+                m.out.join("report.md").display()
+            );
+            Ok(())
+        }
+        Some(EvalCommand::Report(r)) => {
+            let n = super::report::write_report(&r.out)?;
+            eprintln!(
+                "report of {n} episodes: {}",
+                r.out.join("report.md").display()
+            );
+            Ok(())
+        }
+        None => {
+            let a = args.run;
+            let (Some(corpus), Some(out)) = (a.corpus, a.out) else {
+                anyhow::bail!("eval needs --corpus DIR and --out DIR");
+            };
+            let jobs = a.jobs.unwrap_or_else(|| {
+                std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+            });
+            anyhow::ensure!(jobs >= 1, "--jobs must be at least 1");
+            let params = RunParams {
+                binary,
+                corpus,
+                agent: parse_agent(&a.agent)?,
+                arms: super::arms::parse_arms(&a.arms)?,
+                repeats: a.repeats,
+                seed: a.seed,
+                out: out.clone(),
+                jobs,
+                shard: a.shard,
+                config: a.config,
+                progress: true,
+                pngs: !a.no_png,
+            };
+            let s = runner::run(&params)?;
+            eprintln!(
+                "{} episodes ({} in this shard): {} run, {} already done, {} failed; {} s wall with {} jobs; report: {}",
+                s.planned,
+                s.in_shard,
+                s.ran,
+                s.skipped,
+                s.failed,
+                s.wall_s,
+                s.jobs,
+                out.join("report.md").display()
+            );
+            Ok(())
+        }
+    }
+}
+
+/// Run `eval` with this executable as the server.
+pub fn run(args: EvalArgs) -> anyhow::Result<()> {
+    let binary = std::env::current_exe()?;
+    run_with_binary(args, binary)
+}
