@@ -21,50 +21,84 @@ use crate::eval::corpus::QuestionKind;
 use crate::eval::episode::{Ending, Episode};
 use crate::eval::score::Score;
 
-/// Paired statistics. `paired_t`, `t_critical`, `resolvable_difference` and `sign_counts` have the
-/// names of `eval/stats.rs` (another branch) so the integrator can switch to it.
+/// Paired statistics, with the names, signatures and degenerate cases of `eval/stats.rs` (written
+/// on another branch: `mean`, `sample_sd`, `paired_t`, `t_critical`, `resolvable_difference`,
+/// `sign_counts`), so the integrator can replace this module with a `use` of that one. Student's
+/// t here is the closed form for integer degrees of freedom (Abramowitz and Stegun 26.7.3-4).
 pub mod stats {
-    /// A paired comparison: differences `a_i - b_i`.
+    /// Two values closer than this count as equal in [`sign_counts`].
+    pub const EQUAL_EPS: f64 = 1e-9;
+
+    /// Arithmetic mean; `None` for no values.
+    pub fn mean(xs: &[f64]) -> Option<f64> {
+        (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64)
+    }
+
+    /// Sample standard deviation (divisor n - 1); `None` for fewer than two values.
+    pub fn sample_sd(xs: &[f64]) -> Option<f64> {
+        if xs.len() < 2 {
+            return None;
+        }
+        let m = mean(xs)?;
+        let ss: f64 = xs.iter().map(|x| (x - m) * (x - m)).sum();
+        Some((ss / (xs.len() - 1) as f64).sqrt())
+    }
+
+    /// A paired t test of `a` against `b`.
     #[derive(Debug, Clone, Copy, PartialEq)]
     pub struct PairedT {
         pub n: usize,
+        /// Mean of `a - b`.
         pub mean_diff: f64,
-        /// Sample standard deviation of the differences (n - 1 in the denominator).
+        /// Sample standard deviation of `a - b`.
         pub sd_diff: f64,
-        /// `mean / (sd / sqrt(n))`; `None` with fewer than 2 pairs or no spread.
-        pub t: Option<f64>,
+        /// `mean_diff / (sd_diff / sqrt(n))`; with `sd_diff` 0: 0 for a common difference of 0,
+        /// else +-infinity (`degenerate`).
+        pub t: f64,
+        pub df: usize,
+        /// Two-sided p.
+        pub p: f64,
+        pub degenerate: bool,
     }
 
-    /// Mean and sample standard deviation (0 for fewer than 2 values).
-    pub fn mean_sd(v: &[f64]) -> (f64, f64) {
-        if v.is_empty() {
-            return (0.0, 0.0);
+    /// Paired t test over `(a[i], b[i])`; `None` when the lengths differ or n < 2.
+    pub fn paired_t(a: &[f64], b: &[f64]) -> Option<PairedT> {
+        if a.len() != b.len() || a.len() < 2 {
+            return None;
         }
-        let n = v.len() as f64;
-        let mean = v.iter().sum::<f64>() / n;
-        if v.len() < 2 {
-            return (mean, 0.0);
-        }
-        let ss = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>();
-        (mean, (ss / (n - 1.0)).sqrt())
-    }
-
-    /// The paired t statistic of `a - b` (equal lengths; extra values are ignored).
-    pub fn paired_t(a: &[f64], b: &[f64]) -> PairedT {
         let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
-        let (mean_diff, sd_diff) = mean_sd(&d);
         let n = d.len();
-        let t = (n >= 2 && sd_diff > 1e-12).then(|| mean_diff / (sd_diff / (n as f64).sqrt()));
-        PairedT {
+        let (mean_diff, sd_diff) = (mean(&d)?, sample_sd(&d)?);
+        let df = n - 1;
+        if sd_diff <= 0.0 {
+            let (t, p) = if mean_diff == 0.0 {
+                (0.0, 1.0)
+            } else {
+                (f64::INFINITY.copysign(mean_diff), 0.0)
+            };
+            return Some(PairedT {
+                n,
+                mean_diff,
+                sd_diff,
+                t,
+                df,
+                p,
+                degenerate: true,
+            });
+        }
+        let t = mean_diff / (sd_diff / (n as f64).sqrt());
+        Some(PairedT {
             n,
             mean_diff,
             sd_diff,
             t,
-        }
+            df,
+            p: 1.0 - central_probability(t.abs(), df),
+            degenerate: false,
+        })
     }
 
-    /// P(|T| < t) for Student's t with `df` degrees of freedom (Abramowitz and Stegun 26.7.3-4:
-    /// exact for integer df).
+    /// P(|T| < t) for Student's t with `df` (>= 1) degrees of freedom.
     fn central_probability(t: f64, df: usize) -> f64 {
         let theta = (t / (df as f64).sqrt()).atan();
         let (s, c) = (theta.sin(), theta.cos());
@@ -96,49 +130,71 @@ pub mod stats {
         }
     }
 
-    /// The two-sided 5% critical value of Student's t with `df` degrees of freedom (`df` >= 1).
-    pub fn t_critical(df: usize) -> f64 {
-        let df = df.max(1);
-        let (mut lo, mut hi) = (0.0f64, 1000.0f64);
+    /// The critical value t* with `P(|T| >= t*) = two_sided_alpha`, by bisection; `None` unless
+    /// df > 0 and 0 < alpha < 1.
+    pub fn t_critical(df: usize, two_sided_alpha: f64) -> Option<f64> {
+        if df == 0 || !(two_sided_alpha > 0.0 && two_sided_alpha < 1.0) {
+            return None;
+        }
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        while 1.0 - central_probability(hi, df) > two_sided_alpha {
+            lo = hi;
+            hi *= 2.0;
+            if hi > 1e12 {
+                return None;
+            }
+        }
         for _ in 0..200 {
             let mid = 0.5 * (lo + hi);
-            if central_probability(mid, df) < 0.95 {
+            if 1.0 - central_probability(mid, df) > two_sided_alpha {
                 lo = mid;
             } else {
                 hi = mid;
             }
         }
-        0.5 * (lo + hi)
+        Some(0.5 * (lo + hi))
     }
 
-    /// The smallest mean difference `n` paired questions resolve at the two-sided 5% level when
-    /// the differences spread with standard deviation `sd`: `t_crit(n - 1) sd / sqrt(n)`.
-    pub fn resolvable_difference(sd: f64, n: usize) -> Option<f64> {
-        (n >= 2).then(|| t_critical(n - 1) * sd / (n as f64).sqrt())
-    }
-
-    /// How many differences are positive, negative and zero (within 1e-9).
-    pub fn sign_counts(d: &[f64]) -> (usize, usize, usize) {
-        let up = d.iter().filter(|x| **x > 1e-9).count();
-        let down = d.iter().filter(|x| **x < -1e-9).count();
-        (up, down, d.len() - up - down)
-    }
-
-    /// Linear interpolation between order statistics (`q` in 0..1); `None` when empty.
-    pub fn quantile(v: &[f64], q: f64) -> Option<f64> {
-        let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-        if s.is_empty() {
+    /// The smallest mean paired difference a two-sided test at `alpha` resolves on `n` questions
+    /// whose differences spread `sd_diff`: `t_critical(n - 1, alpha) sd_diff / sqrt(n)`.
+    pub fn resolvable_difference(sd_diff: f64, n: usize, alpha: f64) -> Option<f64> {
+        if n < 2 {
             return None;
         }
-        s.sort_by(f64::total_cmp);
-        let pos = q.clamp(0.0, 1.0) * (s.len() - 1) as f64;
-        let (i, f) = (pos.floor() as usize, pos - pos.floor());
-        let next = s.get(i + 1).copied().unwrap_or(s[i]);
-        Some(s[i] + (next - s[i]) * f)
+        Some(t_critical(n - 1, alpha)? * sd_diff / (n as f64).sqrt())
+    }
+
+    /// Over `(a[i], b[i])`: how many `a` scored higher, how many `b` did, how many tied.
+    pub fn sign_counts(a: &[f64], b: &[f64]) -> (usize, usize, usize) {
+        a.iter().zip(b).fold((0, 0, 0), |(aw, bw, eq), (x, y)| {
+            if (x - y).abs() <= EQUAL_EPS {
+                (aw, bw, eq + 1)
+            } else if x > y {
+                (aw + 1, bw, eq)
+            } else {
+                (aw, bw + 1, eq)
+            }
+        })
     }
 }
 
-use stats::{mean_sd, paired_t, quantile, resolvable_difference, sign_counts, t_critical};
+use stats::{paired_t, resolvable_difference, sample_sd, sign_counts, t_critical};
+
+/// The two-sided level of every test and critical value in the report.
+pub const ALPHA: f64 = 0.05;
+
+/// Linear interpolation between order statistics (`q` in 0..1); `None` when empty.
+fn quantile(v: &[f64], q: f64) -> Option<f64> {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if s.is_empty() {
+        return None;
+    }
+    s.sort_by(f64::total_cmp);
+    let pos = q.clamp(0.0, 1.0) * (s.len() - 1) as f64;
+    let (i, f) = (pos.floor() as usize, pos - pos.floor());
+    let next = s.get(i + 1).copied().unwrap_or(s[i]);
+    Some(s[i] + (next - s[i]) * f)
+}
 
 /// Where an arm sorts: the known arms in [`ARM_NAMES`] order, then others by name.
 fn arm_rank(name: &str) -> (usize, String) {
@@ -273,13 +329,19 @@ fn pct(e: &Episode) -> f64 {
     100.0 * e.score.fraction()
 }
 
-/// `(mean of arm - mean of full, t, df)` over the pairs both have, by `value`.
+/// Against `full` over the pairs both have, by `value`: the mean paired difference and, with two
+/// pairs or more, the paired t test.
+struct Versus {
+    mean_diff: f64,
+    test: Option<stats::PairedT>,
+}
+
 fn versus_full(
     g: &Grouped,
     arm: &str,
     kind: QuestionKind,
     value: fn(&Episode) -> f64,
-) -> Option<stats::PairedT> {
+) -> Option<Versus> {
     if arm == BASELINE_ARM {
         return None;
     }
@@ -292,21 +354,32 @@ fn versus_full(
             ys.push(value(base));
         }
     }
-    (!xs.is_empty()).then(|| paired_t(&xs, &ys))
+    let d: Vec<f64> = xs.iter().zip(&ys).map(|(x, y)| x - y).collect();
+    Some(Versus {
+        mean_diff: stats::mean(&d)?,
+        test: paired_t(&xs, &ys),
+    })
 }
 
-fn t_cells(p: Option<stats::PairedT>) -> (String, String, String) {
-    match p {
+/// Δ, t and t crit cells: `–` for the baseline, `n/a` where a test cannot be made, `no spread`
+/// when every pair moved by the same amount.
+fn t_cells(v: Option<Versus>) -> (String, String, String) {
+    match v {
         None => ("–".into(), "–".into(), "–".into()),
-        Some(p) => (
-            signed(p.mean_diff, 1),
-            fo(p.t, 2),
-            if p.n >= 2 {
-                f(t_critical(p.n - 1), 2)
-            } else {
-                "n/a".into()
-            },
-        ),
+        Some(v) => {
+            let (t, tc) = match v.test {
+                None => ("n/a".into(), "n/a".into()),
+                Some(p) => (
+                    if p.degenerate {
+                        "no spread".into()
+                    } else {
+                        f(p.t, 2)
+                    },
+                    fo(t_critical(p.df, ALPHA), 2),
+                ),
+            };
+            (signed(v.mean_diff, 1), t, tc)
+        }
     }
 }
 
@@ -529,16 +602,16 @@ pub fn render_markdown(episodes: &[Episode]) -> String {
                 let (Some(a), Some(b)) = (g.get(arm, kind), g.get(BASELINE_ARM, kind)) else {
                     continue;
                 };
-                let d: Vec<f64> = a
+                let (xs, ys): (Vec<f64>, Vec<f64>) = a
                     .iter()
-                    .filter_map(|(k, e)| b.get(k).map(|base| pct(e) - pct(base)))
-                    .collect();
-                let (up, down, same) = sign_counts(&d);
+                    .filter_map(|(k, e)| b.get(k).map(|base| (pct(e), pct(base))))
+                    .unzip();
+                let (up, down, same) = sign_counts(&xs, &ys);
                 let _ = writeln!(
                     md,
                     "| {arm} | {} | {} | {up} | {down} | {same} |",
                     kind.name(),
-                    d.len()
+                    xs.len()
                 );
             }
         }
@@ -569,19 +642,17 @@ pub fn render_markdown(episodes: &[Episode]) -> String {
                     .values()
                     .filter_map(|v| mean(v.iter().copied()))
                     .collect();
-                let (_, sd) = mean_sd(&means);
+                let sd = sample_sd(&means).unwrap_or(0.0);
                 let within: Vec<f64> = per_question
                     .values()
                     .filter(|v| v.len() >= 2)
-                    .map(|v| {
-                        let (_, s) = mean_sd(v);
-                        s * s
-                    })
+                    .filter_map(|v| sample_sd(v).map(|s| s * s))
                     .collect();
                 let resolvable = mean(within.iter().copied()).and_then(|var| {
                     resolvable_difference(
                         var.sqrt() * (2.0 / f64::from(repeats)).sqrt(),
                         within.len(),
+                        ALPHA,
                     )
                 });
                 let shown: Vec<String> = means.iter().map(|m| f(*m, 1)).collect();
@@ -880,26 +951,31 @@ mod tests {
             (30, 2.042),
             (44, 2.015),
         ] {
-            assert!(
-                (t_critical(df) - want).abs() < 1e-3,
-                "df {df}: {}",
-                t_critical(df)
-            );
+            let t = t_critical(df, 0.05).unwrap();
+            assert!((t - want).abs() < 1e-3, "df {df}: {t}");
         }
         // d = 1, 2, 3: mean 2, sd 1, t = 2 / (1 / sqrt 3) = 3.4641.
-        let p = paired_t(&[2.0, 4.0, 6.0], &[1.0, 2.0, 3.0]);
-        assert_eq!(p.n, 3);
+        let p = paired_t(&[2.0, 4.0, 6.0], &[1.0, 2.0, 3.0]).unwrap();
+        assert_eq!((p.n, p.df), (3, 2));
         assert!((p.mean_diff - 2.0).abs() < 1e-12);
         assert!((p.sd_diff - 1.0).abs() < 1e-12);
-        assert!((p.t.unwrap() - 3.0f64.sqrt() * 2.0).abs() < 1e-9);
-        assert_eq!(paired_t(&[1.0, 2.0], &[0.0, 1.0]).t, None, "no spread");
-        assert_eq!(sign_counts(&[1.0, -0.5, 0.0, 2.0]), (2, 1, 1));
+        assert!((p.t - 3.0f64.sqrt() * 2.0).abs() < 1e-9);
+        // Two-sided p of t = 3.4641 on 2 df: 1 - t / sqrt(t^2 + 2) = 1 - 3.4641 / 3.7417 = 0.0742.
+        assert!((p.p - 0.0742).abs() < 1e-4, "{}", p.p);
+        let flat = paired_t(&[1.0, 2.0], &[0.0, 1.0]).unwrap();
+        assert!(flat.degenerate && flat.t.is_infinite() && flat.p == 0.0);
+        assert_eq!(paired_t(&[1.0], &[0.0]), None);
+        assert_eq!(t_critical(0, 0.05), None);
+        assert_eq!(
+            sign_counts(&[1.0, -0.5, 0.0, 2.0], &[0.0, 0.0, 0.0, 1.0]),
+            (2, 1, 1)
+        );
         assert_eq!(quantile(&[4.0, 1.0, 3.0, 2.0], 0.5), Some(2.5));
         let ten: Vec<f64> = (1..=10).map(f64::from).collect();
         assert!((quantile(&ten, 0.9).unwrap() - 9.1).abs() < 1e-12);
         assert_eq!(quantile(&[], 0.5), None);
         // sd 2, 5 pairs: t crit(4) = 2.776; 2.776 * 2 / sqrt 5 = 2.483.
-        assert!((resolvable_difference(2.0, 5).unwrap() - 2.483).abs() < 1e-3);
+        assert!((resolvable_difference(2.0, 5, 0.05).unwrap() - 2.483).abs() < 1e-3);
     }
 
     #[test]

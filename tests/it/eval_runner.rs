@@ -1,0 +1,157 @@
+//! `embodied-nav-mcp eval` through the real binary: `eval report` over episode files, `eval merge`
+//! of shard folders, and the refusals of the command line. Episodes driven end to end by the
+//! scripted agent are the integrator's to add once that agent exists.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use embodied_nav_mcp::eval::episode::{Answer, Ending, Episode};
+use embodied_nav_mcp::eval::score::{NumericalScore, Score};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_embodied-nav-mcp"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("eval-it-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&d).ok();
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn numerical(question: &str, arm: &str, exact: bool) -> Episode {
+    Episode {
+        question: question.into(),
+        scene: "builtin:flat".into(),
+        arm: arm.into(),
+        repeat: 0,
+        seed: 1,
+        calls: Vec::new(),
+        answer: Answer {
+            marker: None,
+            count: Some(2),
+        },
+        trajectory: Vec::new(),
+        waypoints: Vec::new(),
+        settles: Vec::new(),
+        platform_s: 30.0,
+        ending: Ending::Agent,
+        score: Score::Numerical(NumericalScore {
+            answer: Some(2),
+            truth: if exact { 2 } else { 3 },
+            exact,
+        }),
+    }
+}
+
+fn put(dir: &Path, e: &Episode) {
+    let d = dir.join("episodes");
+    std::fs::create_dir_all(&d).unwrap();
+    let key = format!("{}__{}__r{}", e.question, e.arm, e.repeat);
+    std::fs::write(
+        d.join(format!("{key}.json")),
+        serde_json::to_vec_pretty(e).unwrap(),
+    )
+    .unwrap();
+}
+
+#[test]
+fn report_rewrites_the_report_from_the_episodes_there() {
+    let out = scratch("report");
+    put(&out, &numerical("c-0", "full", true));
+    put(&out, &numerical("c-1", "full", false));
+    let r = bin()
+        .args(["eval", "report", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("| full | 2 | 1 | 50.0% |"), "{md}");
+    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3);
+    let png = std::fs::read(out.join("summary.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    // A second run over the same episodes writes the same bytes.
+    let again = bin()
+        .args(["eval", "report", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(again.status.success());
+    assert_eq!(std::fs::read_to_string(out.join("report.md")).unwrap(), md);
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn merge_joins_shards_and_refuses_a_conflicting_episode() {
+    let (a, b, out) = (scratch("shard1"), scratch("shard2"), scratch("merged"));
+    put(&a, &numerical("c-0", "full", true));
+    put(&b, &numerical("c-0", "no_platform_model", false));
+    let r = bin()
+        .args(["eval", "merge", "--out"])
+        .arg(&out)
+        .arg(&a)
+        .arg(&b)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("arms: full, no_platform_model"), "{md}");
+    assert!(
+        md.contains("| no_platform_model | numerical | 1 | 0 | 1 | 0 |"),
+        "{md}"
+    );
+    // The same episode with another score in a third shard: refused.
+    let c = scratch("shard3");
+    put(&c, &numerical("c-0", "full", false));
+    let r = bin()
+        .args(["eval", "merge", "--out"])
+        .arg(&out)
+        .arg(&c)
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("differs"));
+    for d in [a, b, c, out] {
+        std::fs::remove_dir_all(&d).ok();
+    }
+}
+
+#[test]
+fn an_unknown_arm_or_agent_is_refused_with_the_known_ones() {
+    let out = scratch("refusals");
+    let r = bin()
+        .args([
+            "eval",
+            "--corpus",
+            "fixtures",
+            "--arms",
+            "full,no_lidar",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("no_lidar") && err.contains("no_platform_model"),
+        "{err}"
+    );
+    let r = bin()
+        .args(["eval", "--corpus", "fixtures", "--agent", "oracle", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("scripted"));
+    let r = bin()
+        .args(["eval", "--corpus", "fixtures", "--shard", "3/2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("K/N"));
+    std::fs::remove_dir_all(&out).ok();
+}
