@@ -611,7 +611,20 @@ async fn drive_episode(
         .await
         .with_context(|| format!("launching {}", ctx.binary.display()))?;
     let mut session = AgentSession::new(server, options);
-    let outcome = run_agent(&ctx.agent, &mut session, &question.text).await;
+    // An agent that panics is one episode's failure, not the run's.
+    let outcome = futures::FutureExt::catch_unwind(std::panic::AssertUnwindSafe(run_agent(
+        &ctx.agent,
+        &mut session,
+        &question.text,
+    )))
+    .await
+    .unwrap_or_else(|_| crate::eval::agent::AgentOutcome {
+        answer: Answer::default(),
+        ending: Ending::GaveUp {
+            reason: "runner: the agent panicked".into(),
+        },
+        plan: None,
+    });
     let AgentSession { server, calls, .. } = session;
     let status = server.shutdown().await;
     let ending = match (&outcome.ending, status) {
@@ -703,7 +716,12 @@ async fn run_episode(ctx: Arc<Ctx>, spec: EpisodeSpec) -> (String, bool) {
             Ok(s) => e.score = s,
             Err(_) => {
                 e.ending = Ending::GaveUp {
-                    reason: "runner: the scorer panicked".into(),
+                    reason: match &e.ending {
+                        Ending::GaveUp { reason } if reason.starts_with("runner:") => {
+                            format!("{reason}; the scorer panicked")
+                        }
+                        _ => "runner: the scorer panicked".into(),
+                    },
                 };
             }
         }
