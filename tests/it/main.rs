@@ -12,6 +12,7 @@ mod support;
 mod controller;
 mod eval_scripted;
 mod eval_parse;
+mod eval_runner;
 mod imports;
 mod invariants;
 mod label_matcher;
