@@ -168,6 +168,11 @@ impl ApiKey {
         let key = key.trim();
         (!key.is_empty()).then(|| ApiKey(key.to_string()))
     }
+
+    /// `text` with the key (should a server echo it) replaced by `<redacted>`.
+    pub fn redact(&self, text: &str) -> String {
+        text.replace(self.0.as_str(), "<redacted>")
+    }
 }
 
 impl fmt::Debug for ApiKey {
@@ -364,25 +369,14 @@ impl VlmClient {
 
     /// One HTTP exchange: the 2xx body, or why not.
     async fn attempt(&self, body: String) -> Result<String, Failure> {
-        let response = self
-            .http
-            .post(self.endpoint.clone())
-            .timeout(self.config.timeout)
-            .headers(self.headers.clone())
-            .body(body)
-            .send()
-            .await
-            .map_err(Failure::from_reqwest)?;
-        let status = response.status();
-        let text = response.text().await.map_err(Failure::from_reqwest)?;
-        if status.is_success() {
-            Ok(text)
-        } else {
-            Err(Failure::Status {
-                status: status.as_u16(),
-                body: text,
-            })
-        }
+        post_json(
+            &self.http,
+            &self.endpoint,
+            &self.headers,
+            self.config.timeout,
+            body,
+        )
+        .await
     }
 
     fn ground_error(&self, failure: Failure, attempts: u32, face: &EncodedFace) -> GroundError {
@@ -415,7 +409,7 @@ impl VlmClient {
     /// `text` with the key (should a server echo it) replaced.
     fn redact(&self, text: &str) -> String {
         match &self.api_key {
-            Some(ApiKey(key)) => text.replace(key.as_str(), "<redacted>"),
+            Some(key) => key.redact(text),
             None => text.to_string(),
         }
     }
@@ -435,9 +429,38 @@ impl Grounder for VlmClient {
     }
 }
 
+/// One HTTP POST of a JSON body: the 2xx body, or why not. Shared with the LLM agent
+/// (`eval::agent::llm`), which speaks the same two dialects.
+pub(crate) async fn post_json(
+    http: &reqwest::Client,
+    endpoint: &Url,
+    headers: &HeaderMap,
+    timeout: Duration,
+    body: String,
+) -> Result<String, Failure> {
+    let response = http
+        .post(endpoint.clone())
+        .timeout(timeout)
+        .headers(headers.clone())
+        .body(body)
+        .send()
+        .await
+        .map_err(Failure::from_reqwest)?;
+    let status = response.status();
+    let text = response.text().await.map_err(Failure::from_reqwest)?;
+    if status.is_success() {
+        Ok(text)
+    } else {
+        Err(Failure::Status {
+            status: status.as_u16(),
+            body: text,
+        })
+    }
+}
+
 /// Why one attempt failed.
 #[derive(Debug)]
-enum Failure {
+pub(crate) enum Failure {
     Timeout,
     /// Connection refused, DNS failure: nothing answers at the address.
     Connect(String),
@@ -470,14 +493,14 @@ impl Failure {
     }
 
     /// Timeouts, connection errors, 429 and 5xx may pass; other 4xx will fail the same way again.
-    fn retryable(&self) -> bool {
+    pub(crate) fn retryable(&self) -> bool {
         match self {
             Failure::Timeout | Failure::Connect(_) | Failure::Transport(_) => true,
             Failure::Status { status, .. } => *status == 429 || *status >= 500,
         }
     }
 
-    fn summary(&self) -> String {
+    pub(crate) fn summary(&self) -> String {
         match self {
             Failure::Timeout => "timeout".into(),
             Failure::Connect(d) => format!("connect: {d}"),
@@ -507,7 +530,7 @@ fn mentions_image_format(body: &str) -> bool {
         .any(|w| b.contains(w))
 }
 
-fn is_loopback(url: &Url) -> bool {
+pub(crate) fn is_loopback(url: &Url) -> bool {
     let Some(host) = url.host_str() else {
         return false;
     };
@@ -519,7 +542,7 @@ fn is_loopback(url: &Url) -> bool {
             .is_ok_and(|ip| ip.is_loopback())
 }
 
-fn dialect_headers(
+pub(crate) fn dialect_headers(
     config: &VlmConfig,
     api_key: Option<&ApiKey>,
 ) -> Result<HeaderMap, VlmConfigError> {

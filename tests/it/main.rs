@@ -10,6 +10,7 @@ mod common;
 mod support;
 
 mod controller;
+mod eval_llm;
 mod imports;
 mod invariants;
 mod label_matcher;

@@ -2,6 +2,7 @@
 //! instrument exercises exactly what a user's agent does. [`plan`] is what the scripted agent's
 //! parser makes of a question.
 
+pub mod llm;
 pub mod plan;
 pub mod scripted;
 pub mod session;
@@ -15,6 +16,8 @@ use session::AgentSession;
 pub enum AgentKind {
     /// The grammar agent ([`scripted`]).
     Scripted,
+    /// A language model over its HTTP API ([`llm`]).
+    Llm(llm::LlmParams),
 }
 
 /// What an agent did with a question.
@@ -34,5 +37,6 @@ pub async fn run_agent(
 ) -> AgentOutcome {
     match agent {
         AgentKind::Scripted => scripted::run(session, question).await,
+        AgentKind::Llm(params) => llm::run(session, question, params).await,
     }
 }
