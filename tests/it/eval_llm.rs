@@ -359,7 +359,10 @@ fn publish_script(dialect: Dialect, asked: Arc<Mutex<Vec<(String, Value)>>>) -> 
                     return refuse("no tool result for call_3");
                 };
                 let v: Value = serde_json::from_str(&text).unwrap_or(Value::Null);
-                let Some(h) = v["handle"].as_str().filter(|h| chairs.iter().any(|c| c == h)) else {
+                let Some(h) = v["handle"]
+                    .as_str()
+                    .filter(|h| chairs.iter().any(|c| c == h))
+                else {
                     return refuse(&format!("nearest gave no chair handle: {text}"));
                 };
                 ask(&[("call_4", "publish", json!({"handles": [h]}))])
@@ -393,7 +396,11 @@ fn publish_flow(dialect: Dialect) {
         assert_eq!(made, asked);
         let tools: Vec<&str> = made.iter().map(|(t, _)| t.as_str()).collect();
         assert_eq!(tools, ["ground", "ground", "nearest", "publish"]);
-        assert!(session.calls.iter().all(|c| c.refused.is_none()), "{:?}", session.calls);
+        assert!(
+            session.calls.iter().all(|c| c.refused.is_none()),
+            "{:?}",
+            session.calls
+        );
 
         // The published box: a chair-sized box on the floor.
         let b = outcome.answer.marker.expect("a box was published");
@@ -491,12 +498,17 @@ fn no_tools_offers_seven_tools_and_a_text_answer_ends_the_episode() {
 fn the_budget_ends_the_episode_after_a_last_publish() {
     let dialect = Dialect::Anthropic;
     let config = std::env::temp_dir().join(format!("eval_llm_budget_{}.toml", std::process::id()));
-    std::fs::write(&config, "[budget]\nquestion_s = 10.0\nnavigation_cutoff_s = 9.0\n").unwrap();
+    std::fs::write(
+        &config,
+        "[budget]\nquestion_s = 10.0\nnavigation_cutoff_s = 9.0\n",
+    )
+    .unwrap();
     let mut chairs: Vec<String> = Vec::new();
     let standin = StandIn::start(
         dialect,
         Box::new(move |n, body| {
-            let ground = |id: &str| reply_calls(dialect, &[(id, "ground", json!({"phrase": "chair"}))]);
+            let ground =
+                |id: &str| reply_calls(dialect, &[(id, "ground", json!({"phrase": "chair"}))]);
             match n {
                 0 => (200, ground("g1")),
                 1 => {
@@ -512,7 +524,13 @@ fn the_budget_ends_the_episode_after_a_last_publish() {
                     if !refused || tool_names(body) != ["publish"] || chairs.is_empty() {
                         return refuse("expected the budget refusal and publish alone");
                     }
-                    (200, reply_calls(dialect, &[("p1", "publish", json!({"handles": [chairs[0]]}))]))
+                    (
+                        200,
+                        reply_calls(
+                            dialect,
+                            &[("p1", "publish", json!({"handles": [chairs[0]]}))],
+                        ),
+                    )
                 }
                 _ => refuse("no request was expected after the last publish"),
             }
@@ -577,7 +595,10 @@ fn an_http_500_gives_up_with_a_readable_reason_and_no_key() {
 /// A key variable that is unset ends the episode before any request, naming the variable.
 #[test]
 fn a_missing_key_gives_up_naming_the_variable() {
-    let standin = StandIn::start(Dialect::Openai, Box::new(|_, _| refuse("no request expected")));
+    let standin = StandIn::start(
+        Dialect::Openai,
+        Box::new(|_, _| refuse("no request expected")),
+    );
     let p = LlmParams {
         api_key: None,
         api_key_env: Some("EMBODIED_NAV_TEST_LLM_KEY_NEVER_SET".into()),
@@ -590,7 +611,10 @@ fn a_missing_key_gives_up_naming_the_variable() {
         let Ending::GaveUp { reason } = &outcome.ending else {
             panic!("{outcome:?}");
         };
-        assert!(reason.contains("EMBODIED_NAV_TEST_LLM_KEY_NEVER_SET"), "{reason}");
+        assert!(
+            reason.contains("EMBODIED_NAV_TEST_LLM_KEY_NEVER_SET"),
+            "{reason}"
+        );
         assert!(standin.seen().is_empty());
         session.server.shutdown().await.ok();
     });
