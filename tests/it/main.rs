@@ -13,6 +13,7 @@ mod controller;
 mod eval_scripted;
 mod eval_parse;
 mod eval_runner;
+mod eval_llm;
 mod imports;
 mod invariants;
 mod label_matcher;

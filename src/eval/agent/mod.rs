@@ -3,6 +3,7 @@
 //! parser makes of a question.
 
 pub mod parse;
+pub mod llm;
 pub mod plan;
 pub mod scripted;
 pub mod session;
@@ -16,6 +17,8 @@ use session::AgentSession;
 pub enum AgentKind {
     /// The grammar agent ([`scripted`]).
     Scripted,
+    /// A language model over its HTTP API ([`llm`]).
+    Llm(llm::LlmParams),
 }
 
 /// What an agent did with a question.
@@ -35,5 +38,6 @@ pub async fn run_agent(
 ) -> AgentOutcome {
     match agent {
         AgentKind::Scripted => scripted::run(session, question).await,
+        AgentKind::Llm(params) => llm::run(session, question, params).await,
     }
 }
