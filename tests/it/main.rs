@@ -10,6 +10,7 @@ mod common;
 mod support;
 
 mod controller;
+mod corpus;
 mod imports;
 mod invariants;
 mod label_matcher;

@@ -7,6 +7,10 @@
 //! name of a built-in scene (`builtin:flat`). Object ids in the truth are the scene's own
 //! `SceneObject::id`s.
 
+pub mod generate;
+pub mod reference_path;
+pub mod relations;
+
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
