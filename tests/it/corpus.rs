@@ -338,18 +338,17 @@ fn check_scene(l: &LoadedScene) -> Vec<String> {
             }
             if let (Some(e), Truth::Numerical { counted, .. }) =
                 (&spec.counted, &spec.question.truth)
+                && resolve(&scene, e, &params.relations).as_ref() != Some(counted)
             {
-                if resolve(&scene, e, &params.relations).as_ref() != Some(counted) {
-                    bad.push(format!("{}: counted ids differ", spec.question.id));
-                }
+                bad.push(format!("{}: counted ids differ", spec.question.id));
             }
-            if let Truth::ObjectReference { target } = spec.question.truth {
-                if !spec.names.iter().any(|(_, id)| *id == target) {
-                    bad.push(format!(
-                        "{}: the target has no expression",
-                        spec.question.id
-                    ));
-                }
+            if let Truth::ObjectReference { target } = spec.question.truth
+                && !spec.names.iter().any(|(_, id)| *id == target)
+            {
+                bad.push(format!(
+                    "{}: the target has no expression",
+                    spec.question.id
+                ));
             }
         }
     }

@@ -32,7 +32,7 @@ use super::relations::{
     size_word_holds,
 };
 use super::{BUILTIN_PREFIX, Constraint, CorpusScene, Question, QuestionKind, Truth};
-use crate::geometry::{KeepOut, OrientedBox, Vec3, footprint_gap_m, passage_segment};
+use crate::geometry::{KeepOut, OrientedBox, Vec2, Vec3, footprint_gap_m, passage_segment};
 use crate::sim::scene::{OVERHEAD_BOTTOM_MIN_M, Scene, StructureKind};
 
 /// Labels never used as referents or anchors: the building, not its contents.
@@ -76,6 +76,8 @@ pub struct GenerateParams {
     pub visible_only: bool,
     /// Height of the line of sight from the spawn (m). 0.75: about the challenge camera's.
     pub eye_height_m: f64,
+    /// With `visible_only`, objects also within this of the spawn (m, centre). 6.0: ours.
+    pub visible_max_m: f64,
 }
 
 impl Default for GenerateParams {
@@ -91,6 +93,7 @@ impl Default for GenerateParams {
             attempts_per_template: 40,
             visible_only: false,
             eye_height_m: 0.75,
+            visible_max_m: 6.0,
         }
     }
 }
@@ -283,7 +286,15 @@ impl<'a> Ctx<'a> {
             .iter()
             .filter(|o| !STRUCTURAL_LABELS.contains(&o.label.to_lowercase().as_str()))
             .filter(|o| grid.closest_approach(&o.bbox()) <= p.paths.tolerance_m)
-            .filter(|o| !p.visible_only || visible_from_spawn(scene, &o.bbox(), p.eye_height_m))
+            .filter(|o| {
+                !p.visible_only
+                    || (visible_from_spawn(scene, &o.bbox(), p.eye_height_m)
+                        && o.bbox()
+                            .centre
+                            .xy()
+                            .distance(Vec2::new(scene.spawn.x, scene.spawn.y))
+                            <= p.visible_max_m)
+            })
             .map(|o| o.id)
             .collect();
         let dests = eligible
@@ -373,7 +384,8 @@ impl<'a> Ctx<'a> {
             "between" => {
                 for (n, &a) in anchors.iter().enumerate() {
                     for &b in &anchors[n + 1..] {
-                        for l in &labels {
+                        let (la, lb) = (self.label(a), self.label(b));
+                        for l in labels.iter().filter(|l| **l != la && **l != lb) {
                             let e = Expr::with(
                                 Phrase::label(l),
                                 Rel::Between(self.unique[&a].clone(), self.unique[&b].clone()),
@@ -785,7 +797,7 @@ impl<'a> Ctx<'a> {
             }
             "count_on" | "count_with" | "count_near" => {
                 let labels = self.labels(true);
-                let mut cands: Vec<(bool, Expr, Vec<u32>)> = Vec::new();
+                let mut cands: Vec<((bool, bool), Expr, Vec<u32>)> = Vec::new();
                 let anchors = self.anchors();
                 let rel_anchors: Vec<Rel> = match form {
                     "count_on" => anchors
@@ -803,7 +815,11 @@ impl<'a> Ctx<'a> {
                         .collect(),
                 };
                 for rel in rel_anchors {
-                    for l in &labels {
+                    let anchor_label = match &rel {
+                        Rel::On(a) | Rel::Near(a) | Rel::With(a) => a.label.clone(),
+                        _ => String::new(),
+                    };
+                    for l in labels.iter().filter(|l| **l != anchor_label) {
                         let e = Expr::with(Phrase::label(l), rel.clone());
                         let Some(ids) = resolve(self.scene, &e, &self.p.relations) else {
                             continue;
@@ -812,8 +828,9 @@ impl<'a> Ctx<'a> {
                             continue;
                         }
                         let all = self.label_count.get(l).copied().unwrap_or(0);
-                        // Prefer counts the relation decides (not every object of the class).
-                        cands.push((ids.len() == all, e, ids));
+                        // Prefer counts of two or more that the relation decides (not every
+                        // object of the class).
+                        cands.push(((ids.len() < 2, ids.len() == all), e, ids));
                     }
                 }
                 let mut cands = self.shuffled(cands);
@@ -938,14 +955,17 @@ pub fn scene_seed(base: u64, name: &str) -> u64 {
     z ^ (z >> 31)
 }
 
-/// A scene named by a `--scenes` entry, and whether its JSON must be written under `scenes/`.
-fn load_spec(spec: &str, out: &Path) -> anyhow::Result<(Scene, bool)> {
+/// A scene named by a `--scenes` entry, and the scene file's text to write under `scenes/` (none
+/// for a built-in). A scene JSON is copied byte for byte (a float does not always survive a parse
+/// and a print unchanged); an imported list or a procedural scene is printed canonically.
+fn load_spec(spec: &str, out: &Path) -> anyhow::Result<(Scene, Option<String>)> {
+    use crate::sim::scene_io::{load_scene, parse_scene_json, scene_to_json};
     if let Some(name) = spec.strip_prefix(BUILTIN_PREFIX) {
         let b = crate::sim::builtin::BuiltinScene::named(name)
             .with_context(|| format!("no built-in scene is called {name:?}"))?;
-        return Ok((b.scene()?, false));
+        return Ok((b.scene()?, None));
     }
-    if let Some(rest) = spec.strip_prefix("procedural:") {
+    let text = if let Some(rest) = spec.strip_prefix("procedural:") {
         let (kind, seed) = rest
             .split_once(':')
             .with_context(|| format!("{spec:?}: want procedural:KIND:SEED"))?;
@@ -954,11 +974,23 @@ fn load_spec(spec: &str, out: &Path) -> anyhow::Result<(Scene, bool)> {
         let seed: u64 = seed
             .parse()
             .with_context(|| format!("{spec:?}: bad seed"))?;
-        return Ok((crate::sim::generate::generate(kind, seed), true));
-    }
-    let here = PathBuf::from(spec);
-    let path = if here.exists() { here } else { out.join(spec) };
-    Ok((crate::sim::scene_io::load_scene(&path)?, true))
+        scene_to_json(&crate::sim::generate::generate(kind, seed))
+    } else {
+        let here = PathBuf::from(spec);
+        let path = if here.exists() { here } else { out.join(spec) };
+        let is_json = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        if is_json {
+            std::fs::read_to_string(&path)
+                .with_context(|| format!("{}: cannot read", path.display()))?
+        } else {
+            scene_to_json(&load_scene(&path)?)
+        }
+    };
+    // Questions come from the scene as the written file gives it, so regenerating from that file
+    // gives the same questions.
+    Ok((parse_scene_json(&text, spec)?, Some(text)))
 }
 
 /// The canonical text of a corpus file: pretty JSON (field order as declared) and a newline.
@@ -980,20 +1012,21 @@ pub fn run(args: &GenerateArgs) -> anyhow::Result<()> {
     let params = GenerateParams::default();
     let mut names = BTreeSet::new();
     for spec in &specs {
-        let (scene, write) = load_spec(spec, &args.out)?;
+        let (scene, text) = load_spec(spec, &args.out)?;
         if !names.insert(scene.name.clone()) {
             anyhow::bail!("two scenes are called {:?}", scene.name);
         }
-        let scene_ref = if write {
-            let dir = args.out.join("scenes");
-            std::fs::create_dir_all(&dir)
-                .with_context(|| format!("{}: cannot create", dir.display()))?;
-            let file = dir.join(format!("{}.json", scene.name));
-            std::fs::write(&file, crate::sim::scene_io::scene_to_json(&scene))
-                .with_context(|| format!("{}: cannot write", file.display()))?;
-            format!("scenes/{}.json", scene.name)
-        } else {
-            spec.clone()
+        let scene_ref = match text {
+            Some(text) => {
+                let dir = args.out.join("scenes");
+                std::fs::create_dir_all(&dir)
+                    .with_context(|| format!("{}: cannot create", dir.display()))?;
+                let file = dir.join(format!("{}.json", scene.name));
+                std::fs::write(&file, text)
+                    .with_context(|| format!("{}: cannot write", file.display()))?;
+                format!("scenes/{}.json", scene.name)
+            }
+            None => spec.clone(),
         };
         let seed = scene_seed(args.seed, &scene.name);
         let g = if args.smoke {

@@ -279,7 +279,7 @@ pub fn plan_reference_path(
     constraints: &[Constraint],
     params: &PathParams,
 ) -> Result<Vec<[f64; 2]>, Unreachable> {
-    let no = |m: String| Unreachable(m);
+    let no = Unreachable;
     let start = grid.start.ok_or_else(|| no("no traversable cell".into()))?;
     let zones = keep_outs_grown(scene, constraints, params, params.resolution_m);
     let allowed: Vec<bool> = (0..grid.len())
