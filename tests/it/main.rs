@@ -14,6 +14,7 @@ mod eval_scripted;
 mod eval_parse;
 mod eval_runner;
 mod eval_llm;
+mod corpus;
 mod imports;
 mod invariants;
 mod label_matcher;
