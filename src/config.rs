@@ -82,6 +82,12 @@ pub fn log_filter_from_env() -> Option<String> {
     std::env::var(LOG_FILTER_ENV).ok()
 }
 
+/// A variable a setting names by name (the LLM agent's `api_key_env`), when set and valid UTF-8.
+/// Read here, like every other environment read, so the rest of the crate takes values.
+pub fn env_string(var: &str) -> Option<String> {
+    std::env::var(var).ok()
+}
+
 /// The variable every ROS 2 tool reads for the DDS domain (ros2-client itself ignores it).
 pub const ROS_DOMAIN_ID_ENV: &str = "ROS_DOMAIN_ID";
 

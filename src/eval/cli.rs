@@ -25,6 +25,11 @@ pub enum EvalCommand {
     Merge(MergeArgs),
     /// Rewrite report.md, episodes.csv and summary.png from the episodes already in --out.
     Report(ReportArgs),
+    /// Read questions one a line on stdin; print the scripted agent's parse of each as one JSON
+    /// line (the plan, or `{"error": ...}`); counts on stderr.
+    Parse,
+    /// Generate a corpus from scene geometry, deterministically from a seed (docs/corpus.md).
+    Generate(crate::eval::corpus::generate::GenerateArgs),
 }
 
 /// Run every (question, arm, repeat) of a corpus as an episode of `serve --sim`.
@@ -33,9 +38,24 @@ pub struct RunArgs {
     /// The corpus folder (one JSON file per scene, docs/corpus.md).
     #[arg(long, value_name = "DIR", required = true)]
     pub corpus: Option<PathBuf>,
-    /// The agent: `scripted`.
+    /// The agent: `scripted` (the grammar agent) or `llm` (a language model over its API).
     #[arg(long, default_value = "scripted")]
     pub agent: String,
+    /// `--agent llm`: the model name the API knows.
+    #[arg(long)]
+    pub model: Option<String>,
+    /// `--agent llm`: `anthropic` (Messages API, the default) or `openai` (chat completions).
+    #[arg(long, value_name = "DIALECT")]
+    pub llm_dialect: Option<String>,
+    /// `--agent llm`: the API's base URL (default https://api.anthropic.com).
+    #[arg(long, value_name = "URL")]
+    pub llm_base_url: Option<String>,
+    /// `--agent llm`: the environment variable holding the API key (`none`: no key).
+    #[arg(long, value_name = "VAR")]
+    pub llm_key_env: Option<String>,
+    /// `--agent llm`: the most model turns an episode may take.
+    #[arg(long, value_name = "N")]
+    pub llm_max_turns: Option<u32>,
     /// Comma-separated arms: full, no_lift, no_platform_model, naive, model_metric, no_tools.
     #[arg(long, default_value = "full")]
     pub arms: String,
@@ -80,11 +100,36 @@ pub struct ReportArgs {
     pub out: PathBuf,
 }
 
-/// The agent called `name`.
-pub fn parse_agent(name: &str) -> anyhow::Result<AgentKind> {
-    match name {
+/// The agent the run arguments name.
+pub fn parse_agent(a: &RunArgs) -> anyhow::Result<AgentKind> {
+    match a.agent.as_str() {
         "scripted" => Ok(AgentKind::Scripted),
-        other => anyhow::bail!("unknown agent {other:?}; the agents are: scripted"),
+        "llm" => {
+            let mut p = crate::eval::agent::llm::LlmParams::default();
+            if let Some(d) = &a.llm_dialect {
+                p.dialect = match d.as_str() {
+                    "anthropic" => crate::config::VlmDialect::Anthropic,
+                    "openai" => crate::config::VlmDialect::Openai,
+                    other => anyhow::bail!(
+                        "unknown --llm-dialect {other:?}; the dialects are: anthropic, openai"
+                    ),
+                };
+            }
+            if let Some(m) = &a.model {
+                p.model = m.clone();
+            }
+            if let Some(u) = &a.llm_base_url {
+                p.base_url = u.clone();
+            }
+            if let Some(k) = &a.llm_key_env {
+                p.api_key_env = (k != "none").then(|| k.clone());
+            }
+            if let Some(n) = a.llm_max_turns {
+                p.max_turns = n;
+            }
+            Ok(AgentKind::Llm(p))
+        }
+        other => anyhow::bail!("unknown agent {other:?}; the agents are: scripted, llm"),
     }
 }
 
@@ -101,6 +146,15 @@ pub fn run_with_binary(args: EvalArgs, binary: PathBuf) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        Some(EvalCommand::Parse) => {
+            let (ok, bad) = crate::eval::agent::parse::parse_lines(
+                std::io::stdin().lock(),
+                std::io::stdout().lock(),
+            )?;
+            eprintln!("{ok} parsed, {bad} not parsed");
+            Ok(())
+        }
+        Some(EvalCommand::Generate(g)) => crate::eval::corpus::generate::run(&g),
         Some(EvalCommand::Report(r)) => {
             let n = super::report::write_report(&r.out)?;
             eprintln!(
@@ -111,6 +165,7 @@ pub fn run_with_binary(args: EvalArgs, binary: PathBuf) -> anyhow::Result<()> {
         }
         None => {
             let a = args.run;
+            let agent = parse_agent(&a)?;
             let (Some(corpus), Some(out)) = (a.corpus, a.out) else {
                 anyhow::bail!("eval needs --corpus DIR and --out DIR");
             };
@@ -121,7 +176,7 @@ pub fn run_with_binary(args: EvalArgs, binary: PathBuf) -> anyhow::Result<()> {
             let params = RunParams {
                 binary,
                 corpus,
-                agent: parse_agent(&a.agent)?,
+                agent,
                 arms: super::arms::parse_arms(&a.arms)?,
                 repeats: a.repeats,
                 seed: a.seed,

@@ -601,7 +601,7 @@ async fn drive_episode(
     let mut command = tokio::process::Command::new(&ctx.binary);
     command.args(&args);
     // Many servers share stderr with the progress bar: warnings only, unless the user chose.
-    if std::env::var_os(crate::config::LOG_FILTER_ENV).is_none() {
+    if crate::config::log_filter_from_env().is_none() {
         command.env(
             crate::config::LOG_FILTER_ENV,
             "warn,rustdds=off,ros2_client=off",

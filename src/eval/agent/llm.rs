@@ -205,7 +205,7 @@ async fn converse(
     answer: &mut Answer,
 ) -> Ending {
     let gave_up = |reason: String| Ending::GaveUp { reason };
-    let key = match params.resolve_api_key(|var| std::env::var(var).ok()) {
+    let key = match params.resolve_api_key(crate::config::env_string) {
         Ok(key) => key,
         Err(e) => return gave_up(e),
     };

@@ -96,6 +96,7 @@ pub async fn run_plan(
         params,
         known: BTreeMap::new(),
         approached: Default::default(),
+        soft: false,
         answer: Answer::default(),
     };
     let result = match plan.kind {
@@ -138,6 +139,8 @@ struct Scripted<'s> {
     known: BTreeMap<String, Known>,
     /// Phrases whose relation anchor the agent has already driven to.
     approached: std::collections::BTreeSet<String>,
+    /// Rank by how nearly a spatial relation holds instead of filtering by it.
+    soft: bool,
     answer: Answer,
 }
 
@@ -225,8 +228,12 @@ impl Scripted<'_> {
                 }
             }
         }
-        // Prefer the records labelled as the class; a coarser or kin label only when none is.
-        if out.iter().any(|k| names(&k.label, &e.head)) {
+        // Prefer the records labelled as the class itself, then those a coarser or finer label
+        // names; any other label only when nothing else is.
+        let exact = |k: &Known| k.label.trim().eq_ignore_ascii_case(e.head.trim());
+        if out.iter().any(exact) {
+            out.retain(exact);
+        } else if out.iter().any(|k| names(&k.label, &e.head)) {
             out.retain(|k| names(&k.label, &e.head));
         }
         Ok(out)
@@ -294,10 +301,19 @@ impl Scripted<'_> {
         Ok(set)
     }
 
-    /// The one referent of `e` (the first of several: in view before seen earlier).
+    /// The one referent of `e` (the first of several: in view before seen earlier). When no
+    /// candidate meets a spatial relation strictly (a box measured from afar is often off by more
+    /// than the thresholds), the candidate that comes nearest to meeting it is taken.
     async fn resolve_one(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Known, Stop> {
         let set = self.resolve_set(e, avoid).await?;
-        set.into_iter()
+        if let Some(k) = set.into_iter().next() {
+            return Ok(k);
+        }
+        self.soft = true;
+        let soft = self.narrowed(e, avoid).await;
+        self.soft = false;
+        soft?
+            .into_iter()
             .next()
             .ok_or_else(|| Stop::GaveUp(format!("nothing resolved {:?}", e.phrase)))
     }
@@ -310,6 +326,7 @@ impl Scripted<'_> {
         avoid: &[String],
     ) -> Result<Vec<Known>, Stop> {
         let p = self.params.clone();
+        let soft = self.soft;
         match rel {
             Relation::Closest { anchor } | Relation::Farthest { anchor } => {
                 let a = self.resolve_one(anchor, avoid).await?;
@@ -366,11 +383,13 @@ impl Scripted<'_> {
                     .into_iter()
                     .filter_map(|k| {
                         let kb = k.bbox?;
-                        eprintln!("DEBUG {} {} {:?} vs {:?}", k.handle, k.label, kb, boxes);
                         let best = boxes
                             .iter()
                             .filter(|(h, _)| *h != k.handle)
-                            .filter_map(|(_, ab)| spatial(rel, &kb, ab, &p))
+                            .filter_map(|(_, ab)| {
+                                let (cost, holds) = spatial(rel, &kb, ab, &p)?;
+                                (holds || soft).then_some(cost)
+                            })
                             .fold(f64::INFINITY, f64::min);
                         best.is_finite().then_some((best, k))
                     })
@@ -389,7 +408,9 @@ impl Scripted<'_> {
                         let Some(kb) = k.bbox else { return false };
                         things.iter().any(|t| {
                             t.handle != k.handle
-                                && t.bbox.and_then(|tb| spatial(&on, &tb, &kb, &p)).is_some()
+                                && t.bbox
+                                    .and_then(|tb| spatial(&on, &tb, &kb, &p))
+                                    .is_some_and(|(_, holds)| holds)
                         })
                     })
                     .collect())
@@ -618,32 +639,38 @@ fn between_offset(a: Vec2, b: Vec2, c: Vec2) -> Option<f64> {
     (0.05..=0.95).contains(&t).then(|| (a + d * t).distance(c))
 }
 
-/// Whether `k` stands in the spatial relation to `anchor`, and how well (smaller is better).
+/// How nearly `k` stands in the spatial relation to `anchor` (a cost, smaller is better: metres
+/// of violation plus how well it holds) and whether it holds within the thresholds; `None` for a
+/// relation that is not spatial.
 fn spatial(
     rel: &Relation,
     k: &OrientedBox,
     anchor: &OrientedBox,
     p: &ScriptedParams,
-) -> Option<f64> {
-    let over = anchor.distance_xy(k.centre.xy()) <= p.over_margin_m;
-    match rel {
+) -> Option<(f64, bool)> {
+    let off = anchor.distance_xy(k.centre.xy());
+    let over = off <= p.over_margin_m;
+    let excess = |v: f64, limit: f64| (v - limit).max(0.0);
+    Some(match rel {
         Relation::On { .. } => {
             let gap = (k.z_min() - anchor.z_max()).abs();
-            (over && gap <= p.on_gap_m).then_some(gap)
+            (off + gap, over && gap <= p.on_gap_m)
         }
         Relation::Under { .. } => {
-            (over && k.centre.z < anchor.centre.z && k.z_max() <= anchor.z_max() + p.on_gap_m)
-                .then_some(anchor.z_max() - k.z_max())
+            let rise = excess(k.z_max(), anchor.z_max() + p.on_gap_m);
+            let holds = over && k.centre.z < anchor.centre.z && rise == 0.0;
+            (off + rise, holds)
         }
         Relation::Above { .. } => {
-            (over && k.z_min() >= anchor.z_max() - p.on_gap_m).then_some(k.z_min() - anchor.z_max())
+            let sink = excess(anchor.z_max() - p.on_gap_m, k.z_min());
+            (off + sink, over && sink == 0.0)
         }
         Relation::Near { .. } => {
             let gap = footprint_gap_m(k, anchor);
-            (gap <= p.near_m).then_some(gap)
+            (gap, gap <= p.near_m)
         }
-        _ => None,
-    }
+        _ => return None,
+    })
 }
 
 #[cfg(test)]
@@ -675,23 +702,26 @@ mod tests {
             anchor: anchor_rel.clone(),
         };
         let above = Relation::Above { anchor: anchor_rel };
+        let holds = |r: &Relation, k: &OrientedBox| {
+            spatial(r, k, &anchor, &p).is_some_and(|(_, holds)| holds)
+        };
         // A cup resting on the table top (bottom at 0.75 m, over the footprint).
         let cup = cube(0.3, 0.1, 0.8, 0.1);
-        assert!(spatial(&on, &cup, &anchor, &p).is_some());
-        assert!(spatial(&under, &cup, &anchor, &p).is_none());
+        assert!(holds(&on, &cup));
+        assert!(!holds(&under, &cup));
         // A box on the floor under the table.
         let bin = cube(0.0, 0.0, 0.15, 0.3);
-        assert!(spatial(&under, &bin, &anchor, &p).is_some());
-        assert!(spatial(&on, &bin, &anchor, &p).is_none());
+        assert!(holds(&under, &bin));
+        assert!(!holds(&on, &bin));
         // A chair beside it: near (0.3 m gap), not on.
         let chair = cube(1.2, 0.0, 0.45, 0.9 - 0.3);
-        assert!(spatial(&near, &chair, &anchor, &p).is_some());
-        assert!(spatial(&on, &chair, &anchor, &p).is_none());
+        assert!(holds(&near, &chair));
+        assert!(!holds(&on, &chair));
         // A lamp hanging 1 m over the table is above it.
         let lamp = cube(0.0, 0.0, 1.9, 0.3);
-        assert!(spatial(&above, &lamp, &anchor, &p).is_some());
+        assert!(holds(&above, &lamp));
         // 3 m away is not near.
-        assert!(spatial(&near, &cube(3.5, 0.0, 0.4, 0.5), &anchor, &p).is_none());
+        assert!(!holds(&near, &cube(3.5, 0.0, 0.4, 0.5)));
     }
 
     #[test]
