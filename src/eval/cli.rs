@@ -81,6 +81,10 @@ pub struct RunArgs {
     /// Do not draw a top-down PNG per episode.
     #[arg(long)]
     pub no_png: bool,
+    /// Record each episode to `OUT/mcap/<episode>.mcap` (ROS 2 profile: sensors decimated as
+    /// `[record]` says, every output, the tool calls), for Foxglove or `serve --replay`.
+    #[arg(long)]
+    pub record: bool,
 }
 
 #[derive(Debug, Args)]
@@ -186,6 +190,7 @@ pub fn run_with_binary(args: EvalArgs, binary: PathBuf) -> anyhow::Result<()> {
                 config: a.config,
                 progress: true,
                 pngs: !a.no_png,
+                record: a.record,
             };
             let s = runner::run(&params)?;
             eprintln!(

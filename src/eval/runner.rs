@@ -500,6 +500,9 @@ pub struct RunParams {
     pub progress: bool,
     /// Draw each episode's top-down PNG.
     pub pngs: bool,
+    /// Record each episode's server to `OUT/mcap/<key>.mcap` (`serve --record`: the sensors
+    /// decimated as `[record]` says, every waypoint, marker and count, and the tool calls).
+    pub record: bool,
 }
 
 /// What a run did.
@@ -535,6 +538,7 @@ struct Ctx {
     score: ScoreParams,
     geometry: GeometrySection,
     pngs: bool,
+    record: bool,
 }
 
 /// The scene file `serve --sim` loads: the corpus's own, or a built-in written out once.
@@ -600,6 +604,13 @@ async fn drive_episode(
     ];
     let mut command = tokio::process::Command::new(&ctx.binary);
     command.args(&args);
+    if ctx.record {
+        let mcap = ctx.out.join("mcap").join(format!("{}.mcap", spec.key));
+        if let Some(dir) = mcap.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        command.arg("--record").arg(&mcap);
+    }
     // Many servers share stderr with the progress bar: warnings only, unless the user chose.
     if crate::config::log_filter_from_env().is_none() {
         command.env(
@@ -816,6 +827,7 @@ pub fn run(params: &RunParams) -> anyhow::Result<RunSummary> {
         score: config.score.clone(),
         geometry: config.geometry.clone(),
         pngs: params.pngs,
+        record: params.record,
     });
     let jobs = params.jobs.max(1);
     let bar = if params.progress {

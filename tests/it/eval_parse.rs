@@ -340,3 +340,33 @@ fn file_from_env() {
     eprintln!("{path}: {parsed} parsed, {failed} refused");
     assert_eq!(failed, 0);
 }
+
+/// Every question of the committed corpora (the generator's every form) parses, to a plan of the
+/// question's own kind, whose clauses name as many objects as the truth's constraints need.
+#[test]
+fn every_corpus_question_parses_to_its_kind() {
+    use embodied_nav_mcp::eval::corpus::{Truth, load_corpus};
+    let root = env!("CARGO_MANIFEST_DIR");
+    let mut n = 0;
+    for dir in ["fixtures/corpus", "fixtures/corpus-smoke"] {
+        for scene in load_corpus(&std::path::Path::new(root).join(dir)).unwrap() {
+            for q in &scene.corpus.questions {
+                let plan = parse(&q.text).unwrap_or_else(|e| panic!("{}: {:?}: {e}", q.id, q.text));
+                assert_eq!(plan.kind, q.truth.kind(), "{}: {:?}", q.id, q.text);
+                if let Truth::InstructionFollowing { constraints, .. } = &q.truth {
+                    assert_eq!(
+                        plan.clauses.len(),
+                        constraints.len(),
+                        "{}: {plan:?}",
+                        q.text
+                    );
+                    for (c, k) in plan.clauses.iter().zip(constraints) {
+                        assert_eq!(c.objects.len(), k.objects().len(), "{}: {c:?}", q.text);
+                    }
+                }
+                n += 1;
+            }
+        }
+    }
+    assert!(n >= 83, "{n} questions");
+}

@@ -1,6 +1,7 @@
 //! `embodied-nav-mcp eval` through the real binary: `eval report` over episode files, `eval merge`
-//! of shard folders, and the refusals of the command line. Episodes driven end to end by the
-//! scripted agent are the integrator's to add once that agent exists.
+//! of shard folders, the refusals of the command line, and the smoke corpus run end to end by the
+//! scripted agent on two arms, twice with the same seed: the reports must be byte-identical. The full
+//! corpus is the README's command (`eval --corpus fixtures/corpus ...`), too long for CI.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -154,4 +155,73 @@ fn an_unknown_arm_or_agent_is_refused_with_the_known_ones() {
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("K/N"));
     std::fs::remove_dir_all(&out).ok();
+}
+
+fn smoke_run(out: &Path) -> String {
+    let corpus = format!("{}/fixtures/corpus-smoke", env!("CARGO_MANIFEST_DIR"));
+    let status = bin()
+        .args([
+            "eval",
+            "--corpus",
+            &corpus,
+            "--arms",
+            "full,no_platform_model",
+        ])
+        .args(["--seed", "7", "--jobs", "2", "--out"])
+        .arg(out)
+        .status()
+        .unwrap();
+    assert!(status.success(), "eval exited with {status}");
+    std::fs::read_to_string(out.join("report.md")).unwrap()
+}
+
+#[test]
+fn the_smoke_corpus_runs_end_to_end_and_reruns_byte_identical() {
+    let (a, b) = (scratch("smoke-a"), scratch("smoke-b"));
+    let first = smoke_run(&a);
+    // Every episode ran to its end: three questions, two arms, none a runner failure.
+    let episodes: Vec<Episode> = std::fs::read_dir(a.join("episodes"))
+        .unwrap()
+        .map(|e| {
+            serde_json::from_str(&std::fs::read_to_string(e.unwrap().path()).unwrap()).unwrap()
+        })
+        .collect();
+    assert_eq!(episodes.len(), 6);
+    for e in &episodes {
+        assert!(
+            !matches!(&e.ending, Ending::GaveUp { reason } if reason.starts_with("runner")),
+            "{}: {:?}",
+            e.question,
+            e.ending
+        );
+        assert!(!e.calls.is_empty(), "{}: no tool calls", e.question);
+        assert!(
+            !e.trajectory.is_empty(),
+            "{}: no trajectory from the trace",
+            e.question
+        );
+    }
+    // The object-reference and numerical episodes ended by publishing an answer.
+    for e in episodes.iter().filter(|e| e.question != "flat-1") {
+        assert_eq!(
+            e.calls.last().map(|c| c.tool.as_str()),
+            Some("publish"),
+            "{}",
+            e.question
+        );
+    }
+    assert!(a.join("episodes.csv").is_file() && a.join("summary.png").is_file());
+    assert!(a.join("png/flat-2__full__r0.png").is_file());
+    // Same corpus, arms and seed: the same report, byte for byte.
+    let second = smoke_run(&b);
+    assert_eq!(
+        first, second,
+        "two runs with one seed must report identically"
+    );
+    assert_eq!(
+        std::fs::read(a.join("episodes.csv")).unwrap(),
+        std::fs::read(b.join("episodes.csv")).unwrap()
+    );
+    // A rerun into a finished folder resumes: nothing left to run, the same report.
+    assert_eq!(smoke_run(&a), first);
 }

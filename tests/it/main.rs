@@ -10,11 +10,11 @@ mod common;
 mod support;
 
 mod controller;
-mod eval_scripted;
+mod corpus;
+mod eval_llm;
 mod eval_parse;
 mod eval_runner;
-mod eval_llm;
-mod corpus;
+mod eval_scripted;
 mod imports;
 mod invariants;
 mod label_matcher;

@@ -148,7 +148,7 @@ fn a_scripted_session_traces_identically_twice() {
     assert!(a == b, "the two traces differ");
 }
 
-/// The README's main command works: `demo` answers its question and draws the run.
+/// The README's main command works: `demo` answers its question, scores it and draws the run.
 #[test]
 fn the_demo_runs_and_draws_the_run() {
     let dir = std::env::temp_dir().join(format!("enm-demo-{}", std::process::id()));
@@ -171,10 +171,14 @@ fn the_demo_runs_and_draws_the_run() {
         "demo failed:\n{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    for step in [">>> ground", ">>> nearest", ">>> drive_to", ">>> publish"] {
+    // The scripted agent on the smoke corpus's object-reference question: ground both phrases,
+    // look from close by, publish; then the score as `eval` gives it.
+    for step in [">>> ground", ">>> drive_to", ">>> publish"] {
         assert!(stdout.contains(step), "{step} missing:\n{stdout}");
     }
     assert!(stdout.contains("\"sent\":\"marker\""), "{stdout}");
+    assert!(stdout.contains("ended: Agent"), "{stdout}");
+    assert!(stdout.contains("score: 3D IoU"), "{stdout}");
     let img = image::open(&png).expect("a PNG");
     assert!(img.width() > 100 && img.height() > 100);
 }

@@ -2,8 +2,8 @@
 //! instrument exercises exactly what a user's agent does. [`plan`] is what the scripted agent's
 //! parser makes of a question.
 
-pub mod parse;
 pub mod llm;
+pub mod parse;
 pub mod plan;
 pub mod scripted;
 pub mod session;

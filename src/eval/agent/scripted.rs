@@ -276,8 +276,7 @@ impl Scripted<'_> {
     /// measured from afar can be wrong, and what rests on it may be out of sight) and tries again.
     async fn resolve_set(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Vec<Known>, Stop> {
         let set = self.narrowed(e, avoid).await?;
-        if !set.is_empty() || e.relations.is_empty() || !self.approached.insert(e.phrase.clone())
-        {
+        if !set.is_empty() || e.relations.is_empty() || !self.approached.insert(e.phrase.clone()) {
             return Ok(set);
         }
         let Some(anchor) = e.relations[0].anchors().first().map(|a| (*a).clone()) else {

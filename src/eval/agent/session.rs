@@ -26,6 +26,8 @@ pub struct AgentSession {
     pub server: SpawnedServer,
     pub calls: Vec<CallRecord>,
     pub options: AgentOptions,
+    /// Print each call and its result's text to stdout as it happens (`demo`).
+    pub echo: bool,
 }
 
 impl AgentSession {
@@ -34,6 +36,7 @@ impl AgentSession {
             server,
             calls: Vec::new(),
             options,
+            echo: false,
         }
     }
 
@@ -51,14 +54,23 @@ impl AgentSession {
                 arguments,
                 refused: Some("arm_forbids".into()),
             });
-            return Ok(crate::mcp::refusal::Refusal::new(
+            // The refusal's shape on the wire (code, message, hint), as the server would send it.
+            let (code, message, hint) = (
                 "arm_forbids",
                 format!("{tool} is not available to this agent (arm no_tools)"),
                 "answer with ground, the comparatives, drive_to and publish",
-            )
-            .into_result());
+            );
+            let mut r = CallToolResult::error(vec![rmcp::model::ContentBlock::text(format!(
+                "[{code}] {message} Hint: {hint}"
+            ))]);
+            r.structured_content =
+                Some(serde_json::json!({ "code": code, "message": message, "hint": hint }));
+            return Ok(r);
         }
         let result = self.server.call(tool, arguments.clone()).await;
+        if self.echo {
+            echo(tool, &arguments, &result);
+        }
         let refused = match &result {
             Ok(r) if r.is_error == Some(true) => Some(refusal_code(r)),
             Ok(_) => None,
@@ -70,6 +82,26 @@ impl AgentSession {
             refused,
         });
         result
+    }
+}
+
+/// A call and its result as the model sees them: the arguments, then the text blocks.
+fn echo(tool: &str, arguments: &Value, result: &anyhow::Result<CallToolResult>) {
+    println!("\n>>> {tool} {arguments}");
+    match result {
+        Ok(r) => {
+            let status = if r.is_error == Some(true) {
+                "isError"
+            } else {
+                "ok"
+            };
+            println!("<<< {status}: {}", crate::eval::client::result_text(r));
+            let images = crate::eval::client::image_count(r);
+            if images > 0 {
+                println!("    (+ {images} image of the camera face)");
+            }
+        }
+        Err(e) => println!("<<< transport error: {e}"),
     }
 }
 
