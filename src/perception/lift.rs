@@ -207,13 +207,8 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let face = input.face;
     let pose = &input.sensor_pose;
-    let origin = pose.position() + Vec3::new(0.0, 0.0, input.camera_offset_z_m);
-    let axis = to_map(pose, face.direction_of(cx, cy));
-    let bearing = Bearing {
-        origin,
-        azimuth_rad: axis.y.atan2(axis.x),
-        elevation_rad: axis.z.clamp(-1.0, 1.0).asin(),
-    };
+    let bearing = bearing_of(input);
+    let origin = bearing.origin;
     let gated = |g: Gate| Lift {
         bearing,
         outcome: LiftOutcome::Gated(g),
@@ -310,6 +305,20 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
     }
 }
 
+/// The bearing of the box centre: from the camera (the sensor raised by the mount), in `map`.
+fn bearing_of(input: &LiftInput) -> Bearing {
+    let [x0, y0, x1, y1] = input.bbox_px;
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let pose = &input.sensor_pose;
+    let origin = pose.position() + Vec3::new(0.0, 0.0, input.camera_offset_z_m);
+    let axis = to_map(pose, input.face.direction_of(cx, cy));
+    Bearing {
+        origin,
+        azimuth_rad: axis.y.atan2(axis.x),
+        elevation_rad: axis.z.clamp(-1.0, 1.0).asin(),
+    }
+}
+
 /// The "w/o lift" arm's lift (`[lift] range_source = "model"`): the box at the VLM's own
 /// `distance_m` along the box centre's bearing, as wide and as tall as the image's box spans at that
 /// distance (as deep as it is wide), yawed to face the camera. Nothing from the lidar: the only gate
@@ -318,14 +327,8 @@ pub fn lift_at_model_range(params: &LiftParams, input: &LiftInput, distance_m: f
     let [x0, y0, x1, y1] = input.bbox_px;
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let face = input.face;
-    let pose = &input.sensor_pose;
-    let origin = pose.position() + Vec3::new(0.0, 0.0, input.camera_offset_z_m);
-    let axis = to_map(pose, face.direction_of(cx, cy));
-    let bearing = Bearing {
-        origin,
-        azimuth_rad: axis.y.atan2(axis.x),
-        elevation_rad: axis.z.clamp(-1.0, 1.0).asin(),
-    };
+    let bearing = bearing_of(input);
+    let origin = bearing.origin;
     if bearing.elevation_rad < params.elevation_floor_rad {
         return Lift {
             bearing,

@@ -4,9 +4,10 @@
 //! - Every referring expression goes to `ground` without its relations ("the blue chair" for "the
 //!   blue chair closest to the cup"). The measured handles whose label names the phrase's class are
 //!   its candidates: those in view, and, when the phrase has no colour or size words (which only the
-//!   VLM can judge), those seen earlier. When none is measured, the agent `explore`s (it stops when
+//!   VLM can judge), those seen earlier. A phrase whose colour or size words leave nothing is
+//!   grounded again as its bare class. When none is measured, the agent `explore`s (it stops when
 //!   the question's phrases have been seen) and grounds again, at most
-//!   [`ScriptedParams::explores_per_phrase`] times.
+//!   [`ScriptedParams::explores_per_phrase`] times. An expression resolved once keeps its referent.
 //! - Relations are resolved in order: closest / farthest through the `nearest` / `farthest` tools
 //!   (geometry decides); on, under, above, near, between and "with X on it" over the boxes the
 //!   results carry, with the thresholds of [`ScriptedParams`].
@@ -54,6 +55,8 @@ pub struct ScriptedParams {
     pub model_metric_cube_m: f64,
     /// Object reference: drive to the referent before publishing, to see it from close by.
     pub approach_before_publish: bool,
+    /// When a phrase with colour or size words grounds nothing, ground its bare class.
+    pub drop_attributes_when_empty: bool,
 }
 
 impl Default for ScriptedParams {
@@ -67,6 +70,7 @@ impl Default for ScriptedParams {
             between_lateral_m: 1.0,
             model_metric_cube_m: 0.5,
             approach_before_publish: true,
+            drop_attributes_when_empty: true,
         }
     }
 }
@@ -97,6 +101,7 @@ pub async fn run_plan(
         known: BTreeMap::new(),
         approached: Default::default(),
         soft: false,
+        resolved: BTreeMap::new(),
         answer: Answer::default(),
     };
     let result = match plan.kind {
@@ -141,6 +146,8 @@ struct Scripted<'s> {
     approached: std::collections::BTreeSet<String>,
     /// Rank by how nearly a spatial relation holds instead of filtering by it.
     soft: bool,
+    /// Referents already resolved, by expression.
+    resolved: BTreeMap<String, Known>,
     answer: Answer,
 }
 
@@ -259,16 +266,33 @@ impl Scripted<'_> {
 
     /// The candidates of an expression's phrase, exploring while there are none.
     async fn candidates(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Vec<Known>, Stop> {
-        let mut found = self.ground(e).await?;
+        let mut found = self.ground_or_class(e).await?;
         let mut explores = 0;
         while found.is_empty() && explores < self.params.explores_per_phrase {
             explores += 1;
             if !self.explore(avoid).await? {
                 break;
             }
-            found = self.ground(e).await?;
+            found = self.ground_or_class(e).await?;
         }
         Ok(found)
+    }
+
+    /// `ground` the phrase; when its colour or size words leave nothing (the VLM could not
+    /// confirm them from here), the bare class's candidates: a same-class object in view is a
+    /// better bet than minutes of exploring.
+    async fn ground_or_class(&mut self, e: &RefExpr) -> Result<Vec<Known>, Stop> {
+        let found = self.ground(e).await?;
+        if !found.is_empty() || e.attributes.is_empty() || !self.params.drop_attributes_when_empty {
+            return Ok(found);
+        }
+        let bare = RefExpr {
+            phrase: e.head.clone(),
+            attributes: Vec::new(),
+            relations: Vec::new(),
+            ..e.clone()
+        };
+        self.ground(&bare).await
     }
 
     /// Every referent of `e`: its candidates, narrowed by each relation in turn. When the
@@ -303,18 +327,26 @@ impl Scripted<'_> {
     /// The one referent of `e` (the first of several: in view before seen earlier). When no
     /// candidate meets a spatial relation strictly (a box measured from afar is often off by more
     /// than the thresholds), the candidate that comes nearest to meeting it is taken.
+    /// An expression resolved once keeps its referent for the episode (handles are stable), so an
+    /// anchor named twice costs no second `ground`.
     async fn resolve_one(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Known, Stop> {
-        let set = self.resolve_set(e, avoid).await?;
-        if let Some(k) = set.into_iter().next() {
-            return Ok(k);
+        let key = serde_json::to_string(e).unwrap_or_else(|_| e.phrase.clone());
+        if let Some(k) = self.resolved.get(&key) {
+            return Ok(k.clone());
         }
-        self.soft = true;
-        let soft = self.narrowed(e, avoid).await;
-        self.soft = false;
-        soft?
-            .into_iter()
-            .next()
-            .ok_or_else(|| Stop::GaveUp(format!("nothing resolved {:?}", e.phrase)))
+        let set = self.resolve_set(e, avoid).await?;
+        let found = match set.into_iter().next() {
+            Some(k) => Some(k),
+            None => {
+                self.soft = true;
+                let soft = self.narrowed(e, avoid).await;
+                self.soft = false;
+                soft?.into_iter().next()
+            }
+        };
+        let k = found.ok_or_else(|| Stop::GaveUp(format!("nothing resolved {:?}", e.phrase)))?;
+        self.resolved.insert(key, k.clone());
+        Ok(k)
     }
 
     /// Narrow `set` by one relation.
@@ -504,11 +536,7 @@ impl Scripted<'_> {
 
     /// Object reference: resolve, look from close by, publish.
     async fn find(&mut self, clauses: &[Clause]) -> Result<(), Stop> {
-        let Some(e) = clauses
-            .iter()
-            .find(|c| c.action == Action::Find)
-            .and_then(|c| c.objects.first())
-        else {
+        let Some(e) = first_object(clauses, Action::Find) else {
             return Err(Stop::GaveUp("no referring expression to find".into()));
         };
         let target = self.resolve_one(e, &[]).await;
@@ -579,11 +607,7 @@ impl Scripted<'_> {
     /// Numerical: every instance of the phrase, seen now or after one more look round, narrowed by
     /// the relations, published as a count.
     async fn count(&mut self, clauses: &[Clause]) -> Result<(), Stop> {
-        let Some(e) = clauses
-            .iter()
-            .find(|c| c.action == Action::Count)
-            .and_then(|c| c.objects.first())
-        else {
+        let Some(e) = first_object(clauses, Action::Count) else {
             return Err(Stop::GaveUp("nothing to count".into()));
         };
         let bare = RefExpr {
@@ -624,6 +648,14 @@ impl Scripted<'_> {
         self.answer.count = content(&r)["count"].as_i64();
         Ok(())
     }
+}
+
+/// The object of the first clause with `action`.
+fn first_object(clauses: &[Clause], action: Action) -> Option<&RefExpr> {
+    clauses
+        .iter()
+        .find(|c| c.action == action)
+        .and_then(|c| c.objects.first())
 }
 
 /// How far `c` lies from the segment `a`-`b`, when it projects inside it (strictly between the
