@@ -505,6 +505,53 @@ impl Default for BudgetSection {
     }
 }
 
+/// `[score]` and its `between_rule`: defined here, with every other section, so that `eval`
+/// reads the configuration and the configuration names nothing of `eval`.
+/// `[score]`: how episodes are scored (read by `eval`; `serve` ignores it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScoreParams {
+    /// Points an instruction-following question is worth. 6: the challenge's.
+    pub instruction_points: f64,
+    /// A destination or "pass near" is met when the trajectory's footprint distance to the object
+    /// comes within this (m). 1.25: the paper's tolerance.
+    pub tolerance_m: f64,
+    /// Share of a constraint's worth kept when it is met out of order. 0.5: the challenge's.
+    pub out_of_order_share: f64,
+    /// How "pass between" is met: `crossing` (the trajectory crosses the passage segment, the
+    /// design's definition) or `tolerance` (comes within `tolerance_m` of the passage's middle).
+    pub between_rule: BetweenRule,
+    /// nDTW's distance threshold (m). 3.0: the paper's.
+    pub ndtw_threshold_m: f64,
+    /// Both paths are resampled to this spacing (m) before DTW, so the score does not depend on
+    /// how often odometry was logged. 0.25: ours.
+    pub ndtw_spacing_m: f64,
+    /// An object-reference answer is a hit at 3D IoU at or above this. 0.1: the paper's.
+    pub iou_hit: f64,
+}
+
+/// How "pass between" is judged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum BetweenRule {
+    Crossing,
+    Tolerance,
+}
+
+impl Default for ScoreParams {
+    fn default() -> Self {
+        Self {
+            instruction_points: 6.0,
+            tolerance_m: 1.25,
+            out_of_order_share: 0.5,
+            between_rule: BetweenRule::Crossing,
+            ndtw_threshold_m: 3.0,
+            ndtw_spacing_m: 0.25,
+            iou_hit: 0.1,
+        }
+    }
+}
+
 /// The whole configuration, one section per field.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
@@ -545,7 +592,7 @@ pub struct Config {
     pub record: crate::platform::RecordParams,
     /// `[score]`: how `eval` scores episodes (tolerance, matching rule, nDTW, IoU hit); `serve`
     /// ignores it.
-    pub score: crate::eval::score::ScoreParams,
+    pub score: ScoreParams,
 }
 
 /// Why a configuration file was refused.

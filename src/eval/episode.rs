@@ -3,8 +3,11 @@
 //! the server's trace), where each drive_to aimed and where the robot settled, and how it ended.
 //! Scoring reads only this and the corpus, so a finished run can be re-scored without re-running.
 
+use std::path::Path;
+
 use serde::{Deserialize, Serialize};
 
+pub use super::score::{Answer, AnswerBox};
 use super::score::{Sample, Score};
 
 /// One tool call as the agent made it.
@@ -16,25 +19,6 @@ pub struct CallRecord {
     /// `transport` when the call itself failed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refused: Option<String>,
-}
-
-/// A box as published (the Marker's pose and scale).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct AnswerBox {
-    pub centre: [f64; 3],
-    pub size: [f64; 3],
-    pub yaw_deg: f64,
-}
-
-/// What the episode answered.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-pub struct Answer {
-    /// Object reference: the box published (or, for the `model_metric` arm, the agent's own cube).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub marker: Option<AnswerBox>,
-    /// Numerical: the count published.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub count: Option<i64>,
 }
 
 /// Where a drive_to aimed (the controller model's predicted rest) and where the robot settled.
@@ -78,4 +62,19 @@ pub struct Episode {
     pub platform_s: f64,
     pub ending: Ending,
     pub score: Score,
+}
+
+/// Write `bytes` to `path` whole: a temporary file beside it, then a rename, so an interrupted
+/// write never leaves a file that looks finished.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
 }

@@ -649,7 +649,7 @@ pub fn summary_data(episodes: &[Episode]) -> super::plot::SummaryData {
 pub fn write_report(out: &Path) -> anyhow::Result<usize> {
     let eps = load_episodes(out)?;
     let w = |name: &str, bytes: &[u8]| {
-        super::runner::write_atomic(&out.join(name), bytes)
+        crate::eval::episode::write_atomic(&out.join(name), bytes)
             .with_context(|| format!("writing {}", out.join(name).display()))
     };
     w("report.md", render_markdown(&eps).as_bytes())?;

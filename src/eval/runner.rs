@@ -30,6 +30,7 @@ use crate::eval::agent::{AgentKind, run_agent};
 use crate::eval::arms::{self, Arm};
 use crate::eval::client::SpawnedServer;
 use crate::eval::corpus::{Constraint, LoadedScene, Question, Truth, load_corpus};
+use crate::eval::episode::write_atomic;
 use crate::eval::episode::{Answer, AnswerBox, Ending, Episode, Settle};
 use crate::eval::score::{
     InstructionScore, NumericalScore, ReferenceScore, Sample, Score, ScoreParams,
@@ -177,21 +178,6 @@ pub fn pending(specs: Vec<EpisodeSpec>, out: &Path) -> (Vec<EpisodeSpec>, usize)
         .collect();
     let skipped = before - left.len();
     (left, skipped)
-}
-
-/// Write `bytes` to `path` whole: a temporary file beside it, then a rename, so an interrupted
-/// write never leaves a file that looks finished.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)
 }
 
 // ---- the trace ---------------------------------------------------------------------------------

@@ -27,7 +27,7 @@ use rmcp::model::{CallToolResult, ContentBlock, Tool};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value, json};
 
-use super::AgentOutcome;
+use super::outcome::AgentOutcome;
 use super::session::{AgentSession, refusal_code};
 use crate::config::VlmDialect as Dialect;
 use crate::eval::client::result_text;

@@ -3,13 +3,13 @@
 //! parser makes of a question.
 
 pub mod llm;
+mod outcome;
 pub mod parse;
 pub mod plan;
 pub mod scripted;
 pub mod session;
 
-use crate::eval::episode::{Answer, Ending};
-use plan::Plan;
+pub use outcome::AgentOutcome;
 use session::AgentSession;
 
 /// Which agent answers.
@@ -19,15 +19,6 @@ pub enum AgentKind {
     Scripted,
     /// A language model over its HTTP API ([`llm`]).
     Llm(llm::LlmParams),
-}
-
-/// What an agent did with a question.
-#[derive(Debug, Clone, PartialEq)]
-pub struct AgentOutcome {
-    pub answer: Answer,
-    pub ending: Ending,
-    /// The scripted agent's parse of the question.
-    pub plan: Option<Plan>,
 }
 
 /// Run `agent` on `question` through `session` until it ends or the budget does.

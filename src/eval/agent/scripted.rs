@@ -27,7 +27,7 @@ use std::collections::BTreeMap;
 use rmcp::model::CallToolResult;
 use serde_json::{Value, json};
 
-use super::AgentOutcome;
+use super::outcome::AgentOutcome;
 use super::plan::{Action, Clause, Plan, RefExpr, Relation};
 use super::session::{AgentSession, refusal_code};
 use crate::eval::corpus::QuestionKind;

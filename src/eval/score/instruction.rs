@@ -56,7 +56,7 @@
 //! (positive) or avoided (keep-out), with no `closest_m`.
 
 use super::ndtw;
-use super::{BetweenRule, ConstraintOutcome, InstructionScore, Met, Sample, ScoreParams};
+use super::types::{BetweenRule, ConstraintOutcome, InstructionScore, Met, Sample, ScoreParams};
 use crate::config::GeometrySection;
 use crate::eval::corpus::Constraint;
 use crate::geometry::{KeepOut, OrientedBox, Passage, Vec2, footprint_distance, passage_segment};

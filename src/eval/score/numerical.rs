@@ -1,6 +1,6 @@
 //! Numerical: exact match of the published count with the truth (the challenge scores 0 or 1).
 
-use super::NumericalScore;
+use super::types::NumericalScore;
 
 /// Exact when a count was published and it equals `truth`; no count is never exact.
 pub fn score(truth: u32, answer: Option<i64>) -> NumericalScore {

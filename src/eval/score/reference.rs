@@ -6,8 +6,7 @@
 //! No box published: not answered, IoU 0, no hit. A target id the scene lacks (the corpus loader
 //! refuses such files): IoU 0, no hit, no centre distance.
 
-use super::{ReferenceScore, ScoreParams};
-use crate::eval::episode::AnswerBox;
+use super::types::{AnswerBox, ReferenceScore, ScoreParams};
 use crate::geometry::{OrientedBox, Vec3, iou_3d};
 use crate::sim::scene::Scene;
 
