@@ -534,6 +534,23 @@ impl Scripted<'_> {
         Ok(())
     }
 
+    /// `publish`, served even after the budget is spent (so not through [`Self::call`]): the
+    /// result's structured content, or why it was refused.
+    async fn publish(&mut self, args: Value) -> Result<Value, Stop> {
+        let r = self
+            .session
+            .call("publish", args)
+            .await
+            .map_err(|e| Stop::GaveUp(format!("publish: {e}")))?;
+        if r.is_error == Some(true) {
+            return Err(Stop::GaveUp(format!(
+                "publish refused: {}",
+                refusal_code(&r)
+            )));
+        }
+        Ok(content(&r))
+    }
+
     /// Object reference: resolve, look from close by, publish.
     async fn find(&mut self, clauses: &[Clause]) -> Result<(), Stop> {
         let Some(e) = first_object(clauses, Action::Find) else {
@@ -578,21 +595,9 @@ impl Scripted<'_> {
             }
             return Ok(());
         }
-        let r = self
-            .session
-            .call(
-                "publish",
-                json!({ "handles": [k.handle], "mode": "object" }),
-            )
-            .await
-            .map_err(|e| Stop::GaveUp(format!("publish: {e}")))?;
-        if r.is_error == Some(true) {
-            return Err(Stop::GaveUp(format!(
-                "publish refused: {}",
-                refusal_code(&r)
-            )));
-        }
-        let v = content(&r);
+        let v = self
+            .publish(json!({ "handles": [k.handle], "mode": "object" }))
+            .await?;
         self.answer.marker = v.get("box").and_then(|b| {
             let o = box_of(b)?;
             Some(AnswerBox {
@@ -634,18 +639,10 @@ impl Scripted<'_> {
             return Err(Stop::GaveUp(format!("no {} to count", e.head)));
         }
         let handles: Vec<&str> = set.iter().map(|k| k.handle.as_str()).collect();
-        let r = self
-            .session
-            .call("publish", json!({ "handles": handles, "mode": "count" }))
-            .await
-            .map_err(|e| Stop::GaveUp(format!("publish: {e}")))?;
-        if r.is_error == Some(true) {
-            return Err(Stop::GaveUp(format!(
-                "publish refused: {}",
-                refusal_code(&r)
-            )));
-        }
-        self.answer.count = content(&r)["count"].as_i64();
+        let v = self
+            .publish(json!({ "handles": handles, "mode": "count" }))
+            .await?;
+        self.answer.count = v["count"].as_i64();
         Ok(())
     }
 }
