@@ -559,6 +559,12 @@ const UNSUPPORTED: &[&str] = &[
     "in front of",
     "to the left of",
     "to the right of",
+    "on the left of",
+    "on the right of",
+    "on the left side of",
+    "on the right side of",
+    "to the left side of",
+    "to the right side of",
     "left of",
     "right of",
     "across from",
@@ -602,9 +608,15 @@ const COLOURS: &[&str] = &[
     "magenta",
     "ivory",
 ];
+/// Size words, with their comparatives and superlatives ("the largest table", "the smaller
+/// chair"): among a handful of instances each names the extreme one, which is how the corpus and the
+/// VLM read them.
 const SIZES: &[&str] = &[
-    "large", "big", "small", "little", "tall", "short", "huge", "tiny",
+    "large", "larger", "largest", "big", "bigger", "biggest", "small", "smaller", "smallest",
+    "little", "tall", "taller", "tallest", "short", "shorter", "shortest", "huge", "tiny",
 ];
+/// Object names that begin with an ordinal word ("first aid kit"): nouns, not ordinals.
+const ORDINAL_COMPOUNDS: &[&str] = &["first aid"];
 const SHADES: &[&str] = &["light", "dark", "pale", "bright"];
 const DETS: &[&str] = &["the", "a", "an", "this", "that", "any", "each", "every"];
 const PLURAL_DETS: &[&str] = &[
@@ -1014,8 +1026,17 @@ impl Parser {
                 }
             }
         }
+        if self.word(0).is_some_and(|w| ["left", "right"].contains(&w))
+            && self.word(1).is_some_and(|w| !is_head_stop(w) && w != "of")
+        {
+            return self.err(
+                "left and right depend on a viewpoint the tools do not resolve; name a landmark \
+                 (\"closest to the X\", \"between the X and the Y\")",
+            );
+        }
         if self.word(0).is_some_and(|w| ORDINALS.contains(&w))
             && self.word(1).is_some_and(|w| !is_head_stop(w))
+            && !self.at_any(ORDINAL_COMPOUNDS)
         {
             return self.err("ordinals are not resolved by the tools");
         }
@@ -1094,7 +1115,9 @@ impl Parser {
                     ]
                     .contains(&n)
                 });
-            if (is_head_stop(&w) && !modifier && !noun_verb) || can_verb {
+            // "first aid kit": an ordinal word that begins an object's name.
+            let compound = self.at_any(ORDINAL_COMPOUNDS);
+            if (is_head_stop(&w) && !modifier && !noun_verb && !compound) || can_verb {
                 break;
             }
             self.pos += 1;

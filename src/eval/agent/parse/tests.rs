@@ -511,6 +511,40 @@ fn refusals_say_where() {
     assert!(err.message.contains("two objects"), "{err}");
     let err = fails("How many chairs are near?");
     assert_eq!(err.message, "expected an object");
+    let err = fails("Go to the left chair.");
+    assert!(err.message.contains("viewpoint"), "{err}");
+    assert_eq!(err.at, "left chair.");
+    let err = fails("Find the chair on the left of the table.");
+    assert!(err.message.contains("left of"), "{err}");
+    assert_eq!(err.at, "on the left of the table.");
+}
+
+#[test]
+fn comparative_and_superlative_size_words_are_attributes() {
+    assert_eq!(
+        ok("Find the smallest plant near the window."),
+        find(
+            e("smallest plant", "plant")
+                .attrs(&["smallest"])
+                .rel(near(e("window", "window")))
+        )
+    );
+    assert_eq!(
+        ok("Go to the biggest sofa."),
+        instr(vec![c(
+            Action::GoTo,
+            vec![e("biggest sofa", "sofa").attrs(&["biggest"])]
+        )])
+    );
+}
+
+#[test]
+fn an_object_named_with_an_ordinal_word_is_not_an_ordinal() {
+    assert_eq!(
+        ok("Find the first aid kit closest to the door."),
+        find(e("first aid kit", "first aid kit").rel(closest(e("door", "door"))))
+    );
+    assert!(fails("Find the first chair.").message.contains("ordinal"));
 }
 
 #[test]
