@@ -721,14 +721,19 @@ pub fn import_object_list(
             "; perimeter walls synthesised from the floor box"
         }
     );
-    Ok(Scene {
+    let mut scene = Scene {
         name: name.to_string(),
         description: Some(description),
         spawn: Spawn::default(),
         objects,
         structures,
         traversable: None,
-    })
+    };
+    // Staircases and stair rails get their physical form (issue #17).
+    for warning in super::levels::resolve(&mut scene) {
+        tracing::warn!(scene = name, "{warning}");
+    }
+    Ok(scene)
 }
 
 /// Four walls standing on the inside of the floor box's edges (or around the objects when there is

@@ -25,6 +25,7 @@ pub mod detector;
 pub mod drive;
 pub mod generate;
 pub mod import;
+pub mod levels;
 pub mod lidar;
 pub mod palette;
 pub mod platform;

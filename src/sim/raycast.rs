@@ -290,13 +290,14 @@ fn slab_1d(o: f64, d: f64, half: f64) -> (f64, f64) {
     }
 }
 
-/// Every box of the scene (objects, then structures) prepared for a cast from `origin`.
+/// Every box of the scene (objects' solid parts, then structures) prepared for a cast from
+/// `origin`. A staircase is several boxes (its steps), each hit reported as the one object.
 fn prepare_scene(scene: &Scene, raster: &AngularRaster, origin: &RayOrigin) -> Vec<PreparedBox> {
-    let objects = scene
-        .objects
-        .iter()
-        .enumerate()
-        .map(|(i, o)| (o.bbox(), Surface::Object(i as u32)));
+    let objects = scene.objects.iter().enumerate().flat_map(|(i, o)| {
+        o.solid_boxes()
+            .into_iter()
+            .map(move |b| (b, Surface::Object(i as u32)))
+    });
     let structures = scene
         .structures
         .iter()
@@ -447,7 +448,11 @@ mod tests {
                     .objects
                     .iter()
                     .enumerate()
-                    .map(|(i, o)| (o.bbox(), Surface::Object(i as u32)))
+                    .flat_map(|(i, o)| {
+                        o.solid_boxes()
+                            .into_iter()
+                            .map(move |b| (b, Surface::Object(i as u32)))
+                    })
                     .chain(
                         scene
                             .structures
@@ -576,6 +581,56 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A staircase (form `stairs`) is hit as its steps: a horizontal ray at sensor height under
+    /// the high end passes through the box to the wall behind it, one at the low end hits the
+    /// steps, and every hit is still reported as the one object.
+    #[test]
+    fn a_flight_is_hit_as_its_steps_and_free_under_its_high_end() {
+        use crate::sim::scene::{FORM_KEY, FORM_STAIRS, RISES_TOWARD_KEY};
+        // Flight along +x from x = 1 to 4.6, 2.9 m high, rising toward +x; a wall at x = 8.
+        let mut stairs = object(1, [2.8, 0.0, 1.45], [3.6, 1.1, 2.9], 0.0);
+        stairs
+            .attributes
+            .insert(FORM_KEY.into(), FORM_STAIRS.into());
+        stairs
+            .attributes
+            .insert(RISES_TOWARD_KEY.into(), "+length".into());
+        let wall = Structure {
+            kind: StructureKind::Wall,
+            centre: [8.0, 0.0, 1.4],
+            size: [0.1, 20.0, 2.8],
+            heading_rad: 0.0,
+            synthesised: false,
+        };
+        let s = scene(vec![stairs], vec![wall]);
+        // One horizontal row, looking along +y through the flight's width (x fixed per origin).
+        let r = AngularRaster::new(0.0, std::f64::consts::TAU / 360.0, 360, vec![0.0])
+            .expect("valid raster");
+        let look = |x: f64| {
+            let origin = RayOrigin {
+                position: Vec3::new(x, -3.0, 0.75),
+                yaw_rad: std::f64::consts::FRAC_PI_2,
+            };
+            cast(&s, &r, &origin)[0]
+        };
+        // Low end: the step holding 0.75 m height (the fifth, 0.725-0.906 m) covers x 1.9-2.125.
+        let low = look(2.0);
+        assert_eq!(low.surface, Surface::Object(0));
+        assert!((low.range_m - 2.45).abs() < 1e-6, "{low:?}");
+        // High end: every step there is above 1.25 m; the ray goes through to nothing.
+        let high = look(4.0);
+        assert_ne!(high.surface, Surface::Object(0), "{high:?}");
+        // Looking up +x from under the high end at 0.75 m: the wall, not the box's face.
+        let origin = RayOrigin {
+            position: Vec3::new(4.0, 0.0, 0.75),
+            yaw_rad: 0.0,
+        };
+        let ahead = cast(&s, &r, &origin)[0];
+        assert_eq!(ahead.surface, Surface::Structure(0), "{ahead:?}");
+        // The agreement with the brute force holds for the parts too.
+        assert_eq!(cast(&s, &r, &origin), brute_force(&s, &r, &origin));
     }
 
     #[test]

@@ -18,7 +18,7 @@ use serde_json::Value;
 
 use crate::geometry::{OrientedBox, Vec2};
 
-use super::scene::{Rgb, Scene, StructureKind};
+use super::scene::{ObjectForm, Rgb, Scene, StructureKind};
 
 /// The traversable area's clearance from obstacles when the scene has none of its own (the local
 /// planner's 0.34 m corridor radius at path scale 0.75, cmu-platform.md 2.2).
@@ -367,17 +367,25 @@ pub fn draw(scene: &Scene, overlay: &TopdownOverlay) -> RgbImage {
         }
     }
 
-    // Obstacles filled, lowest top first, so what stands on a table is drawn over it (as seen
-    // from above); then non-obstacles outlined on top.
-    let mut obstacles: Vec<_> = scene.objects.iter().filter(|o| o.is_obstacle()).collect();
-    obstacles.sort_by(|a, b| a.bbox().z_max().total_cmp(&b.bbox().z_max()));
-    for o in &obstacles {
-        let b = o.bbox();
-        fill_box(&mut img, &frame, &b, px(o.colour));
-        outline_box(&mut img, &frame, &b, 1, darker(px(o.colour)));
+    // Obstacle parts filled, lowest top first, so what stands on a table is drawn over it (as
+    // seen from above); an object whose box is only partly solid (the low steps of a flight) also
+    // gets its whole box outlined; then non-obstacles (overhead, upper floors) outlined on top.
+    let mut obstacles: Vec<_> = scene
+        .objects
+        .iter()
+        .flat_map(|o| o.obstacle_parts().into_iter().map(move |b| (o, b)))
+        .collect();
+    obstacles.sort_by(|a, b| a.1.z_max().total_cmp(&b.1.z_max()));
+    for (o, b) in &obstacles {
+        fill_box(&mut img, &frame, b, px(o.colour));
+        outline_box(&mut img, &frame, b, 1, darker(px(o.colour)));
     }
-    for o in scene.objects.iter().filter(|o| !o.is_obstacle()) {
-        outline_box(&mut img, &frame, &o.bbox(), 2, px(o.colour));
+    for o in &scene.objects {
+        if !o.is_obstacle() {
+            outline_box(&mut img, &frame, &o.bbox(), 2, px(o.colour));
+        } else if o.form() != ObjectForm::Solid {
+            outline_box(&mut img, &frame, &o.bbox(), 1, darker(px(o.colour)));
+        }
     }
 
     // Spawn arrow: 0.5 m long along the spawn yaw.

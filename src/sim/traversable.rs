@@ -16,6 +16,17 @@
 //! When the scene carries its own points (`Scene::traversable`, e.g. imported from the challenge),
 //! those are published unchanged.
 //!
+//! **Multi-level scenes** (issue #17). The floor of 1. is the ground floor only: `Floor` structures
+//! that are not an upper floor's slab ([`Structure::is_upper_floor`], bottom above 1.25 m). That
+//! is [`compute`], the area the simulator's own motion uses (its waypoint converter, collisions),
+//! since the robot never leaves the ground floor. What the platform *publishes* follows the
+//! challenge's convention instead (cmu-platform.md, "Multi-floor scenes": z flattened, the floors'
+//! points mixed): [`compute_published`] is [`compute`] plus, for each upper floor slab, its free
+//! points (farther than the clearance from every obstacle standing on that slab,
+//! [`Scene::obstacle_boxes_above`]), flattened onto the same grid. A published point over
+//! ground-floor furniture is then no promise to the server that the ground there is free: its own
+//! obstacle grid (terrain map and scan) keeps the robot off the furniture.
+//!
 //! Cost: each obstacle's grown footprint is rasterised onto the grid over its own bounding rectangle
 //! only, so the work is the grid size plus the summed areas of the grown boxes, not points x boxes.
 //!
@@ -34,12 +45,12 @@
 //! assert_eq!(area.points.len(), 81 * 81); // -2.0..=2.0 in 0.05 m steps, no obstacle
 //! ```
 
-use std::collections::VecDeque;
+use std::collections::{BTreeSet, VecDeque};
 
 use crate::contract::{PointXyzi, TraversableArea};
 use crate::geometry::{OrientedBox, Vec2};
 
-use super::scene::{Scene, StructureKind};
+use super::scene::{Scene, Structure, StructureKind};
 
 /// Clearance from every obstacle footprint (m): the local planner's corridor radius, `searchRadius`
 /// 0.45 scaled by `pathScale` 0.75 (cmu-platform.md section 2.2, step 4). A point closer than this to
@@ -74,7 +85,7 @@ pub fn compute(scene: &Scene, clearance_m: f64, resolution_m: f64) -> Traversabl
     let Some(grid) = Grid::for_scene(scene, resolution_m) else {
         return TraversableArea::default();
     };
-    let free = grid.free_cells(scene, clearance_m);
+    let free = grid.free_cells(&scene.obstacle_boxes(), clearance_m);
     let reachable = grid.component_near(&free, Vec2::new(scene.spawn.x, scene.spawn.y));
     let points = reachable
         .iter()
@@ -83,6 +94,48 @@ pub fn compute(scene: &Scene, clearance_m: f64, resolution_m: f64) -> Traversabl
         .map(|(k, _)| flat_point(grid.point(k)))
         .collect();
     TraversableArea { points }
+}
+
+/// The traversable area as the platform publishes it (module doc, "Multi-level scenes"): the
+/// ground floor's [`compute`] plus every upper floor slab's free points, flattened (z = 0) onto the
+/// same grid, each grid point once, in row-major grid order. A scene with no upper floor publishes
+/// exactly [`compute`]; a scene's own points are published unchanged.
+pub fn compute_published(scene: &Scene, clearance_m: f64, resolution_m: f64) -> TraversableArea {
+    let ground = compute(scene, clearance_m, resolution_m);
+    let uppers: Vec<&Structure> = scene
+        .structures
+        .iter()
+        .filter(|s| s.is_upper_floor())
+        .collect();
+    if scene.traversable.is_some() || uppers.is_empty() {
+        return ground;
+    }
+    let key = |p: Vec2| {
+        (
+            (p.y / resolution_m).round() as i64,
+            (p.x / resolution_m).round() as i64,
+        )
+    };
+    let mut cells: BTreeSet<(i64, i64)> = points_xy(&ground).into_iter().map(key).collect();
+    for slab in uppers {
+        let b = slab.bbox();
+        let Some(grid) = Grid::over_floors(vec![b], resolution_m) else {
+            continue;
+        };
+        let free = grid.free_cells(&scene.obstacle_boxes_above(b.z_max()), clearance_m);
+        cells.extend(
+            free.iter()
+                .enumerate()
+                .filter(|&(_, &f)| f)
+                .map(|(k, _)| key(grid.point(k))),
+        );
+    }
+    TraversableArea {
+        points: cells
+            .into_iter()
+            .map(|(j, i)| flat_point(Vec2::new(i as f64 * resolution_m, j as f64 * resolution_m)))
+            .collect(),
+    }
 }
 
 /// The horizontal (x, y) of each traversable point: what the waypoint converter searches.
@@ -126,10 +179,11 @@ impl Grid {
             tracing::error!(res_m, "traversable area: resolution must be positive");
             return None;
         }
+        // The ground floor: upper floors' slabs are overhead (module doc).
         let floors: Vec<OrientedBox> = scene
             .structures
             .iter()
-            .filter(|s| s.kind == StructureKind::Floor)
+            .filter(|s| s.kind == StructureKind::Floor && !s.is_upper_floor())
             .map(|s| s.bbox())
             .collect();
         let walls: Vec<OrientedBox> = scene
@@ -151,7 +205,19 @@ impl Grid {
                 .collect();
             (bounds(&all), FloorShape::Rectangle)
         };
-        let (lo, hi) = extent?;
+        Self::over(extent?, floor, res_m)
+    }
+
+    /// A grid over the footprints `floors` (an upper floor's slab).
+    fn over_floors(floors: Vec<OrientedBox>, res_m: f64) -> Option<Self> {
+        if !(res_m.is_finite() && res_m > 0.0) {
+            return None;
+        }
+        Self::over(bounds(&floors)?, FloorShape::Footprints(floors), res_m)
+    }
+
+    /// The grid points inside the rectangle `lo..hi`, where `floor` is.
+    fn over((lo, hi): (Vec2, Vec2), floor: FloorShape, res_m: f64) -> Option<Self> {
         let eps = FLOOR_EDGE_SLACK_M;
         let i0 = ((lo.x - eps) / res_m).ceil() as i64;
         let j0 = ((lo.y - eps) / res_m).ceil() as i64;
@@ -205,8 +271,8 @@ impl Grid {
         ))
     }
 
-    /// Floor points farther than `clearance_m` from every obstacle footprint.
-    fn free_cells(&self, scene: &Scene, clearance_m: f64) -> Vec<bool> {
+    /// Floor points farther than `clearance_m` from every footprint of `obstacles`.
+    fn free_cells(&self, obstacles: &[OrientedBox], clearance_m: f64) -> Vec<bool> {
         let mut free = match &self.floor {
             FloorShape::Rectangle => vec![true; self.nx * self.ny],
             FloorShape::Footprints(boxes) => {
@@ -221,8 +287,8 @@ impl Grid {
                 inside
             }
         };
-        for b in scene.obstacle_boxes() {
-            self.rasterise(&b, clearance_m, |k, p| {
+        for b in obstacles {
+            self.rasterise(b, clearance_m, |k, p| {
                 if free[k] && b.distance_xy(p) <= clearance_m {
                     free[k] = false;
                 }
@@ -564,6 +630,81 @@ mod tests {
         scene.traversable = Some(vec![[1.0, 2.0], [3.5, -0.25]]);
         let area = compute(&scene, TRAVERSABLE_CLEARANCE_M, TRAVERSABLE_RESOLUTION_M);
         assert_eq!(xy(&area), vec![Vec2::new(1.0, 2.0), Vec2::new(3.5, -0.25)]);
+    }
+
+    /// The room with a mezzanine slab (top 2.9 m) over its west half (the table under it), a bed
+    /// on the slab, and a railing along the slab's edge.
+    fn room_with_mezzanine() -> Scene {
+        let mut scene = room();
+        scene.structures.push(structure(
+            StructureKind::Floor,
+            [-2.5, 0.0, 2.85],
+            [5.0, 8.0, 0.1],
+            0.0,
+        ));
+        let mut bed = object(10, [-3.5, -2.5, 3.2], [2.0, 1.6, 0.6], 0.0);
+        bed.label = "bed".into();
+        scene.objects.push(bed);
+        scene
+            .objects
+            .push(object(11, [0.0, 0.0, 3.4], [0.05, 8.0, 1.0], 0.0));
+        scene
+    }
+
+    /// The ground floor's area ignores the upper slab (it adds no floor and blocks nothing; the
+    /// bed on it is overhead); the published area is the ground's plus the slab's free points
+    /// (over the table too, clear of the bed and the railing), each grid point once, z = 0.
+    #[test]
+    fn an_upper_floor_is_published_but_not_driven() {
+        let plain = room();
+        let scene = room_with_mezzanine();
+        let ground = compute(&scene, TRAVERSABLE_CLEARANCE_M, TRAVERSABLE_RESOLUTION_M);
+        assert_eq!(
+            ground,
+            compute(&plain, TRAVERSABLE_CLEARANCE_M, TRAVERSABLE_RESOLUTION_M)
+        );
+        assert_eq!(
+            compute_published(&plain, TRAVERSABLE_CLEARANCE_M, TRAVERSABLE_RESOLUTION_M),
+            ground,
+            "one level: published = driven"
+        );
+        let published =
+            compute_published(&scene, TRAVERSABLE_CLEARANCE_M, TRAVERSABLE_RESOLUTION_M);
+        let (g, p) = (xy(&ground), xy(&published));
+        let key = |v: &Vec2| ((v.x / 0.05).round() as i64, (v.y / 0.05).round() as i64);
+        let keys: std::collections::BTreeSet<_> = p.iter().map(key).collect();
+        assert_eq!(keys.len(), p.len(), "each point once");
+        assert!(
+            g.iter().all(|v| keys.contains(&key(v))),
+            "the ground's all in"
+        );
+        assert!(published.points.iter().all(|q| q.z == 0.0));
+        let table = scene.objects[1].bbox();
+        let bed = scene.objects[5].bbox();
+        let railing = scene.objects[6].bbox();
+        assert!(
+            g.iter()
+                .all(|v| table.distance_xy(*v) > TRAVERSABLE_CLEARANCE_M - 1e-5)
+        );
+        assert!(
+            p.iter().any(|v| table.contains_xy(*v)),
+            "the slab over the table"
+        );
+        // The slab's own points (not the ground's, which run under the bed) keep clear of what
+        // stands on it.
+        let ground_keys: std::collections::BTreeSet<_> = g.iter().map(key).collect();
+        for v in p.iter().filter(|v| !ground_keys.contains(&key(v))) {
+            assert!(
+                bed.distance_xy(*v) > TRAVERSABLE_CLEARANCE_M - 1e-5,
+                "{v:?}"
+            );
+            assert!(
+                railing.distance_xy(*v) > TRAVERSABLE_CLEARANCE_M - 1e-5,
+                "{v:?}"
+            );
+        }
+        // Row-major order (y outer, x inner), like the ground's.
+        assert!(p.windows(2).all(|w| (w[0].y, w[0].x) < (w[1].y, w[1].x)));
     }
 
     #[test]

@@ -190,7 +190,11 @@ pub struct SimWorld {
     lidar: Lidar,
     terrain: TerrainAnalysis,
     controller: Controller,
+    /// The ground floor's area: what the simulator's own motion uses.
     traversable: TraversableArea,
+    /// What `/traversable_area` carries: the challenge's convention, floors mixed
+    /// ([`traversable::compute_published`]); the same as `traversable` on one level.
+    published_traversable: TraversableArea,
     now_ns: u64,
     /// Sensor pose (map <- sensor).
     pose: Pose,
@@ -231,9 +235,15 @@ impl SimWorld {
             params.traversable_clearance_m,
             params.traversable_resolution_m,
         );
+        let published_traversable = traversable::compute_published(
+            &scene,
+            params.traversable_clearance_m,
+            params.traversable_resolution_m,
+        );
         tracing::info!(
             scene = %scene.name,
             traversable_points = traversable.points.len(),
+            published_traversable_points = published_traversable.points.len(),
             "sim world created"
         );
         let controller = Controller::new(traversable::points_xy(&traversable));
@@ -249,6 +259,7 @@ impl SimWorld {
             terrain: TerrainAnalysis::new(params.terrain.clone()),
             controller,
             traversable,
+            published_traversable,
             now_ns: 0,
             pose,
             command: Command::default(),
@@ -315,9 +326,16 @@ impl SimWorld {
     pub fn latest_terrain(&self) -> &Stamped<TerrainMap> {
         &self.terrain_map
     }
-    /// The traversable area (fixed for the world's life).
+    /// The ground floor's traversable area, which the simulator's motion uses (fixed for the
+    /// world's life).
     pub fn traversable(&self) -> &TraversableArea {
         &self.traversable
+    }
+
+    /// The traversable area as published on `/traversable_area` (floors mixed, z flattened; the
+    /// same as [`Self::traversable`] in a one-level scene).
+    pub fn published_traversable(&self) -> &TraversableArea {
+        &self.published_traversable
     }
     /// Pose samples every `trajectory_period_ns`, from t = 0.
     pub fn trajectory(&self) -> &[TrajectorySample] {
@@ -415,7 +433,7 @@ impl SimWorld {
             .scene
             .objects
             .iter()
-            .find(|o| o.is_obstacle() && o.bbox().contains_xy(at))
+            .find(|o| o.obstacle_parts().iter().any(|b| b.contains_xy(at)))
         {
             return Some(ObstacleHit::Object {
                 id: o.id,
@@ -482,7 +500,9 @@ impl SimWorld {
             self.sense();
         }
         if due(now, TRAVERSABLE_PERIOD_NS) && self.params.keep.traversable {
-            self.push(SensorPayload::Traversable(self.traversable.clone()));
+            self.push(SensorPayload::Traversable(
+                self.published_traversable.clone(),
+            ));
         }
     }
 
