@@ -50,6 +50,10 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         name: "studio",
         json: include_str!("../../fixtures/scenes/studio.json"),
     },
+    BuiltinScene {
+        name: "two_level",
+        json: include_str!("../../fixtures/scenes/two_level.json"),
+    },
 ];
 
 impl BuiltinScene {

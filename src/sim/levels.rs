@@ -107,6 +107,21 @@ pub fn upper_floors(scene: &Scene) -> Vec<&Structure> {
         .collect()
 }
 
+/// How far (m) an object's bottom may sit under an upper slab's top and still stand on it. Ours:
+/// object lists put a thing's box on the slab give or take a few centimetres.
+pub const ON_SLAB_SLACK_M: f64 = 0.05;
+
+/// Whether `o` stands on an upper floor: its footprint centre is over an upper floor slab and its
+/// bottom at or above that slab's top (less [`ON_SLAB_SLACK_M`]). The robot on the ground floor
+/// never reaches it, and the slab hides it from below.
+pub fn stands_on_upper_floor(scene: &Scene, o: &SceneObject) -> bool {
+    let b = o.bbox();
+    upper_floors(scene).iter().any(|s| {
+        let slab = s.bbox();
+        slab.contains_xy(b.centre.xy()) && b.z_min() >= slab.z_max() - ON_SLAB_SLACK_M
+    })
+}
+
 /// Map-frame unit direction of `side` for box `b`.
 fn world_dir(b: &OrientedBox, side: RiseSide) -> Vec2 {
     side.local_dir().rotated(b.yaw_rad)
@@ -526,6 +541,26 @@ mod tests {
         assert!(is_obstacle_box(&segs[0]));
         assert!(segs.last().unwrap().z_min() > OVERHEAD_BOTTOM_MIN_M);
         assert!((segs.last().unwrap().z_max() - 3.8).abs() < 1e-9);
+    }
+
+    #[test]
+    fn things_on_an_upper_slab_stand_on_it_and_a_hanging_lamp_does_not() {
+        let bed = object(1, "bed", [0.0, 0.0, 3.2], [2.0, 1.6, 0.6], 0.0);
+        let lamp = object(2, "lamp", [5.0, 0.0, 2.0], [0.3, 0.3, 0.4], 0.0);
+        let under = object(3, "table", [0.0, 0.0, 0.38], [1.8, 0.9, 0.76], 0.0);
+        let sc = scene(
+            vec![bed, lamp, under],
+            vec![
+                slab([0.0, 0.0], [20.0, 20.0], 0.0, 0.0),
+                slab([0.0, 0.0], [4.0, 4.0], 2.9, 0.0),
+            ],
+        );
+        let on: Vec<bool> = sc
+            .objects
+            .iter()
+            .map(|o| stands_on_upper_floor(&sc, o))
+            .collect();
+        assert_eq!(on, vec![true, false, false]);
     }
 
     #[test]

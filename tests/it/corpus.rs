@@ -73,6 +73,7 @@ fn committed_corpus_loads_with_the_challenge_mix() {
         "living_room_2",
         "office",
         "studio",
+        "two_level",
     ]
     .into();
     assert_eq!(builtins, want);

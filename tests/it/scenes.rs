@@ -559,3 +559,343 @@ fn the_documented_example_loads() {
     );
     assert!(s.object(1).unwrap().is_obstacle());
 }
+
+// ---- issue #17: the two-level fixture (stairs and levels) ----
+
+fn two_level() -> Scene {
+    load_scene(&repo().join("fixtures/scenes/two_level.json")).unwrap()
+}
+
+/// Cell of the ground-truth grid (m): coarser than the simulator's 0.05 m so the two areas are
+/// not the same computation.
+const TRUTH_CELL_M: f64 = 0.1;
+
+/// The ground floor's reachable free area, computed from the boxes without the simulator's
+/// traversable code or its step geometry: a box blocks when it reaches into the planner's band
+/// (top at or above 0.15 m, bottom at or below 1.25 m) and is no floor, ceiling or wall-mounted
+/// thing; a staircase blocks as an ideal straight flight would, where the underside of the line
+/// from its low end (floor) to its high end (box top) is at or below 1.25 m. Free cells are those
+/// whose centre is farther than the 0.34 m clearance from every blocking footprint; the area is the
+/// 4-connected component of the spawn. Returns the cell centres.
+fn truth_reachable(scene: &Scene) -> Vec<Vec2> {
+    use embodied_nav_mcp::geometry::OrientedBox;
+    use embodied_nav_mcp::sim::scene::ObjectForm;
+    const CLEARANCE_M: f64 = 0.34;
+    const BAND: (f64, f64) = (0.15, 1.25);
+    let blocks = |b: &OrientedBox| b.z_max() >= BAND.0 && b.z_min() <= BAND.1;
+    let mut boxes: Vec<OrientedBox> = Vec::new();
+    for o in &scene.objects {
+        let b = o.bbox();
+        if o.is_wall_mounted() || !blocks(&b) {
+            continue;
+        }
+        match o.form() {
+            ObjectForm::Stairs(side) => {
+                // The part of the run whose underside is at or under 1.25 m, at the low end.
+                let frac = ((BAND.1 - b.z_min()) / b.size.z).clamp(0.0, 1.0);
+                let along = side.local_dir();
+                let run = if side.along_length() {
+                    b.size.x
+                } else {
+                    b.size.y
+                };
+                let part = frac * run;
+                let offset = (along * (-(run - part) / 2.0)).rotated(b.yaw_rad);
+                let size = if side.along_length() {
+                    Vec3::new(part, b.size.y, b.size.z)
+                } else {
+                    Vec3::new(b.size.x, part, b.size.z)
+                };
+                boxes.push(OrientedBox::new(
+                    Vec3::new(b.centre.x + offset.x, b.centre.y + offset.y, b.centre.z),
+                    size,
+                    b.yaw_rad,
+                ));
+            }
+            _ => boxes.push(b),
+        }
+    }
+    boxes.extend(
+        scene
+            .structures
+            .iter()
+            .filter(|s| !matches!(s.kind, StructureKind::Floor | StructureKind::Ceiling))
+            .map(|s| s.bbox())
+            .filter(|b| blocks(b)),
+    );
+    // The ground floor: floor slabs whose top is at or under 0.15 m.
+    let floors: Vec<OrientedBox> = scene
+        .structures_of(StructureKind::Floor)
+        .map(|s| s.bbox())
+        .filter(|b| b.z_max() <= BAND.0)
+        .collect();
+    let (mut lo, mut hi) = (Vec2::new(f64::MAX, f64::MAX), Vec2::new(f64::MIN, f64::MIN));
+    for c in floors.iter().flat_map(|f| f.corners_xy()) {
+        lo = Vec2::new(lo.x.min(c.x), lo.y.min(c.y));
+        hi = Vec2::new(hi.x.max(c.x), hi.y.max(c.y));
+    }
+    let nx = ((hi.x - lo.x) / TRUTH_CELL_M).ceil() as usize;
+    let ny = ((hi.y - lo.y) / TRUTH_CELL_M).ceil() as usize;
+    let centre = |i: usize, j: usize| {
+        Vec2::new(
+            lo.x + (i as f64 + 0.5) * TRUTH_CELL_M,
+            lo.y + (j as f64 + 0.5) * TRUTH_CELL_M,
+        )
+    };
+    let free: Vec<bool> = (0..nx * ny)
+        .map(|k| {
+            let p = centre(k % nx, k / nx);
+            floors.iter().any(|f| f.contains_xy(p))
+                && boxes.iter().all(|b| b.distance_xy(p) > CLEARANCE_M)
+        })
+        .collect();
+    let seed = {
+        let s = Vec2::new(scene.spawn.x, scene.spawn.y);
+        let i = ((s.x - lo.x) / TRUTH_CELL_M).floor() as usize;
+        let j = ((s.y - lo.y) / TRUTH_CELL_M).floor() as usize;
+        j * nx + i
+    };
+    assert!(free[seed], "the spawn is free in the ground truth");
+    let mut reached = vec![false; nx * ny];
+    reached[seed] = true;
+    let mut stack = vec![seed];
+    while let Some(k) = stack.pop() {
+        let (i, j) = (k % nx, k / nx);
+        let mut next = Vec::new();
+        if i > 0 {
+            next.push(k - 1);
+        }
+        if i + 1 < nx {
+            next.push(k + 1);
+        }
+        if j > 0 {
+            next.push(k - nx);
+        }
+        if j + 1 < ny {
+            next.push(k + nx);
+        }
+        for n in next {
+            if free[n] && !reached[n] {
+                reached[n] = true;
+                stack.push(n);
+            }
+        }
+    }
+    (0..nx * ny)
+        .filter(|&k| reached[k])
+        .map(|k| centre(k % nx, k / nx))
+        .collect()
+}
+
+/// The simulator's traversable area of `scene` (the ground floor's, the one its motion uses).
+fn sim_area(scene: &Scene) -> Vec<Vec2> {
+    use embodied_nav_mcp::sim::traversable::{
+        TRAVERSABLE_CLEARANCE_M, TRAVERSABLE_RESOLUTION_M, compute, points_xy,
+    };
+    points_xy(&compute(
+        scene,
+        TRAVERSABLE_CLEARANCE_M,
+        TRAVERSABLE_RESOLUTION_M,
+    ))
+}
+
+/// Done-when line 1 (a): on two_level the spawn's traversable area is the whole reachable ground
+/// floor: at least 0.9 of a ground truth computed from the boxes (and not more than 1.1 of it),
+/// with the east zone beyond the wall line x = 2.45 in it. With the staircase a solid block (the
+/// importer before issue #17) the area is the west zone only.
+#[test]
+fn two_level_spawn_area_is_the_whole_reachable_ground_floor() {
+    use embodied_nav_mcp::sim::scene::FORM_KEY;
+    let scene = two_level();
+    let cell_sim = 0.05 * 0.05;
+    let cell_truth = TRUTH_CELL_M * TRUTH_CELL_M;
+    let truth = truth_reachable(&scene);
+    let area = sim_area(&scene);
+    let (truth_m2, area_m2) = (
+        truth.len() as f64 * cell_truth,
+        area.len() as f64 * cell_sim,
+    );
+    let east = |pts: &[Vec2], cell: f64| pts.iter().filter(|p| p.x > 3.0).count() as f64 * cell;
+    let (truth_east, area_east) = (east(&truth, cell_truth), east(&area, cell_sim));
+    let mut solid = scene.clone();
+    for o in &mut solid.objects {
+        o.attributes.remove(FORM_KEY);
+    }
+    let before_m2 = sim_area(&solid).len() as f64 * cell_sim;
+    eprintln!(
+        "two_level: spawn-connected traversable area {area_m2:.1} m^2 (east of x = 3: \
+         {area_east:.1}), ground truth {truth_m2:.1} m^2 (east {truth_east:.1}); with the \
+         staircase solid: {before_m2:.1} m^2"
+    );
+    assert!(
+        truth_east > 20.0,
+        "the truth reaches the east zone: {truth_east}"
+    );
+    assert!(
+        area_m2 >= 0.9 * truth_m2 && area_m2 <= 1.1 * truth_m2,
+        "{area_m2} vs {truth_m2}"
+    );
+    assert!(area_east >= 0.9 * truth_east, "{area_east} vs {truth_east}");
+    // Every simulator point is near a truth cell (no area the truth calls blocked or cut off).
+    let stray = area
+        .iter()
+        .filter(|p| truth.iter().all(|t| t.distance(**p) > 0.15))
+        .count() as f64
+        * cell_sim;
+    assert!(stray < 0.05 * truth_m2, "{stray} m^2 outside the truth");
+    assert!(
+        before_m2 < 0.6 * area_m2 && sim_area(&solid).iter().all(|p| p.x < 2.45),
+        "a solid staircase cuts the east zone off: {before_m2}"
+    );
+}
+
+/// Upper-floor objects and the slab itself are overhead to the planner; the dining table and
+/// chairs under the slab block; the published area mixes the floors (the slab's free points over
+/// the dining table are in it), while the simulator's own area keeps off the table.
+#[test]
+fn two_level_upper_floor_is_overhead_and_published_mixed() {
+    use embodied_nav_mcp::sim::traversable::{
+        TRAVERSABLE_CLEARANCE_M, TRAVERSABLE_RESOLUTION_M, compute_published, points_xy,
+    };
+    let scene = two_level();
+    let slab = scene
+        .structures_of(StructureKind::Floor)
+        .find(|s| s.is_upper_floor())
+        .expect("two_level has its mezzanine slab");
+    let top = slab.bbox().z_max();
+    assert!((top - 2.9).abs() < 1e-6, "{top}");
+    assert!(!slab.is_obstacle());
+    let upstairs: Vec<&SceneObject> = scene
+        .objects
+        .iter()
+        .filter(|o| o.bbox().z_min() >= top - 1e-6)
+        .collect();
+    assert!(upstairs.len() >= 7, "{}", upstairs.len());
+    for o in &upstairs {
+        assert!(
+            !o.is_obstacle(),
+            "{} {} upstairs is overhead",
+            o.id,
+            o.label
+        );
+    }
+    for id in [22u32, 23, 28] {
+        assert!(scene.object(id).unwrap().is_obstacle(), "{id} blocks");
+    }
+    // The near row's middle chair (24) stands under the slab's free strip between the railing
+    // and the bed: the published area holds slab points over it, the driven area none near it.
+    // (The table itself is under the bed, so no slab point lies over it.)
+    let chair = scene.object(24).unwrap().bbox();
+    let bed = scene.object(15).unwrap().bbox();
+    let ground = sim_area(&scene);
+    let published = points_xy(&compute_published(
+        &scene,
+        TRAVERSABLE_CLEARANCE_M,
+        TRAVERSABLE_RESOLUTION_M,
+    ));
+    assert!(ground.iter().all(|p| chair.distance_xy(*p) > 0.3));
+    assert!(published.iter().any(|p| chair.contains_xy(*p)));
+    assert!(
+        published
+            .iter()
+            .filter(|p| chair.contains_xy(**p))
+            .all(|p| bed.distance_xy(*p) > 0.3),
+        "clear of the bed on the slab"
+    );
+    eprintln!(
+        "two_level: driven (ground-floor) area {} points = {:.1} m^2; published (floors mixed) {} \
+         points = {:.1} m^2",
+        ground.len(),
+        ground.len() as f64 * 0.0025,
+        published.len(),
+        published.len() as f64 * 0.0025
+    );
+    assert!(published.len() > ground.len());
+    let set: BTreeSet<(i64, i64)> = published
+        .iter()
+        .map(|p| ((p.x / 0.05).round() as i64, (p.y / 0.05).round() as i64))
+        .collect();
+    assert_eq!(set.len(), published.len(), "each point once");
+    assert!(
+        ground
+            .iter()
+            .all(|p| set.contains(&((p.x / 0.05).round() as i64, (p.y / 0.05).round() as i64)))
+    );
+    // The world publishes the mixed area and drives on the ground's.
+    use embodied_nav_mcp::contract::SensorPayload;
+    use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
+    let mut world = SimWorld::new(scene, WorldParams::default());
+    assert_eq!(points_xy(world.traversable()), ground);
+    let sent: Vec<_> = world
+        .drain_frames()
+        .into_iter()
+        .filter_map(|f| match f.payload {
+            SensorPayload::Traversable(t) => Some(t),
+            _ => None,
+        })
+        .collect();
+    assert!(!sent.is_empty(), "the t = 0 area is published");
+    assert!(sent.iter().all(|t| points_xy(t) == published));
+}
+
+/// Drive two_level with the simulator's drive loop, asserting the robot never enters an obstacle.
+fn drive_two_level(to: &[(f64, f64)]) -> embodied_nav_mcp::sim::drive::DriveReport {
+    use embodied_nav_mcp::contract::Pose2D;
+    use embodied_nav_mcp::sim::drive::{DriveOptions, drive_waypoints};
+    use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
+    let mut world = SimWorld::new(two_level(), WorldParams::default());
+    let wps: Vec<Pose2D> = to
+        .iter()
+        .map(|&(x, y)| Pose2D { x, y, theta: 0.0 })
+        .collect();
+    let mut hit = None;
+    let report = drive_waypoints(&mut world, &wps, &DriveOptions::default(), |w| {
+        if hit.is_none() {
+            hit = w.robot_inside_obstacle().map(|h| (h.to_string(), w.pose()));
+        }
+    });
+    assert_eq!(hit, None, "the robot's centre entered an obstacle");
+    report
+}
+
+/// Done-when line 1 (b): `sim drive` to the far east side (8.3 m from the spawn, through the
+/// opening under the staircase's high end) arrives.
+#[test]
+fn two_level_drive_to_the_far_east_side_arrives() {
+    use embodied_nav_mcp::sim::drive::Outcome;
+    let goal = (8.3, -1.5);
+    let r = drive_two_level(&[goal]);
+    let w = &r.waypoints[0];
+    eprintln!(
+        "two_level drive to {goal:?}: {:?}, rest ({:.2}, {:.2}), {:.2} m from the request, \
+         {:.1} m driven in {:.1} s",
+        w.outcome, w.rest_pose.x, w.rest_pose.y, w.distance_to_request_m, w.driven_m, w.time_s
+    );
+    assert_eq!(w.outcome, Outcome::Reached, "{w:?}");
+    assert!(w.distance_to_request_m < 0.5, "{w:?}");
+    // It went through the opening under the high end (the only one), not around.
+    assert!(
+        r.trajectory
+            .iter()
+            .any(|t| (t[1] - 2.45).abs() < 0.3 && (-0.6..1.5).contains(&t[2])),
+        "crossed the wall line under the stairs"
+    );
+}
+
+/// Done-when line 1 (c): a waypoint at the centre of the dining table (id 22, under the
+/// mezzanine) leaves the robot at rest within 1.0 m of the table's footprint.
+#[test]
+fn two_level_table_centre_waypoint_rests_within_a_metre_of_the_table() {
+    use embodied_nav_mcp::geometry::footprint_distance;
+    let table = two_level().object(22).unwrap().bbox();
+    let r = drive_two_level(&[(table.centre.x, table.centre.y)]);
+    let w = &r.waypoints[0];
+    let d = footprint_distance(w.rest_pose.x, w.rest_pose.y, &table);
+    eprintln!(
+        "two_level table-centre waypoint: {:?}, rest ({:.2}, {:.2}), {d:.2} m from the table's \
+         footprint",
+        w.outcome, w.rest_pose.x, w.rest_pose.y
+    );
+    assert!(d <= 1.0, "{d} m from the table: {w:?}");
+    assert!(d > 0.0, "outside the table");
+}

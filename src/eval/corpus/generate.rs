@@ -6,7 +6,8 @@
 //!
 //! Only objects a robot can plausibly reach name anything: not structural classes
 //! ([`STRUCTURAL_LABELS`]), and within the scoring tolerance of the traversable area the robot
-//! reaches from the spawn; destinations are also not overhead. Referents of object-reference and
+//! reaches from the spawn, nor standing on an upper floor (`sim::levels::stands_on_upper_floor`);
+//! destinations are also not overhead. Referents of object-reference and
 //! counting questions are of a repeated class, so that without the relation the phrase is
 //! ambiguous; every referring expression is then checked to name exactly its object.
 //! An instruction whose reference path cannot be made is dropped and another drawn ([`Generated`]
@@ -286,6 +287,9 @@ impl<'a> Ctx<'a> {
             .iter()
             .filter(|o| !STRUCTURAL_LABELS.contains(&o.label.to_lowercase().as_str()))
             .filter(|o| grid.closest_approach(&o.bbox()) <= p.paths.tolerance_m)
+            // Upstairs is out of the ground-floor robot's reach and hidden by the slab from below
+            // (issue #17): no question names it.
+            .filter(|o| !crate::sim::levels::stands_on_upper_floor(scene, o))
             .filter(|o| {
                 !p.visible_only
                     || (visible_from_spawn(scene, &o.bbox(), p.eye_height_m)
@@ -921,7 +925,8 @@ pub struct GenerateArgs {
 /// The committed corpus's base seed.
 pub const DEFAULT_SEED: u64 = 16;
 
-/// The committed corpus's scenes: the seven fixtures, eight procedural scenes and the imported
+/// The committed corpus's scenes: the eight fixtures (two_level, issue #17's two-level home,
+/// among them), eight procedural scenes and the imported
 /// sample object list (its scene JSON committed under `fixtures/corpus/scenes/`).
 pub const DEFAULT_SCENES: &[&str] = &[
     "builtin:apartment",
@@ -931,6 +936,7 @@ pub const DEFAULT_SCENES: &[&str] = &[
     "builtin:living_room_2",
     "builtin:office",
     "builtin:studio",
+    "builtin:two_level",
     "procedural:apartment:1",
     "procedural:apartment:2",
     "procedural:living_room:3",
