@@ -5,13 +5,14 @@
 use anyhow::Context;
 use clap::Subcommand;
 
-use super::import::{ImportArgs, ImportError, import_object_list};
+use super::import::{ImportArgs, ImportError, InputFormat, apply_spawn, import_as};
 use super::scene_io::{SceneError, save_scene};
 use super::{drive, generate, render, ros, topdown, vlm};
 
 #[derive(Subcommand)]
 pub enum SimCommand {
-    /// Convert a challenge `object_list.txt` (and optional attribute CSV) into a scene JSON.
+    /// Convert a challenge `object_list.txt` or a VLA-3D object CSV (and optional attribute CSV)
+    /// into a scene JSON.
     Import(ImportArgs),
     /// Make a scene procedurally, deterministically from a seed.
     Generate(generate::GenerateArgs),
@@ -39,7 +40,9 @@ pub fn run(cmd: SimCommand) -> anyhow::Result<()> {
     }
 }
 
-/// `sim import`: the list (and attribute file) in, a scene JSON out.
+/// `sim import`: the list (and attribute file) in, a scene JSON out. A `.csv` path, or a text whose
+/// header names the VLA-3D box columns, is read as a VLA-3D object CSV. Warnings go to the log
+/// (stderr), with a summary line; the spawn is set as `--spawn` asks and reported.
 fn import(args: &ImportArgs) -> anyhow::Result<()> {
     let path = &args.object_list;
     let text = std::fs::read_to_string(path)
@@ -55,20 +58,46 @@ fn import(args: &ImportArgs) -> anyhow::Result<()> {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "imported".into())
     });
-    let scene = import_object_list(&text, attributes.as_deref(), &name).map_err(|source| {
-        let shown = match (&source, &args.attributes) {
-            (ImportError::Attributes { .. }, Some(a)) => a.display().to_string(),
-            _ => path.display().to_string(),
-        };
-        SceneError::Import {
-            path: shown,
-            source,
-        }
-    })?;
-    save_scene(&args.out, &scene)?;
+    let is_csv = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
+        || super::import::vla3d::looks_like_vla3d(&text);
+    let format = if is_csv {
+        InputFormat::Vla3dCsv
+    } else {
+        InputFormat::ObjectList
+    };
+    let mut imported =
+        import_as(format, &text, attributes.as_deref(), &name).map_err(|source| {
+            let shown = match (&source, &args.attributes) {
+                (ImportError::Attributes { .. }, Some(a)) => a.display().to_string(),
+                _ => path.display().to_string(),
+            };
+            SceneError::Import {
+                path: shown,
+                source,
+            }
+        })?;
+    let report = apply_spawn(&mut imported.scene, args.spawn)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let sentence = report.sentence();
+    if !report.spawn_on_free_floor {
+        tracing::warn!("{sentence}; try --spawn auto");
+    } else {
+        tracing::info!("{sentence}");
+    }
+    if let Some(d) = imported.scene.description.as_mut() {
+        d.push(' ');
+        d.push_str(&sentence);
+        d.push('.');
+    }
+    let scene = &imported.scene;
+    save_scene(&args.out, scene)?;
     tracing::info!(
         objects = scene.objects.len(),
         structures = scene.structures.len(),
+        warnings = imported.warnings.len(),
+        dropped = imported.dropped,
         out = %args.out.display(),
         "imported scene"
     );

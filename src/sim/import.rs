@@ -1,23 +1,53 @@
 //! The importer for the challenge's `object_list.txt` (`id x y z length width height heading
-//! "label"`, map frame, metres, z the box centre, heading the yaw of the length edge), with an
-//! optional VLA-3D attribute file (`<scene>_object_result.csv`) for colours. It turns a flat list of
-//! boxes into a drivable [`Scene`]:
+//! "label"`, map frame, metres, z the box centre, heading the yaw of the length edge), or a VLA-3D
+//! `<scene>_object_result.csv` read as the object list ([`vla3d`]), with an optional attribute file
+//! (`--attributes`) for colours. It turns a flat list of boxes into a drivable [`Scene`]:
 //!
 //! - `floor` becomes a Floor structure, `ceiling` a Ceiling structure; carpets and other boxes whose top
 //!   is under [`FLOOR_TOP_MAX_M`](super::scene::FLOOR_TOP_MAX_M) stay objects (a question may name
 //!   them; the obstacle rules in `scene.rs` drive over them);
 //! - walls become Wall structures; a `door frame` standing in a wall cuts an opening through it (the
 //!   wall split into pieces either side, plus a header piece above the frame), keeping two Jamb
-//!   structures at the frame's ends and a Lintel from the opening top to the frame top;
-//! - a `door` whose long horizontal axis lies within [`CLOSED_DOOR_MAX_AXIS_DIFF_RAD`] of its
-//!   frame's is closed (a Door structure filling the opening); otherwise it is open (a Door structure
-//!   where it stands) and the opening is passable. Axes are compared, never raw headings: real lists
-//!   give a closed door a heading 90 degrees off its frame's, with length and width swapped;
+//!   structures at the frame's ends and a Lintel from the opening top to the frame top. A frame
+//!   given in pieces (two posts and a header, as scanned layouts have them) is joined first
+//!   ([`frames`]);
+//! - a `door` matched to a frame (the nearest within [`DOOR_TO_FRAME_MAX_DIST_M`]) is
+//!   - a **doorway** (an opening, no leaf) when its box spans the wall's thickness: parallel to the
+//!     frame, centred on it, and at least [`DOORWAY_MIN_DEPTH_FRACTION`] of the wall's thickness deep
+//!     (and at least [`DOORWAY_MIN_DEPTH_M`]); scanned layouts label the doorway's volume `door`;
+//!   - **closed** (a Door structure filling the opening) when its long horizontal axis lies within
+//!     [`CLOSED_DOOR_MAX_AXIS_DIFF_RAD`] of its frame's and it stands in the frame (centre within
+//!     [`DOOR_IN_FRAME_MAX_OFFSET_M`] of the frame's faces). Axes are compared, never raw headings:
+//!     real lists give a closed door a heading 90 degrees off its frame's, with length and width
+//!     swapped;
+//!   - otherwise **open** (a Door structure where it stands, the opening passable): swung, or ajar
+//!     beside its frame;
+//! - a `door` with no frame that stands in a wall cuts the wall as a frame would: a doorway if it
+//!   spans the wall's thickness (as above), else a closed leaf; one in no wall is kept where it
+//!   stands; a box labelled `doorway` is an opening in the wall it stands in;
 //! - things hung on a wall face (thinner than [`WALL_MOUNT_MAX_DEPTH_M`], within
 //!   [`WALL_MOUNT_MAX_GAP_M`] of a wall, bottom above [`WALL_MOUNT_MIN_BOTTOM_M`]: light switches,
 //!   mirrors, windows) get the attribute `mounting: wall` and are no obstacles; paintings and wall
 //!   lamps above 1.25 m are no obstacles anyway; all stay objects so questions can name them;
 //! - a list with no walls gets four perimeter walls from its floor box, marked `synthesised`.
+//!
+//! What real lists contain, and what the importer makes of it (each an [`ImportWarning`] naming the
+//! line, logged and counted in the scene description, or an [`ImportError`] naming the line):
+//!
+//! | quirk | outcome |
+//! |---|---|
+//! | duplicated id | renumbered to the next id above the list's largest, warning naming both lines (refusing would lose a whole scene to one export slip; the box itself is sound) |
+//! | `remove`, `delete` ([`ARTEFACT_LABELS`]) | dropped, warning: an annotator's struck-out box is no thing |
+//! | `object`, `unknown` ([`ANONYMOUS_LABELS`]) | kept as an obstacle under its own label, warning: it blocks and is seen, but no question can usefully name it |
+//! | labels with capitals, spaces, `_` | roles decided on the normalised label, the label text kept |
+//! | zero size | [`MIN_SIZE_M`], warning; a negative size is an error |
+//! | a coordinate or size beyond [`MAX_COORDINATE_M`] | error |
+//! | a door longer than [`DOOR_MAX_LENGTH_M`] | dropped, warning: no door is that long (a mislabelled wall or region box) |
+//! | a wall thicker than [`WALL_MAX_THICKNESS_M`] | dropped, warning: the bounding box of a bent wall, which as a block would fill rooms |
+//! | a door without a frame | see above, warning |
+//! | a door spanning a wall's thickness | a doorway, warning |
+//! | an object of an upper level with no floor beneath it | kept (overhead to the robot, seen by camera and lidar), warning |
+//! | bad number, missing field, unclosed quote | error |
 //!
 //! ```
 //! use embodied_nav_mcp::sim::import::import_object_list;
@@ -27,19 +57,51 @@
 //! # Ok::<(), embodied_nav_mcp::sim::import::ImportError>(())
 //! ```
 
+mod frames;
+mod list;
+pub mod spawn;
+pub mod vla3d;
+
 use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::path::PathBuf;
 
-use super::colours::{canonical_colour_word, colour_of_word};
+use super::colours::colour_of_word;
 use super::scene::{
     MOUNTING_KEY, MOUNTING_WALL, Rgb, Scene, SceneObject, Spawn, Structure, StructureKind,
     footprint_gap_m,
 };
 use crate::geometry::Vec2;
+use list::{ListBox, Role, Warnings, axis_diff_rad, is_anonymous, normalised, parse_line, role_of};
+use vla3d::ColourAttr;
+
+pub use frames::{
+    FRAME_PIECE_MAX_GAP_M, FRAME_POST_MAX_LEN_M, FRAME_POST_MIN_HEIGHT_M, FRAME_POST_PAIR_MAX_M,
+    FRAME_POST_PAIR_MIN_M,
+};
+pub use list::{
+    ANONYMOUS_LABELS, ARTEFACT_LABELS, ImportError, ImportWarning, MAX_COORDINATE_M, MIN_SIZE_M,
+};
+pub use spawn::{SpawnChoice, SpawnReport, apply_spawn};
 
 /// A door is closed when its long horizontal axis is within this angle of its frame's (15 degrees).
 pub const CLOSED_DOOR_MAX_AXIS_DIFF_RAD: f64 = 15.0 * PI / 180.0;
+/// ... and its centre at most this far outside the frame's (or wall's) faces (ours: a leaf closed in
+/// its frame is centred on it within fitting noise; an ajar leaf's box stands out into the room).
+pub const DOOR_IN_FRAME_MAX_OFFSET_M: f64 = 0.15;
+/// A door box in a wall is a doorway (the opening's volume) when it is at least this fraction of
+/// the wall's thickness deep (ours: a leaf is thinner than its wall; a doorway box spans it, less
+/// fitting noise) ...
+pub const DOORWAY_MIN_DEPTH_FRACTION: f64 = 0.8;
+/// ... and at least this deep (ours: a leaf is 0.035-0.05 m, with handles and scan noise up to about
+/// 0.08 m; scanned walls can be thinner than a leaf's box).
+pub const DOORWAY_MIN_DEPTH_M: f64 = 0.1;
+/// A `door` longer than this is no door and is dropped (ours: a double garage door is about 3.2 m).
+pub const DOOR_MAX_LENGTH_M: f64 = 4.0;
+/// A `wall` box thicker than this is dropped (ours: real walls are at most about 0.45 m; a deeper box
+/// is the bounding box of a bent or L-shaped wall mesh, whose shape the list does not give, and as a
+/// solid block it would fill the rooms it bounds).
+pub const WALL_MAX_THICKNESS_M: f64 = 0.6;
 /// A door frame stands in a wall when their long axes agree within this angle.
 pub const FRAME_WALL_MAX_AXIS_DIFF_RAD: f64 = 15.0 * PI / 180.0;
 /// ... and the frame's centre is at most this far outside the wall's footprint (list jitter).
@@ -56,31 +118,29 @@ pub const PERIMETER_WALL_THICKNESS_M: f64 = 0.15;
 pub const DEFAULT_WALL_HEIGHT_M: f64 = 2.7;
 /// Without a floor box, perimeter walls enclose the objects' footprints grown by this.
 pub const NO_FLOOR_MARGIN_M: f64 = 0.5;
-/// A zero size in a list (flat posters, decals) becomes this, since scenes require positive sizes.
-pub const MIN_SIZE_M: f64 = 0.01;
 /// Wall-mounted: at most this thick across the wall ...
 pub const WALL_MOUNT_MAX_DEPTH_M: f64 = 0.1;
 /// ... at most this far from a wall's footprint ...
 pub const WALL_MOUNT_MAX_GAP_M: f64 = 0.05;
 /// ... and hung this high or higher (a skirting radiator is an obstacle).
 pub const WALL_MOUNT_MIN_BOTTOM_M: f64 = 0.5;
+/// An object whose bottom is this far or more above the ground floor's top belongs to an upper level
+/// (ours: above a door's height; a ground storey is 2.2 m or more) unless it hangs from a ceiling ...
+pub const UPPER_LEVEL_MIN_BOTTOM_M: f64 = 2.0;
+/// ... which it does when its top is within this of a covering ceiling box's underside (ours: lamp
+/// boxes reach into the ceiling box by fitting noise) ...
+pub const HANGING_SLACK_M: f64 = 0.3;
+/// ... and it has a floor beneath it when an upper floor box under its centre has its top at most
+/// this far above the object's bottom (ours: fitting noise between a slab and what stands on it).
+pub const SUPPORT_SLACK_M: f64 = 0.3;
 /// Wall pieces shorter than this left over by a cut are dropped.
 const MIN_PIECE_M: f64 = 0.01;
-
-/// Why an `object_list.txt` or its attribute file could not be imported. The caller adds the file
-/// name ([`SceneError::Import`](super::scene_io::SceneError::Import)).
-#[derive(Debug, thiserror::Error)]
-pub enum ImportError {
-    #[error("line {line}: {message}")]
-    List { line: usize, message: String },
-    #[error("attribute file line {line}: {message}")]
-    Attributes { line: usize, message: String },
-}
 
 /// Arguments of `sim import`.
 #[derive(clap::Args, Debug)]
 pub struct ImportArgs {
-    /// The challenge's object_list.txt.
+    /// The challenge's object_list.txt, or a VLA-3D `<scene>_object_result.csv` read as the list
+    /// (told by its header or its `.csv` extension).
     pub object_list: PathBuf,
     /// Where to write the scene JSON.
     #[arg(long)]
@@ -91,274 +151,524 @@ pub struct ImportArgs {
     /// Scene name (defaults to the list's file stem).
     #[arg(long)]
     pub name: Option<String>,
+    /// Where the robot starts: `origin` (the challenge's map origin, the default), `auto` (a free
+    /// point of the lowest floor with the most room, in its largest free area), or `X,Y[,YAW]`.
+    #[arg(long, default_value = "origin")]
+    pub spawn: SpawnChoice,
 }
 
-/// One parsed line of `object_list.txt`.
-#[derive(Debug, Clone)]
-struct ListBox {
-    line: usize,
-    id: u32,
-    label: String,
-    centre: [f64; 3],
-    size: [f64; 3],
-    heading_rad: f64,
-}
-
-impl ListBox {
-    /// (direction of the longer horizontal edge, its length, the shorter edge's length).
-    fn long_axis(&self) -> (f64, f64, f64) {
-        if self.size[0] >= self.size[1] {
-            (self.heading_rad, self.size[0], self.size[1])
-        } else {
-            (self.heading_rad + FRAC_PI_2, self.size[1], self.size[0])
-        }
-    }
-    fn z_min(&self) -> f64 {
-        self.centre[2] - self.size[2] / 2.0
-    }
-    fn z_max(&self) -> f64 {
-        self.centre[2] + self.size[2] / 2.0
-    }
-    fn xy(&self) -> Vec2 {
-        Vec2::new(self.centre[0], self.centre[1])
-    }
-}
-
-/// Angle between two undirected axes, in [0, pi/2].
-fn axis_diff_rad(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(PI);
-    d.min(PI - d)
-}
-
-/// What a label makes of a box.
+/// What the importer read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Role {
-    Floor,
-    Ceiling,
-    Wall,
-    DoorFrame,
-    Door,
-    Object,
+pub enum InputFormat {
+    /// The challenge's `object_list.txt`.
+    ObjectList,
+    /// A VLA-3D `<scene>_object_result.csv`.
+    Vla3dCsv,
 }
 
-fn normalised(label: &str) -> String {
-    label
-        .replace('_', " ")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
-        .to_lowercase()
-}
-
-fn role_of(label: &str) -> Role {
-    let l = normalised(label);
-    match l.as_str() {
-        "floor" | "ground" => Role::Floor,
-        "ceiling" => Role::Ceiling,
-        "wall" | "walls" => Role::Wall,
-        "door frame" | "doorframe" | "door frames" => Role::DoorFrame,
-        "door" | "doors" => Role::Door,
-        // "brick wall" is a wall; "wall lamp" is not.
-        _ if l.ends_with(" wall") => Role::Wall,
-        _ if l.ends_with(" door") => Role::Door,
-        _ => Role::Object,
+impl InputFormat {
+    fn describe(self) -> &'static str {
+        match self {
+            Self::ObjectList => "object_list.txt",
+            Self::Vla3dCsv => "a VLA-3D object CSV",
+        }
     }
 }
 
-const FIELD_NAMES: [&str; 7] = ["x", "y", "z", "length", "width", "height", "heading"];
+/// An imported scene and what the importer tolerated on the way.
+#[derive(Debug, Clone)]
+pub struct Imported {
+    pub scene: Scene,
+    pub format: InputFormat,
+    /// Each tolerated quirk, with its line.
+    pub warnings: Vec<ImportWarning>,
+    /// Boxes of the input that are in the scene neither as object nor structure.
+    pub dropped: usize,
+}
 
-fn parse_line(line_no: usize, raw: &str) -> Result<Option<ListBox>, ImportError> {
-    let err = |message: String| ImportError::List {
-        line: line_no,
-        message,
-    };
-    let line = raw.trim().trim_start_matches('\u{feff}');
-    if line.is_empty() || line.starts_with('#') {
-        return Ok(None);
-    }
-    let mut rest = line;
-    let mut tokens = Vec::with_capacity(8);
-    for k in 0..8 {
-        rest = rest.trim_start();
-        let end = rest.find(char::is_whitespace).unwrap_or(rest.len());
-        if end == 0 {
-            return Err(err(format!(
-                "expected 9 fields `id x y z length width height heading \"label\"`, found {k}"
-            )));
-        }
-        tokens.push(&rest[..end]);
-        rest = &rest[end..];
-    }
-    let id: u32 = tokens[0]
-        .parse()
-        .map_err(|_| err(format!("id `{}` is not a non-negative integer", tokens[0])))?;
-    let mut v = [0.0; 7];
-    for (k, tok) in tokens[1..].iter().enumerate() {
-        let x: f64 = tok
-            .parse()
-            .map_err(|_| err(format!("{} `{tok}` is not a number", FIELD_NAMES[k])))?;
-        if !x.is_finite() {
-            return Err(err(format!("{} `{tok}` is not finite", FIELD_NAMES[k])));
-        }
-        v[k] = x;
-    }
-    let rest = rest.trim();
-    let label = if let Some(quoted) = rest.strip_prefix('"') {
-        let close = quoted
-            .rfind('"')
-            .ok_or_else(|| err(format!("label {rest} has no closing quote")))?;
-        if !quoted[close + 1..].trim().is_empty() {
-            return Err(err(format!(
-                "unexpected text `{}` after the quoted label",
-                quoted[close + 1..].trim()
-            )));
-        }
-        quoted[..close].trim().to_string()
+/// Import an `object_list.txt`, or a VLA-3D object CSV (told by its header), with optionally a
+/// VLA-3D attribute CSV for colours, into a drivable scene (warnings logged).
+pub fn import_object_list(
+    text: &str,
+    attributes: Option<&str>,
+    name: &str,
+) -> Result<Scene, ImportError> {
+    import_text(text, attributes, name).map(|i| i.scene)
+}
+
+/// [`import_object_list`] with its warnings, the format told by the text's first line.
+pub fn import_text(
+    text: &str,
+    attributes: Option<&str>,
+    name: &str,
+) -> Result<Imported, ImportError> {
+    let format = if vla3d::looks_like_vla3d(text) {
+        InputFormat::Vla3dCsv
     } else {
-        // Some exports leave single-word labels unquoted.
-        rest.to_string()
+        InputFormat::ObjectList
     };
-    if label.is_empty() {
-        return Err(err("empty label".into()));
-    }
-    let mut size = [v[3], v[4], v[5]];
-    for (k, s) in size.iter_mut().enumerate() {
-        if *s < 0.0 {
-            return Err(err(format!("{} {} is negative", FIELD_NAMES[3 + k], *s)));
-        }
-        if *s == 0.0 {
-            tracing::warn!(line = line_no, %label, "zero {} in object list, using {MIN_SIZE_M} m", FIELD_NAMES[3 + k]);
-            *s = MIN_SIZE_M;
-        }
-    }
-    Ok(Some(ListBox {
-        line: line_no,
-        id,
-        label,
-        centre: [v[0], v[1], v[2]],
-        size,
-        heading_rad: v[6],
-    }))
+    import_as(format, text, attributes, name)
 }
 
-/// Colour facts of one object from the attribute file.
-#[derive(Debug, Clone, Default, PartialEq)]
-struct ColourAttr {
-    rgb: Option<Rgb>,
-    word: Option<String>,
-}
-
-/// Split one CSV record (double quotes, `""` escapes).
-fn csv_fields(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => out.push(std::mem::take(&mut cur)),
-            _ => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out.into_iter().map(|f| f.trim().to_string()).collect()
-}
-
-/// Parse a VLA-3D `<scene>_object_result.csv`: columns found by name in any order; `_` or an empty
-/// cell means no value; other columns ignored; bad numbers are errors.
-fn parse_attributes(text: &str) -> Result<HashMap<u32, ColourAttr>, ImportError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim_start_matches('\u{feff}')))
-        .filter(|(_, l)| !l.trim().is_empty());
-    let (header_line, header) = lines.next().ok_or(ImportError::Attributes {
-        line: 1,
-        message: "empty file (expected a header with `object_id`)".into(),
-    })?;
-    let columns: Vec<String> = csv_fields(header)
-        .into_iter()
-        .map(|c| c.to_lowercase())
-        .collect();
-    let find = |name: &str| columns.iter().position(|c| c == name);
-    let id_col = find("object_id").ok_or_else(|| ImportError::Attributes {
-        line: header_line,
-        message: format!("no `object_id` column in header ({})", columns.join(", ")),
-    })?;
-    let rgb_cols = [
-        find("object_color_r1"),
-        find("object_color_g1"),
-        find("object_color_b1"),
-    ];
-    let word_col = find("object_color_scheme1");
-    if rgb_cols.iter().all(Option::is_none) && word_col.is_none() {
-        return Err(ImportError::Attributes {
-            line: header_line,
-            message: "no colour columns (object_color_r1/g1/b1, object_color_scheme1)".into(),
-        });
-    }
-    let mut out = HashMap::new();
-    for (line, record) in lines {
-        let fields = csv_fields(record);
-        let cell = |col: Option<usize>| -> Option<&str> {
-            col.and_then(|c| fields.get(c))
-                .map(String::as_str)
-                .filter(|v| !v.is_empty() && *v != "_")
-        };
-        let err = |message: String| ImportError::Attributes { line, message };
-        let id_text = cell(Some(id_col)).ok_or_else(|| err("missing object_id".into()))?;
-        // Exports write ids as integers, some as "12.0".
-        let id = id_text
-            .parse::<u32>()
-            .ok()
-            .or_else(|| {
-                id_text
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|x| x.fract() == 0.0 && *x >= 0.0 && *x <= u32::MAX as f64)
-                    .map(|x| x as u32)
-            })
-            .ok_or_else(|| {
-                err(format!(
-                    "object_id `{id_text}` is not a non-negative integer"
-                ))
-            })?;
-        let mut channels = [None; 3];
-        for (k, col) in rgb_cols.iter().enumerate() {
-            if let Some(t) = cell(*col) {
-                let x: f64 = t.parse().map_err(|_| {
-                    err(format!(
-                        "{} `{t}` is not a number",
-                        ["object_color_r1", "object_color_g1", "object_color_b1"][k]
-                    ))
-                })?;
-                if !(0.0..=255.0).contains(&x) {
-                    return Err(err(format!(
-                        "{} {x} is outside 0..255",
-                        ["object_color_r1", "object_color_g1", "object_color_b1"][k]
-                    )));
+/// Import a text of a given format. A VLA-3D CSV gives its own colours; an attribute file's, when
+/// given too, override them object by object.
+pub fn import_as(
+    format: InputFormat,
+    text: &str,
+    attributes: Option<&str>,
+    name: &str,
+) -> Result<Imported, ImportError> {
+    let mut warnings = Warnings::default();
+    let (boxes, mut colours) = match format {
+        InputFormat::ObjectList => {
+            let mut boxes = Vec::new();
+            for (i, raw) in text.lines().enumerate() {
+                if let Some(b) = parse_line(i + 1, raw, &mut warnings)? {
+                    boxes.push(b);
                 }
-                channels[k] = Some(x.round() as u8);
+            }
+            (boxes, HashMap::new())
+        }
+        InputFormat::Vla3dCsv => {
+            let o = vla3d::parse_objects(text, &mut warnings)?;
+            (o.boxes, o.colours)
+        }
+    };
+    if let Some(a) = attributes {
+        colours.extend(vla3d::parse_attributes(a)?);
+    }
+    assemble(boxes, colours, name, format, warnings)
+}
+
+/// Give every duplicated id the next free id above the list's largest.
+fn renumber_duplicates(
+    boxes: &mut [ListBox],
+    colours: &HashMap<u32, ColourAttr>,
+    warnings: &mut Warnings,
+) {
+    let mut next = boxes
+        .iter()
+        .map(|b| b.id)
+        .max()
+        .map_or(0, |m| m.saturating_add(1));
+    let mut seen: HashMap<u32, usize> = HashMap::new();
+    for b in boxes.iter_mut() {
+        if let Some(&first) = seen.get(&b.id) {
+            let message = format!(
+                "duplicate object id {} (first on line {first}): renumbered {next}{}",
+                b.id,
+                if colours.contains_key(&b.id) {
+                    "; its attribute colour goes to the first"
+                } else {
+                    ""
+                }
+            );
+            warnings.push(b.line, message);
+            b.id = next;
+            next = next.saturating_add(1);
+        }
+        seen.insert(b.id, b.line);
+    }
+}
+
+/// Walls a box of `half_len_m` along `axis` at `p` stands in: parallel within
+/// [`FRAME_WALL_MAX_AXIS_DIFF_RAD`], centre within [`FRAME_IN_WALL_MAX_OFFSET_M`] of the wall's
+/// faces, overlapping the wall along its length. (index, along, |across|), nearest the wall's
+/// centre line first.
+fn walls_holding(walls: &[WallCut], p: Vec2, axis: f64, half_len_m: f64) -> Vec<(usize, f64, f64)> {
+    let mut out: Vec<(usize, f64, f64)> = walls
+        .iter()
+        .enumerate()
+        .filter(|(_, w)| axis_diff_rad(w.axis_rad, axis) <= FRAME_WALL_MAX_AXIS_DIFF_RAD)
+        .filter_map(|(k, w)| {
+            let (along, across) = w.local(p);
+            let off = across.abs() - w.thickness_m / 2.0;
+            (off <= FRAME_IN_WALL_MAX_OFFSET_M && along.abs() < w.half_len_m + half_len_m)
+                .then_some((k, along, across.abs()))
+        })
+        .collect();
+    out.sort_by(|a, b| a.2.total_cmp(&b.2).then(a.0.cmp(&b.0)));
+    out
+}
+
+/// Whether a door box `depth_m` deep spans a wall `wall_m` thick (a doorway, not a leaf).
+fn spans_wall(depth_m: f64, wall_m: f64) -> bool {
+    depth_m >= DOORWAY_MIN_DEPTH_M.max(DOORWAY_MIN_DEPTH_FRACTION * wall_m)
+}
+
+/// Turn the parsed boxes into a scene.
+fn assemble(
+    mut boxes: Vec<ListBox>,
+    colours: HashMap<u32, ColourAttr>,
+    name: &str,
+    format: InputFormat,
+    mut warnings: Warnings,
+) -> Result<Imported, ImportError> {
+    renumber_duplicates(&mut boxes, &colours, &mut warnings);
+    let mut dropped = 0usize;
+    let mut floors = Vec::new();
+    let mut ceilings = Vec::new();
+    let mut walls: Vec<WallCut> = Vec::new();
+    let mut frame_pieces = Vec::new();
+    let mut doors = Vec::new();
+    let mut doorways = Vec::new();
+    let mut objects = Vec::new();
+    for b in &boxes {
+        match role_of(&b.label) {
+            Role::Floor => floors.push(b),
+            Role::Ceiling => ceilings.push(b),
+            Role::Wall if b.long_axis().2 > WALL_MAX_THICKNESS_M => {
+                dropped += 1;
+                warnings.push(
+                    b.line,
+                    format!(
+                        "`{}` is {:.2} m thick, thicker than any wall ({WALL_MAX_THICKNESS_M} m): the box of a bent wall, dropped",
+                        b.label,
+                        b.long_axis().2
+                    ),
+                );
+            }
+            Role::Wall => walls.push(WallCut::from_box(b)),
+            Role::DoorFrame => frame_pieces.push(b.clone()),
+            Role::Door if b.long_axis().1 > DOOR_MAX_LENGTH_M => {
+                dropped += 1;
+                warnings.push(
+                    b.line,
+                    format!(
+                        "`{}` is {:.2} m long, longer than any door ({DOOR_MAX_LENGTH_M} m): dropped",
+                        b.label,
+                        b.long_axis().1
+                    ),
+                );
+            }
+            Role::Door => doors.push(b),
+            Role::Doorway => doorways.push(b),
+            Role::Artefact => {
+                dropped += 1;
+                warnings.push(
+                    b.line,
+                    format!("`{}` marks an annotation artefact: dropped", b.label),
+                );
+            }
+            Role::Object => {
+                if is_anonymous(&b.label) {
+                    warnings.push(
+                        b.line,
+                        format!(
+                            "`{}` names no class: kept as an anonymous obstacle that questions cannot usefully name",
+                            b.label
+                        ),
+                    );
+                }
+                objects.push(b);
             }
         }
-        let rgb = match channels {
-            [Some(r), Some(g), Some(b)] => Some(Rgb(r, g, b)),
-            [None, None, None] => None,
-            _ => return Err(err("colour has some of r1/g1/b1 but not all three".into())),
-        };
-        let word = cell(word_col).map(|w| {
-            canonical_colour_word(w)
-                .map(str::to_string)
-                .unwrap_or_else(|| w.to_lowercase())
-        });
-        out.insert(id, ColourAttr { rgb, word });
     }
-    Ok(out)
+    let frames = frames::join_frame_pieces(&frame_pieces, &mut warnings);
+
+    let mut structures = Vec::new();
+    let as_structure = |kind, b: &ListBox| Structure {
+        kind,
+        centre: b.centre,
+        size: b.size,
+        heading_rad: b.heading_rad,
+        synthesised: false,
+    };
+    structures.extend(floors.iter().map(|b| as_structure(StructureKind::Floor, b)));
+    structures.extend(
+        ceilings
+            .iter()
+            .map(|b| as_structure(StructureKind::Ceiling, b)),
+    );
+
+    let mut door_used = vec![false; doors.len()];
+    let (mut open_count, mut closed_count, mut doorway_count) = (0usize, 0usize, 0usize);
+    for f in &frames {
+        let (frame_axis, frame_len, frame_depth) = f.long_axis();
+        // The walls it stands in: parallel, and the frame's centre on (or just off) the footprint.
+        let hosts = walls_holding(&walls, f.xy(), frame_axis, frame_len / 2.0);
+        let axis = match hosts.first() {
+            Some(&(k, _, _)) => walls[k].axis_rad,
+            None => {
+                warnings.push(
+                    f.line,
+                    "door frame stands in no wall: kept free-standing".into(),
+                );
+                frame_axis
+            }
+        };
+        let wall_thickness = hosts
+            .first()
+            .map_or(frame_depth, |&(k, _, _)| walls[k].thickness_m);
+        for &(k, along, _) in &hosts {
+            walls[k]
+                .cuts
+                .push((along - frame_len / 2.0, along + frame_len / 2.0, f.z_max()));
+        }
+        let u = Vec2::new(axis.cos(), axis.sin());
+        let opening_w = (frame_len - 2.0 * JAMB_THICKNESS_M).max(MIN_PIECE_M);
+        for side in [-1.0, 1.0] {
+            structures.push(structure(
+                StructureKind::Jamb,
+                f.xy() + u * (side * (frame_len - JAMB_THICKNESS_M) / 2.0),
+                f.z_min(),
+                f.z_max(),
+                JAMB_THICKNESS_M,
+                frame_depth,
+                axis,
+            ));
+        }
+        let door = doors
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| !door_used[*k])
+            .map(|(k, d)| (k, d.xy().distance(f.xy())))
+            .filter(|(_, dist)| *dist <= DOOR_TO_FRAME_MAX_DIST_M)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(k, _)| k);
+        let opening_h = match door {
+            Some(k) => doors[k].size[2].min(f.size[2]),
+            None => f.size[2] - LINTEL_DEFAULT_HEIGHT_M,
+        };
+        let opening_top = f.z_min() + opening_h;
+        if f.z_max() - opening_top > MIN_PIECE_M {
+            structures.push(structure(
+                StructureKind::Lintel,
+                f.xy(),
+                opening_top,
+                f.z_max(),
+                opening_w,
+                frame_depth,
+                axis,
+            ));
+        }
+        if let Some(k) = door {
+            door_used[k] = true;
+            let d = doors[k];
+            let (door_axis, _, door_depth) = d.long_axis();
+            let parallel = axis_diff_rad(door_axis, frame_axis) <= CLOSED_DOOR_MAX_AXIS_DIFF_RAD;
+            let across = (d.xy() - f.xy()).dot(u.perp()).abs();
+            let in_frame =
+                across <= frame_depth.max(wall_thickness) / 2.0 + DOOR_IN_FRAME_MAX_OFFSET_M;
+            if parallel && in_frame && spans_wall(door_depth, wall_thickness) {
+                doorway_count += 1;
+                warnings.push(
+                    d.line,
+                    format!(
+                        "`{}` spans its wall's thickness ({door_depth:.2} m deep in a {wall_thickness:.2} m wall): a doorway, imported as an opening",
+                        d.label
+                    ),
+                );
+            } else if parallel && in_frame {
+                closed_count += 1;
+                structures.push(structure(
+                    StructureKind::Door,
+                    f.xy(),
+                    f.z_min(),
+                    opening_top,
+                    opening_w,
+                    door_depth,
+                    axis,
+                ));
+            } else {
+                open_count += 1;
+                structures.push(as_structure(StructureKind::Door, d));
+            }
+        }
+    }
+    // Doors without a frame, and boxes labelled doorway: what the wall they stand in makes of them.
+    let unframed = doors
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| !door_used[*k])
+        .map(|(_, d)| (*d, false))
+        .chain(doorways.iter().map(|d| (*d, true)));
+    for (d, named_doorway) in unframed {
+        let (door_axis, door_len, door_depth) = d.long_axis();
+        let hosts = walls_holding(&walls, d.xy(), door_axis, door_len / 2.0);
+        let Some(&(host, _, _)) = hosts.first() else {
+            if named_doorway {
+                dropped += 1;
+                warnings.push(
+                    d.line,
+                    format!("`{}` stands in no wall: nothing to open, dropped", d.label),
+                );
+            } else {
+                open_count += 1;
+                warnings.push(
+                    d.line,
+                    format!(
+                        "door has no frame within {DOOR_TO_FRAME_MAX_DIST_M} m and stands in no wall: kept where it stands"
+                    ),
+                );
+                structures.push(as_structure(StructureKind::Door, d));
+            }
+            continue;
+        };
+        let wall_thickness = walls[host].thickness_m;
+        for &(k, along, _) in &hosts {
+            walls[k]
+                .cuts
+                .push((along - door_len / 2.0, along + door_len / 2.0, d.z_max()));
+        }
+        if named_doorway {
+            doorway_count += 1;
+        } else if spans_wall(door_depth, wall_thickness) {
+            doorway_count += 1;
+            warnings.push(
+                d.line,
+                format!(
+                    "door without a frame spans its wall's thickness ({door_depth:.2} m deep in a {wall_thickness:.2} m wall): a doorway, imported as an opening"
+                ),
+            );
+        } else {
+            closed_count += 1;
+            warnings.push(
+                d.line,
+                "door without a frame stands in a wall: a closed door, the wall cut behind it"
+                    .into(),
+            );
+            structures.push(as_structure(StructureKind::Door, d));
+        }
+    }
+    let had_walls = !walls.is_empty();
+    for w in walls {
+        structures.extend(w.pieces());
+    }
+    if !had_walls {
+        structures.extend(perimeter_walls(&floors, &ceilings, &objects));
+    }
+
+    // Upper-level objects with no floor beneath them.
+    let ground_top = floors
+        .iter()
+        .map(|f| f.z_max())
+        .fold(f64::INFINITY, f64::min);
+    let ground_top = if ground_top.is_finite() {
+        ground_top
+    } else {
+        0.0
+    };
+    for b in &objects {
+        if b.z_min() < ground_top + UPPER_LEVEL_MIN_BOTTOM_M {
+            continue;
+        }
+        let hangs = ceilings.iter().any(|c| {
+            c.footprint_contains(b.xy(), 0.0) && (c.z_min() - b.z_max()).abs() <= HANGING_SLACK_M
+        });
+        let supported = floors.iter().any(|f| {
+            f.z_max() > ground_top + spawn::GROUND_FLOOR_MAX_RISE_M
+                && f.footprint_contains(b.xy(), 0.0)
+                && f.z_max() <= b.z_min() + SUPPORT_SLACK_M
+        });
+        if !hangs && !supported {
+            warnings.push(
+                b.line,
+                format!(
+                    "`{}` stands {:.2} m above the ground floor with no floor beneath it in the list: kept (overhead to the robot, seen by camera and lidar)",
+                    b.label,
+                    b.z_min() - ground_top
+                ),
+            );
+        }
+    }
+
+    let walls_now: Vec<&Structure> = structures
+        .iter()
+        .filter(|s| s.kind == StructureKind::Wall)
+        .collect();
+    let objects: Vec<SceneObject> = objects
+        .iter()
+        .map(|b| {
+            let attr = colours.get(&b.id).cloned().unwrap_or_default();
+            let colour = attr
+                .rgb
+                .or_else(|| attr.word.as_deref().and_then(colour_of_word))
+                .unwrap_or_else(|| default_class_colour(&b.label));
+            let mut o = SceneObject {
+                id: b.id,
+                label: b.label.clone(),
+                centre: b.centre,
+                size: b.size,
+                heading_rad: b.heading_rad,
+                colour,
+                colour_name: attr.word,
+                attributes: Default::default(),
+            };
+            let bb = o.bbox();
+            let on_wall_face = b.size[0].min(b.size[1]) <= WALL_MOUNT_MAX_DEPTH_M
+                && bb.z_min() >= WALL_MOUNT_MIN_BOTTOM_M
+                && walls_now
+                    .iter()
+                    .any(|w| footprint_gap_m(&bb, &w.bbox()) <= WALL_MOUNT_MAX_GAP_M);
+            if on_wall_face {
+                o.attributes
+                    .insert(MOUNTING_KEY.to_string(), MOUNTING_WALL.to_string());
+            }
+            o
+        })
+        .collect();
+    let scene = Scene {
+        name: name.to_string(),
+        description: None,
+        spawn: Spawn::default(),
+        objects,
+        structures,
+        traversable: None,
+    };
+    let counts = DoorCounts {
+        openings: frames.len(),
+        open: open_count,
+        closed: closed_count,
+        doorways: doorway_count,
+    };
+    Ok(finish(scene, format, counts, !had_walls, warnings, dropped))
+}
+
+/// What the importer made of the doors, for the description.
+struct DoorCounts {
+    openings: usize,
+    open: usize,
+    closed: usize,
+    doorways: usize,
+}
+
+/// The last step of every import, whatever the format: the scene is whole (objects and structures
+/// made, spawn at the origin until `--spawn` says otherwise); what runs on every imported scene runs
+/// here, then the description counts what was done.
+fn finish(
+    mut scene: Scene,
+    format: InputFormat,
+    doors: DoorCounts,
+    synthesised_walls: bool,
+    warnings: Warnings,
+    dropped: usize,
+) -> Imported {
+    // levels::resolve goes here (its warnings pushed onto `warnings`, with line 0 or the object's
+    // line), before the description counts them.
+    scene.description = Some(format!(
+        "Imported from {}: {} objects, {} structures; {} door openings ({} open, {} closed, {} doorways){}; {} import warnings, {} boxes dropped.",
+        format.describe(),
+        scene.objects.len(),
+        scene.structures.len(),
+        doors.openings,
+        doors.open,
+        doors.closed,
+        doors.doorways,
+        if synthesised_walls {
+            "; perimeter walls synthesised from the floor box"
+        } else {
+            ""
+        },
+        warnings.0.len(),
+        dropped,
+    ));
+    Imported {
+        scene,
+        format,
+        warnings: warnings.0,
+        dropped,
+    }
 }
 
 /// Default colours of common classes for lists without an attribute file, first match wins
@@ -510,227 +820,6 @@ impl WallCut {
     }
 }
 
-/// Import an `object_list.txt` (and optionally a VLA-3D attribute CSV) into a drivable scene.
-pub fn import_object_list(
-    text: &str,
-    attributes: Option<&str>,
-    name: &str,
-) -> Result<Scene, ImportError> {
-    let mut boxes = Vec::new();
-    let mut seen: HashMap<u32, usize> = HashMap::new();
-    for (i, raw) in text.lines().enumerate() {
-        if let Some(b) = parse_line(i + 1, raw)? {
-            if let Some(first) = seen.insert(b.id, b.line) {
-                return Err(ImportError::List {
-                    line: b.line,
-                    message: format!("duplicate object id {} (first on line {first})", b.id),
-                });
-            }
-            boxes.push(b);
-        }
-    }
-    let colours = attributes
-        .map(parse_attributes)
-        .transpose()?
-        .unwrap_or_default();
-
-    let mut floors = Vec::new();
-    let mut ceilings = Vec::new();
-    let mut walls: Vec<WallCut> = Vec::new();
-    let mut frames = Vec::new();
-    let mut doors = Vec::new();
-    let mut objects = Vec::new();
-    for b in &boxes {
-        match role_of(&b.label) {
-            Role::Floor => floors.push(b),
-            Role::Ceiling => ceilings.push(b),
-            Role::Wall => walls.push(WallCut::from_box(b)),
-            Role::DoorFrame => frames.push(b),
-            Role::Door => doors.push(b),
-            Role::Object => objects.push(b),
-        }
-    }
-
-    let mut structures = Vec::new();
-    let as_structure = |kind, b: &ListBox| Structure {
-        kind,
-        centre: b.centre,
-        size: b.size,
-        heading_rad: b.heading_rad,
-        synthesised: false,
-    };
-    structures.extend(floors.iter().map(|b| as_structure(StructureKind::Floor, b)));
-    structures.extend(
-        ceilings
-            .iter()
-            .map(|b| as_structure(StructureKind::Ceiling, b)),
-    );
-
-    let mut door_used = vec![false; doors.len()];
-    let (mut open_count, mut closed_count) = (0usize, 0usize);
-    for f in &frames {
-        let (frame_axis, frame_len, frame_depth) = f.long_axis();
-        // The wall it stands in: parallel, and the frame's centre on (or just off) the footprint.
-        let host = walls
-            .iter_mut()
-            .filter(|w| axis_diff_rad(w.axis_rad, frame_axis) <= FRAME_WALL_MAX_AXIS_DIFF_RAD)
-            .filter_map(|w| {
-                let (along, across) = w.local(f.xy());
-                let off = across.abs() - w.thickness_m / 2.0;
-                (off <= FRAME_IN_WALL_MAX_OFFSET_M && along.abs() <= w.half_len_m).then_some((
-                    across.abs(),
-                    along,
-                    w,
-                ))
-            })
-            .min_by(|a, b| a.0.total_cmp(&b.0));
-        let axis = match host {
-            Some((_, along, w)) => {
-                w.cuts
-                    .push((along - frame_len / 2.0, along + frame_len / 2.0, f.z_max()));
-                w.axis_rad
-            }
-            None => {
-                tracing::warn!(
-                    line = f.line,
-                    "door frame stands in no wall; kept free-standing"
-                );
-                frame_axis
-            }
-        };
-        let u = Vec2::new(axis.cos(), axis.sin());
-        let opening_w = (frame_len - 2.0 * JAMB_THICKNESS_M).max(MIN_PIECE_M);
-        for side in [-1.0, 1.0] {
-            structures.push(structure(
-                StructureKind::Jamb,
-                f.xy() + u * (side * (frame_len - JAMB_THICKNESS_M) / 2.0),
-                f.z_min(),
-                f.z_max(),
-                JAMB_THICKNESS_M,
-                frame_depth,
-                axis,
-            ));
-        }
-        let door = doors
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| !door_used[*k])
-            .map(|(k, d)| (k, d.xy().distance(f.xy())))
-            .filter(|(_, dist)| *dist <= DOOR_TO_FRAME_MAX_DIST_M)
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(k, _)| k);
-        let opening_h = match door {
-            Some(k) => doors[k].size[2].min(f.size[2]),
-            None => f.size[2] - LINTEL_DEFAULT_HEIGHT_M,
-        };
-        let opening_top = f.z_min() + opening_h;
-        if f.z_max() - opening_top > MIN_PIECE_M {
-            structures.push(structure(
-                StructureKind::Lintel,
-                f.xy(),
-                opening_top,
-                f.z_max(),
-                opening_w,
-                frame_depth,
-                axis,
-            ));
-        }
-        if let Some(k) = door {
-            door_used[k] = true;
-            let d = doors[k];
-            let (door_axis, _, door_thickness) = d.long_axis();
-            if axis_diff_rad(door_axis, frame_axis) <= CLOSED_DOOR_MAX_AXIS_DIFF_RAD {
-                closed_count += 1;
-                structures.push(structure(
-                    StructureKind::Door,
-                    f.xy(),
-                    f.z_min(),
-                    opening_top,
-                    opening_w,
-                    door_thickness,
-                    axis,
-                ));
-            } else {
-                open_count += 1;
-                structures.push(as_structure(StructureKind::Door, d));
-            }
-        }
-    }
-    for (k, d) in doors.iter().enumerate() {
-        if !door_used[k] {
-            tracing::warn!(
-                line = d.line,
-                "door has no frame within {DOOR_TO_FRAME_MAX_DIST_M} m; kept where it stands"
-            );
-            structures.push(as_structure(StructureKind::Door, d));
-        }
-    }
-    let had_walls = !walls.is_empty();
-    for w in walls {
-        structures.extend(w.pieces());
-    }
-    if !had_walls {
-        structures.extend(perimeter_walls(&floors, &ceilings, &objects));
-    }
-
-    let walls_now: Vec<&Structure> = structures
-        .iter()
-        .filter(|s| s.kind == StructureKind::Wall)
-        .collect();
-    let objects: Vec<SceneObject> = objects
-        .iter()
-        .map(|b| {
-            let attr = colours.get(&b.id).cloned().unwrap_or_default();
-            let colour = attr
-                .rgb
-                .or_else(|| attr.word.as_deref().and_then(colour_of_word))
-                .unwrap_or_else(|| default_class_colour(&b.label));
-            let mut o = SceneObject {
-                id: b.id,
-                label: b.label.clone(),
-                centre: b.centre,
-                size: b.size,
-                heading_rad: b.heading_rad,
-                colour,
-                colour_name: attr.word,
-                attributes: Default::default(),
-            };
-            let bb = o.bbox();
-            let on_wall_face = b.size[0].min(b.size[1]) <= WALL_MOUNT_MAX_DEPTH_M
-                && bb.z_min() >= WALL_MOUNT_MIN_BOTTOM_M
-                && walls_now
-                    .iter()
-                    .any(|w| footprint_gap_m(&bb, &w.bbox()) <= WALL_MOUNT_MAX_GAP_M);
-            if on_wall_face {
-                o.attributes
-                    .insert(MOUNTING_KEY.to_string(), MOUNTING_WALL.to_string());
-            }
-            o
-        })
-        .collect();
-    let description = format!(
-        "Imported from object_list.txt: {} objects, {} structures; {} door openings ({} open, {} closed){}.",
-        objects.len(),
-        structures.len(),
-        frames.len(),
-        open_count,
-        closed_count,
-        if had_walls {
-            ""
-        } else {
-            "; perimeter walls synthesised from the floor box"
-        }
-    );
-    Ok(Scene {
-        name: name.to_string(),
-        description: Some(description),
-        spawn: Spawn::default(),
-        objects,
-        structures,
-        traversable: None,
-    })
-}
-
 /// Four walls standing on the inside of the floor box's edges (or around the objects when there is
 /// no floor box), as tall as the ceiling's underside.
 fn perimeter_walls(
@@ -835,10 +924,6 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("line 1: expected 9 fields"), "{e}");
-        let e = import_object_list("1 0 0 0 1 1 1 0 \"a\"\n1 0 0 0 1 1 1 0 \"b\"\n", None, "t")
-            .unwrap_err()
-            .to_string();
-        assert_eq!(e, "line 2: duplicate object id 1 (first on line 1)");
         let e = import_object_list("1 0 0 nan 1 1 1 0 \"a\"\n", None, "t")
             .unwrap_err()
             .to_string();
@@ -894,28 +979,6 @@ mod tests {
                 .filter(|s| s.kind == StructureKind::Jamb)
                 .count(),
             2
-        );
-    }
-
-    #[test]
-    fn attribute_csv_is_lenient_about_columns_strict_about_numbers() {
-        let csv = "region_id,object_color_scheme1,object_id,object_color_b1,object_color_g1,object_color_r1\n0,navy,7,200,80,40\n0,_,8,_,_,_\n";
-        let a = parse_attributes(csv).unwrap();
-        assert_eq!(a[&7].rgb, Some(Rgb(40, 80, 200)));
-        assert_eq!(a[&7].word.as_deref(), Some("blue"));
-        assert_eq!(a[&8], ColourAttr::default());
-        let bad = "object_id,object_color_r1,object_color_g1,object_color_b1\n7,40,eighty,200\n";
-        let e = parse_attributes(bad).unwrap_err().to_string();
-        assert_eq!(
-            e,
-            "attribute file line 2: object_color_g1 `eighty` is not a number"
-        );
-        let bad = "object_id,object_color_r1,object_color_g1,object_color_b1\n7,40,300,200\n";
-        assert!(
-            parse_attributes(bad)
-                .unwrap_err()
-                .to_string()
-                .contains("outside 0..255")
         );
     }
 

@@ -65,8 +65,8 @@ impl fmt::Display for Problem {
     }
 }
 
-/// Load a scene JSON, or an `object_list.txt` (by extension `.txt`, through the importer, named
-/// after the file stem), and validate it.
+/// Load a scene JSON, or an `object_list.txt` or VLA-3D object CSV (by extension `.txt` or `.csv`,
+/// through the importer, named after the file stem, spawn at the origin), and validate it.
 pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
     let shown = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
@@ -74,10 +74,10 @@ pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
         action: "cannot read",
         source,
     })?;
-    let is_txt = path
+    let is_list = path
         .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("txt"));
-    if is_txt {
+        .is_some_and(|e| e.eq_ignore_ascii_case("txt") || e.eq_ignore_ascii_case("csv"));
+    if is_list {
         let name = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
