@@ -34,8 +34,10 @@ const LAYOUTS: [&str; 2] = [HOUSE, OFFICE];
 /// (ours: the rest is rooms behind closed doors, under the stairs, or behind walls whose scanned
 /// box hides the opening; measured 0.40 on the house, 1.0 on the office).
 const MIN_REACHABLE_FRACTION: f64 = 0.35;
-/// The house's first room is 22.5 m^2 (the issue's figure); more than this reachable means the
-/// spawn's area reaches past it through the doors the importer opened (ours: measured 47.6 m^2).
+/// The house's first room: the issue's figure for what three explores saw before (m^2).
+const HOUSE_FIRST_ROOM_M2: f64 = 22.5;
+/// More than this reachable means the spawn's area reaches well past the first room through the
+/// doors the importer opened (ours: measured 47.6 m^2).
 const HOUSE_MIN_REACHABLE_M2: f64 = 40.0;
 /// Three `explore` calls from the automatic spawn cover at least this fraction of the house's
 /// reachable ground floor (the issue's Done-when line 5).
@@ -47,6 +49,13 @@ const COVERAGE_SAMPLE_STEP: usize = 4;
 /// Tour: stops within this radius of the spawn in its line of sight, this many (as perception.rs).
 const TOUR_RADIUS_M: f64 = 4.0;
 const TOUR_STOPS: usize = 6;
+/// A tour sees at least this many eligible objects per layout (ours: measured 13 on the house, 32
+/// on the office; fewer means the tour or the detector saw almost nothing).
+const TOUR_MIN_ELIGIBLE: usize = 10;
+/// ... and at least this fraction of them has exactly one record (ours: measured 84.6% on the
+/// house and 84.4% on the office before the fusion changes of issue #17; the fixtures' floor is 92%,
+/// real layouts are more cluttered).
+const TOUR_MIN_EXACTLY_ONE: f64 = 0.75;
 
 fn layouts_dir() -> Option<PathBuf> {
     match std::env::var_os(ENV) {
@@ -153,13 +162,19 @@ fn three_explores_from_the_automatic_spawn_cover_the_house() {
             );
         }
         if file == HOUSE {
-            house = Some(covered);
+            house = Some((covered, r.reachable_area_m2));
         }
     }
-    let covered = house.unwrap_or(0.0);
+    let (covered, reachable) = house.unwrap_or((0.0, 0.0));
     assert!(
         covered >= HOUSE_MIN_COVERAGE,
         "{HOUSE}: three explores cover {covered:.3} of the reachable ground floor (at least {HOUSE_MIN_COVERAGE})"
+    );
+    // Leaving the first room: more seen than the first room holds.
+    assert!(
+        covered * reachable > HOUSE_FIRST_ROOM_M2,
+        "{HOUSE}: {:.1} m^2 seen, no more than the first room ({HOUSE_FIRST_ROOM_M2} m^2)",
+        covered * reachable
     );
 }
 
@@ -186,6 +201,16 @@ fn the_graph_on_a_tour_of_each_layout() {
             sc.outside_vocab,
             sc.unassigned_records
         );
-        assert!(sc.eligible > 0, "{file}: the tour saw no eligible object");
+        assert!(
+            sc.eligible >= TOUR_MIN_ELIGIBLE,
+            "{file}: the tour saw {} eligible objects",
+            sc.eligible
+        );
+        assert!(
+            sc.exactly_one_rate() >= TOUR_MIN_EXACTLY_ONE,
+            "{file}: exactly one record for {:.1}% (at least {:.0}%)",
+            100.0 * sc.exactly_one_rate(),
+            100.0 * TOUR_MIN_EXACTLY_ONE
+        );
     }
 }
