@@ -290,6 +290,10 @@ fn a_vla3d_csv_imports_directly_with_an_automatic_spawn() {
     let d = scratch("csv");
     let csv = d.join("room_object_result.csv");
     std::fs::write(&csv, CSV).unwrap();
+    // `load_scene` (what `serve --sim` reads) imports a `.csv` path the same way.
+    let loaded = load_scene(&csv).unwrap();
+    assert_eq!(loaded.objects.len(), 2);
+    assert_eq!(loaded.name, "room_object_result");
     let out = d.join("room.json");
     let run = Command::new(BIN)
         .args(["sim", "import"])
