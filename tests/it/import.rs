@@ -390,3 +390,37 @@ fn a_vla3d_csv_imports_directly_with_an_automatic_spawn() {
         "{stderr}"
     );
 }
+
+/// Never a panic: every prefix of a valid list and of a valid CSV (cut anywhere, mid-number,
+/// mid-quote, mid-header), and each line with one field blanked, imports or is refused with an
+/// error naming a line.
+#[test]
+fn cut_and_blanked_inputs_never_panic() {
+    let list = two_rooms(
+        "6 2 0 1.05 0.9 0.2 2.1 1.5707963 \"Door\"\n7 1 1 0.45 0.5 0.5 0.9 0 \"office chair\"\n",
+    );
+    for text in [list.as_str(), CSV] {
+        let cuts = text.char_indices().map(|(k, _)| k).chain([text.len()]);
+        for k in cuts {
+            if let Err(e) = import_text(&text[..k], None, "cut") {
+                assert!(e.to_string().contains("line "), "{k}: {e}");
+            }
+        }
+        let lines: Vec<&str> = text.lines().collect();
+        for (n, l) in lines.iter().enumerate() {
+            let sep = if l.contains(',') { ',' } else { ' ' };
+            for f in 0..l.split(sep).count() {
+                let blanked: Vec<String> = l
+                    .split(sep)
+                    .enumerate()
+                    .map(|(k, v)| if k == f { String::new() } else { v.to_string() })
+                    .collect();
+                let mut all: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+                all[n] = blanked.join(&sep.to_string());
+                if let Err(e) = import_text(&all.join("\n"), None, "blank") {
+                    assert!(e.to_string().contains("line "), "{n}/{f}: {e}");
+                }
+            }
+        }
+    }
+}
