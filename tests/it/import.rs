@@ -335,7 +335,12 @@ fn a_vla3d_csv_imports_directly_with_an_automatic_spawn() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
-    assert!(stderr.contains("not on free floor"), "{stderr}");
+    assert!(
+        stderr.contains(
+            "spawn at the challenge's default, the map origin (0.00, 0.00, yaw 0.00) (not on free floor)"
+        ),
+        "{stderr}"
+    );
     assert_eq!(load_scene(&out).unwrap().spawn.x, 0.0);
     // A given pose, and a bad one.
     let run = Command::new(BIN)

@@ -83,6 +83,8 @@ impl FromStr for SpawnChoice {
 pub struct SpawnReport {
     pub spawn: Spawn,
     pub chosen_automatically: bool,
+    /// Whether it is the challenge's default, the map origin (`--spawn origin`, or no `--spawn`).
+    pub origin_default: bool,
     /// The traversable area the simulator computes for the scene from this spawn.
     pub reachable_area_m2: f64,
     /// Free area of the ground floor, all components (pockets smaller than the seed grid missed).
@@ -102,11 +104,13 @@ impl SpawnReport {
     /// One line for logs and the scene description.
     pub fn sentence(&self) -> String {
         format!(
-            "spawn {} at ({:.2}, {:.2}, yaw {:.2}){}: {:.1} m^2 reachable of {:.1} m^2 free ground floor in {} component(s), the largest {:.1} m^2",
+            "spawn {} ({:.2}, {:.2}, yaw {:.2}){}: {:.1} m^2 reachable of {:.1} m^2 free ground floor in {} component(s), the largest {:.1} m^2",
             if self.chosen_automatically {
-                "chosen automatically"
+                "chosen automatically at"
+            } else if self.origin_default {
+                "at the challenge's default, the map origin"
             } else {
-                "given"
+                "given at"
             },
             self.spawn.x,
             self.spawn.y,
@@ -337,6 +341,7 @@ pub fn apply_spawn(scene: &mut Scene, choice: SpawnChoice) -> Result<SpawnReport
     let report = SpawnReport {
         spawn,
         chosen_automatically: auto,
+        origin_default: matches!(choice, SpawnChoice::Origin),
         reachable_area_m2: reachable.len() as f64 * cell,
         ground_free_area_m2: components.iter().map(Vec::len).sum::<usize>() as f64 * cell,
         largest_component_area_m2: components.first().map_or(0, Vec::len) as f64 * cell,
