@@ -47,7 +47,10 @@ pub struct ExploreParams {
     /// ... and at most this high (m): above it, a return (a wall-mounted TV) leaves the ray free.
     /// 1.0: ours.
     pub occluder_max_m: f64,
-    /// Frontier clusters smaller than this many cells are noise, not frontiers. 3: ours.
+    /// Frontier clusters smaller than this many cells are dropped before their gain is judged.
+    /// 1: ours. A doorway's frontier is only as wide as the strip of traversable points the
+    /// clearance (0.34 m each side) leaves in it, one or two cells; a larger floor here dropped
+    /// the one way into the next room (issue #17). Noise is judged by [`Self::min_gain_m2`].
     pub frontier_min_cells: usize,
     /// Legs of a path are at most this long (m): the converter re-plans within 2.5 m of the robot
     /// (`searchDisThre 2.5`).
@@ -82,7 +85,7 @@ impl Default for ExploreParams {
             view_range_m: 5.0,
             occluder_min_m: 0.5,
             occluder_max_m: 1.0,
-            frontier_min_cells: 3,
+            frontier_min_cells: 1,
             leg_m: 2.5,
             travel_cost_offset_m: 1.0,
             min_gain_m2: 1.0,
@@ -110,6 +113,41 @@ pub struct FrontierChoice {
     pub cost_m: f64,
     /// Frontiers that were candidates (for diagnostics).
     pub frontiers: usize,
+}
+
+/// Why a frontier cluster was or was not a candidate ([`CoverageMap::candidates`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// A candidate: reachable, away from failed goals, enough expected gain.
+    Kept,
+    /// No cell of the cluster is reachable outside the keep-outs.
+    Unreachable,
+    /// Its goal lies within `failed_goal_radius_m` of a goal that failed.
+    NearFailedGoal,
+    /// Less than `min_gain_m2` of unseen area in view from its goal.
+    SmallGain,
+}
+
+/// A frontier cluster as judged from one pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrontierCandidate {
+    /// Unseen cells in the cluster.
+    pub cells: usize,
+    pub centroid: Vec2,
+    /// The goal cell (index, centre), when some cell is reachable.
+    goal: Option<(usize, Vec2)>,
+    /// Path length to the goal (m); infinite when unreachable.
+    pub cost_m: f64,
+    /// Expected new seen area from the goal (m^2).
+    pub gain_m2: f64,
+    pub verdict: Verdict,
+}
+
+impl FrontierCandidate {
+    /// The goal's centre, when some cell of the cluster is reachable.
+    pub fn goal(&self) -> Option<Vec2> {
+        self.goal.map(|(_, p)| p)
+    }
 }
 
 /// Seen area figures.
@@ -241,6 +279,21 @@ impl CoverageMap {
         self.index(p).is_some_and(|k| self.seen[k])
     }
 
+    /// Every cell that is traversable or an occluder: (centre, traversable, seen, occluder), for
+    /// diagnostics (a rendering of the grid).
+    pub fn cells(&self) -> impl Iterator<Item = (Vec2, bool, bool, bool)> + '_ {
+        (0..self.traversable.len())
+            .filter(|&k| self.traversable[k] || self.occluder[k])
+            .map(|k| {
+                (
+                    self.centre(k),
+                    self.traversable[k],
+                    self.seen[k],
+                    self.occluder[k],
+                )
+            })
+    }
+
     /// Mark occluders from terrain returns: (x, y) and height above ground (m).
     pub fn mark_occluders(&mut self, returns: impl IntoIterator<Item = (Vec2, f64)>) {
         for (p, h) in returns {
@@ -351,15 +404,16 @@ impl CoverageMap {
         })
     }
 
-    /// Frontier clusters: unseen traversable cells with a seen traversable 4-neighbour, grouped by
-    /// 8-connectivity; small clusters dropped.
+    /// Frontier clusters: unseen traversable cells with a seen traversable 8-neighbour (the
+    /// route's own connectivity: a passage that runs diagonally across the grid touches the seen
+    /// area only at a corner), grouped by 8-connectivity; clusters under `frontier_min_cells`
+    /// dropped.
     fn frontiers(&self) -> Vec<Vec<usize>> {
         let is_frontier = |k: usize| {
             self.traversable[k]
                 && !self.seen[k]
                 && self
                     .neighbours(k)
-                    .take(4)
                     .any(|(n, _)| self.traversable[n] && self.seen[n])
         };
         let mut visited = vec![false; self.traversable.len()];
@@ -440,24 +494,52 @@ impl CoverageMap {
         (cost, parent)
     }
 
-    /// Cut a cell path into legs of at most `leg_m`, ending at the goal.
-    fn legs(&self, path: &[usize]) -> Vec<Vec2> {
+    /// Cut a cell path into legs, ending at the goal: each leg is a straight segment over
+    /// traversable cells outside the keep-outs, at most `leg_m` long. A leg that cut a corner (a
+    /// doorway entered at an angle) sends the local planner, which only looks a few metres ahead
+    /// along its own straight-ish paths, into the wall beside the door: the robot stalled there
+    /// (the apartment, issue #17).
+    fn legs(&self, path: &[usize], keep_outs: &[KeepOut]) -> Vec<Vec2> {
         let mut out = Vec::new();
-        let mut since = 0.0;
-        for w in path.windows(2) {
-            since += self.centre(w[0]).distance(self.centre(w[1]));
-            if since >= self.params.leg_m {
-                out.push(self.centre(w[1]));
-                since = 0.0;
+        let Some((&first, rest)) = path.split_first() else {
+            return out;
+        };
+        let mut anchor = self.centre(first);
+        let mut prev = first;
+        for &k in rest {
+            let c = self.centre(k);
+            if (c.distance(anchor) > self.params.leg_m
+                || !self.straight_passable(anchor, c, first, keep_outs))
+                && prev != first
+            {
+                let p = self.centre(prev);
+                if p != anchor {
+                    out.push(p);
+                    anchor = p;
+                }
             }
+            prev = k;
         }
-        if let Some(&g) = path.last() {
-            let g = self.centre(g);
-            if out.last() != Some(&g) {
-                out.push(g);
-            }
+        let g = self.centre(prev);
+        if out.last() != Some(&g) && (prev != first || out.is_empty()) {
+            out.push(g);
         }
         out
+    }
+
+    /// Whether the segment from `a` to `b` runs over traversable cells only, outside the
+    /// keep-outs (the cell `start` excepted: a robot inside a zone may leave it).
+    fn straight_passable(&self, a: Vec2, b: Vec2, start: usize, keep_outs: &[KeepOut]) -> bool {
+        let d = b - a;
+        // Quarter-cell steps: a corner of a cell off the area is not stepped over.
+        let steps = (d.norm() / (self.params.cell_m * 0.25)).ceil().max(1.0) as usize;
+        (0..=steps).all(|s| {
+            let p = a + d * (s as f64 / steps as f64);
+            self.index(p).is_some_and(|k| {
+                self.traversable[k]
+                    && (k == start || !keep_outs.iter().any(|z| z.contains(self.centre(k))))
+            })
+        })
     }
 
     /// A traversable path from `from` to `to` (outside the keep-outs), as legs; `None` when `to` is
@@ -476,7 +558,84 @@ impl CoverageMap {
             path.push(parent[k]);
         }
         path.reverse();
-        Some((self.legs(&path), cost[goal]))
+        Some((self.legs(&path, keep_outs), cost[goal]))
+    }
+
+    /// Unseen traversable area reachable from `from` outside the keep-outs (m^2): what an
+    /// explore that stops is leaving behind.
+    pub fn unseen_reachable_m2(&self, from: Vec2, keep_outs: &[KeepOut]) -> f64 {
+        let Some(start) = self.nearest_traversable(from) else {
+            return 0.0;
+        };
+        let (cost, _) = self.shortest_paths(start, keep_outs);
+        let n = (0..cost.len())
+            .filter(|&k| cost[k].is_finite() && !self.seen[k])
+            .count();
+        n as f64 * self.cell_area_m2()
+    }
+
+    /// Every frontier cluster as a candidate from `from`, with why it was kept or dropped (the
+    /// diagnostics behind [`CoverageMap::choose`]; the explore trace and tests print them).
+    pub fn candidates(
+        &self,
+        from: Vec2,
+        keep_outs: &[KeepOut],
+        failed_goals: &[Vec2],
+    ) -> Vec<FrontierCandidate> {
+        let Some(start) = self.nearest_traversable(from) else {
+            return Vec::new();
+        };
+        let (cost, _) = self.shortest_paths(start, keep_outs);
+        self.frontiers()
+            .iter()
+            .map(|cluster| self.candidate(cluster, &cost, failed_goals))
+            .collect()
+    }
+
+    /// One cluster judged: its goal (the reachable cluster cell nearest the cluster's centroid),
+    /// travel cost, expected gain and verdict.
+    fn candidate(&self, cluster: &[usize], cost: &[f64], failed_goals: &[Vec2]) -> FrontierCandidate {
+        let centroid = cluster
+            .iter()
+            .fold(Vec2::new(0.0, 0.0), |s, &k| s + self.centre(k))
+            * (1.0 / cluster.len() as f64);
+        let mut c = FrontierCandidate {
+            cells: cluster.len(),
+            centroid,
+            goal: None,
+            cost_m: f64::INFINITY,
+            gain_m2: 0.0,
+            verdict: Verdict::Unreachable,
+        };
+        let Some(&goal) = cluster
+            .iter()
+            .filter(|&&k| cost[k].is_finite())
+            .min_by(|&&a, &&b| {
+                self.centre(a)
+                    .distance(centroid)
+                    .total_cmp(&self.centre(b).distance(centroid))
+                    .then(a.cmp(&b))
+            })
+        else {
+            return c;
+        };
+        let at = self.centre(goal);
+        c.goal = Some((goal, at));
+        c.cost_m = cost[goal];
+        if failed_goals
+            .iter()
+            .any(|f| f.distance(at) <= self.params.failed_goal_radius_m)
+        {
+            c.verdict = Verdict::NearFailedGoal;
+            return c;
+        }
+        c.gain_m2 = self.visible_cells(at, true).len() as f64 * self.cell_area_m2();
+        c.verdict = if c.gain_m2 < self.params.min_gain_m2 {
+            Verdict::SmallGain
+        } else {
+            Verdict::Kept
+        };
+        c
     }
 
     /// The best frontier to visit from `from`: most expected new coverage per metre of travel,
@@ -494,38 +653,13 @@ impl CoverageMap {
         let count = frontiers.len();
         let mut best: Option<(f64, usize, f64)> = None;
         for cluster in &frontiers {
-            // The goal: the reachable cluster cell nearest the cluster's centroid.
-            let centroid = cluster
-                .iter()
-                .fold(Vec2::new(0.0, 0.0), |s, &k| s + self.centre(k))
-                * (1.0 / cluster.len() as f64);
-            let Some(&goal) =
-                cluster
-                    .iter()
-                    .filter(|&&k| cost[k].is_finite())
-                    .min_by(|&&a, &&b| {
-                        self.centre(a)
-                            .distance(centroid)
-                            .total_cmp(&self.centre(b).distance(centroid))
-                            .then(a.cmp(&b))
-                    })
-            else {
+            let c = self.candidate(cluster, &cost, failed_goals);
+            let (Verdict::Kept, Some((goal, _))) = (c.verdict, c.goal) else {
                 continue;
             };
-            let at = self.centre(goal);
-            if failed_goals
-                .iter()
-                .any(|f| f.distance(at) <= self.params.failed_goal_radius_m)
-            {
-                continue;
-            }
-            let gain_m2 = self.visible_cells(at, true).len() as f64 * self.cell_area_m2();
-            if gain_m2 < self.params.min_gain_m2 {
-                continue;
-            }
-            let score = gain_m2 / (cost[goal] + self.params.travel_cost_offset_m);
+            let score = c.gain_m2 / (c.cost_m + self.params.travel_cost_offset_m);
             if best.is_none_or(|(s, g, _)| score > s || (score == s && goal < g)) {
-                best = Some((score, goal, gain_m2));
+                best = Some((score, goal, c.gain_m2));
             }
         }
         let (_, goal, gain_m2) = best?;
@@ -538,7 +672,7 @@ impl CoverageMap {
         path.reverse();
         Some(FrontierChoice {
             goal: self.centre(goal),
-            legs: self.legs(&path),
+            legs: self.legs(&path, keep_outs),
             gain_m2,
             cost_m: cost[goal],
             frontiers: count,
@@ -625,5 +759,89 @@ mod tests {
             m.path(Vec2::new(1.0, 0.5), Vec2::new(6.0, 2.0), &[])
                 .is_some()
         );
+    }
+
+    /// Mark every traversable cell whose centre satisfies `f` as seen (a hand-made view).
+    fn see_where(m: &mut CoverageMap, f: impl Fn(Vec2) -> bool) {
+        for k in 0..m.traversable.len() {
+            if m.traversable[k] && !m.seen[k] && f(m.centre(k)) {
+                m.seen[k] = true;
+                m.seen_cells += 1;
+            }
+        }
+    }
+
+    /// Points on the 0.05 m lattice (cell centres of the platform's area) inside `[x0, x1) x [y0, y1)`.
+    fn block(x0: f64, x1: f64, y0: f64, y1: f64) -> impl Iterator<Item = Vec2> {
+        (0..400).flat_map(move |i| {
+            (0..400).filter_map(move |j| {
+                let p = Vec2::new(i as f64 * 0.05 + 0.025, j as f64 * 0.05 + 0.025);
+                ((x0..x1).contains(&p.x) && (y0..y1).contains(&p.y)).then_some(p)
+            })
+        })
+    }
+
+    /// Issue #17: a doorway whose traversable strip is one cell wide (a 0.9 m door less the
+    /// clearance each side) leaves a frontier of one cell; it is the only way on and must be a
+    /// frontier, judged by what lies behind it, not dropped as noise for its size.
+    #[test]
+    fn a_one_cell_doorway_is_a_frontier() {
+        let pts: Vec<Vec2> = block(0.0, 3.6, 0.0, 4.0)
+            .chain(block(3.6, 4.4, 2.0, 2.25))
+            .chain(block(4.4, 8.0, 0.0, 4.0))
+            .collect();
+        let wall: Vec<(Vec2, f64)> = (0..80)
+            .map(|j| Vec2::new(4.0, j as f64 * 0.05))
+            .filter(|p| !(2.0..2.25).contains(&p.y))
+            .map(|p| (p, 0.75))
+            .collect();
+        let mut m = CoverageMap::new(pts, ExploreParams::default());
+        m.mark_occluders(wall);
+        see_where(&mut m, |p| p.x < 3.75);
+        let from = Vec2::new(1.0, 1.0);
+        let cands = m.candidates(from, &[], &[]);
+        assert_eq!(cands.len(), 1, "{cands:?}");
+        assert_eq!(cands[0].cells, 1, "{cands:?}");
+        let c = m.choose(from, &[], &[]).expect("the doorway");
+        assert!((3.6..4.4).contains(&c.goal.x), "{c:?}");
+        assert!(c.gain_m2 >= 2.0, "{c:?}");
+        assert!(m.unseen_reachable_m2(from, &[]) > 10.0);
+    }
+
+    /// A passage that meets the seen area only at a cell's corner (it runs diagonally across the
+    /// grid) is still a frontier: the route goes through corners, so must the frontier test.
+    #[test]
+    fn a_diagonal_passage_is_a_frontier() {
+        let pts: Vec<Vec2> = block(0.0, 2.0, 0.0, 2.0)
+            .chain(block(2.0, 4.0, 2.0, 4.0))
+            .collect();
+        let mut m = CoverageMap::new(pts, ExploreParams::default());
+        see_where(&mut m, |p| p.x < 2.0 && p.y < 2.0);
+        let from = Vec2::new(0.5, 0.5);
+        let c = m.choose(from, &[], &[]).expect("the corner");
+        assert!(c.goal.x > 2.0 && c.goal.y > 2.0, "{c:?}");
+        assert!(c.gain_m2 >= 3.0, "{c:?}");
+    }
+
+    /// Every leg is a straight run over traversable cells from the one before (the first from the
+    /// robot): a leg that cut the corner of a doorway stalled the robot against the wall.
+    #[test]
+    fn legs_do_not_cut_corners() {
+        let (pts, wall) = two_rooms();
+        let mut m = CoverageMap::new(pts, ExploreParams::default());
+        m.mark_occluders(wall);
+        let from = Vec2::new(1.0, 0.5);
+        let (legs, _) = m
+            .path(from, Vec2::new(6.0, 3.5), &[])
+            .expect("through the door");
+        assert!(legs.len() >= 2, "{legs:?}");
+        let start = m.nearest_traversable(from).expect("start");
+        let mut prev = m.centre(start);
+        for l in &legs {
+            assert!(m.straight_passable(prev, *l, start, &[]), "{prev:?} -> {l:?}");
+            assert!(l.distance(prev) <= 2.5 + 1e-9, "{prev:?} -> {l:?}");
+            prev = *l;
+        }
+        assert_eq!(legs.last().map(|l| l.distance(Vec2::new(6.0, 3.5)) < 0.2), Some(true));
     }
 }

@@ -22,6 +22,10 @@ pub struct SeenArea {
     last_observed_at: Option<Vec2>,
     terrain_stamp_ns: Option<u64>,
     scan_points_folded: usize,
+    /// Frontier goals a visit failed at (stalled, or arrived and saw almost nothing), kept for
+    /// the session: a later explore call that tried them again spent its steps on the same
+    /// stall (the apartment, issue #17).
+    failed_goals: Vec<Vec2>,
 }
 
 impl SeenArea {
@@ -35,6 +39,7 @@ impl SeenArea {
             last_observed_at: None,
             terrain_stamp_ns: None,
             scan_points_folded: 0,
+            failed_goals: Vec::new(),
         }
     }
 
@@ -90,6 +95,11 @@ impl SeenArea {
         self.observed_until_ns = Some(now_stamp);
     }
 
+    /// The coverage grid, once the traversable area has arrived (diagnostics).
+    pub fn map(&self) -> Option<&CoverageMap> {
+        self.map.as_ref()
+    }
+
     /// Seen and traversable area so far (zero before the traversable area arrived).
     pub fn coverage(&self) -> Coverage {
         self.map.as_ref().map(|m| m.coverage()).unwrap_or(Coverage {
@@ -107,16 +117,22 @@ impl SeenArea {
         self.map.as_ref().is_some_and(|m| m.is_seen(p))
     }
 
-    /// The best frontier from `from` ([`CoverageMap::choose`]); `None` before the map exists.
-    pub fn choose(
-        &self,
-        from: Vec2,
-        keep_outs: &[KeepOut],
-        failed_goals: &[Vec2],
-    ) -> Option<FrontierChoice> {
+    /// The best frontier from `from` ([`CoverageMap::choose`]), away from every goal that failed
+    /// in this session; `None` before the map exists.
+    pub fn choose(&self, from: Vec2, keep_outs: &[KeepOut]) -> Option<FrontierChoice> {
         self.map
             .as_ref()
-            .and_then(|m| m.choose(from, keep_outs, failed_goals))
+            .and_then(|m| m.choose(from, keep_outs, &self.failed_goals))
+    }
+
+    /// Remember a frontier goal whose visit failed: no later call chooses near it.
+    pub fn mark_failed(&mut self, goal: Vec2) {
+        self.failed_goals.push(goal);
+    }
+
+    /// The frontier goals that failed so far.
+    pub fn failed_goals(&self) -> &[Vec2] {
+        &self.failed_goals
     }
 
     /// The legs of a path from `from` to `to` outside `keep_outs` ([`CoverageMap::path`]).

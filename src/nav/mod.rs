@@ -956,6 +956,11 @@ impl Navigator {
         })
     }
 
+    /// The seen area as explore chooses frontiers on it (diagnostics).
+    pub fn seen_area(&self) -> &SeenArea {
+        &self.seen
+    }
+
     /// The seen fraction of the traversable area so far (after folding in the newest poses).
     pub fn coverage_fraction(&mut self) -> f64 {
         self.seen.fold(&self.robot.world, true);

@@ -54,6 +54,9 @@ impl Platform for Shared {
 }
 
 fn scene(name: &str) -> Scene {
+    if name == "two_level.json" && let Ok(p) = std::env::var("TMP_TWO_LEVEL") {
+        return load_scene(std::path::Path::new(&p)).expect("tmp scene");
+    }
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("fixtures/scenes")
         .join(name);
@@ -150,8 +153,12 @@ fn explore_covers_the_apartment_within_the_navigation_cutoff() {
         let r = ExploreResult::from(&s.explore(&[], &mut NoControl).expect("explore"));
         calls += 1;
         stops.push(r.stopped);
+        let truth = {
+            let p = sim.lock().expect("sim");
+            true_coverage(&scene, &area, &path_of(p.world().trajectory(), u64::MAX, 0.25), 5.0)
+        };
         eprintln!(
-            "explore {calls}: {:?}, {} steps, seen {:.1} of {:.1} m2 ({:.3}), at ({:.1}, {:.1}), {:.0} s left",
+            "explore {calls}: {:?}, {} steps, seen {:.1} of {:.1} m2 ({:.3}), ground truth {truth:.3}, at ({:.1}, {:.1}), {:.0} s left",
             r.stopped,
             r.steps,
             r.coverage.seen_m2,
@@ -458,4 +465,140 @@ fn orbit_refines_boxes_seen_from_one_side() {
         pairs.len()
     );
     assert!(m1 >= 0.5 && m1 > m0, "median IoU {m0} -> {m1}");
+}
+
+/// Ground-truth coverage of the reachable ground floor (the simulator's own traversable area,
+/// what its robot drives on) after each of `calls` explore calls from the spawn, with the stop
+/// reasons.
+fn coverage_per_call(scene: &Scene, calls: usize) -> (Vec<f64>, Vec<ExploreStop>) {
+    let mut config = Config::default();
+    config.budget.think_time_s = Some(SIM_THINK_TIME_S);
+    let (mut s, sim) = session(scene.clone(), config);
+    let area: Vec<Vec2> = {
+        let p = sim.lock().expect("sim");
+        points_xy(p.world().traversable())
+            .into_iter()
+            .step_by(4)
+            .collect()
+    };
+    let (mut covered, mut stops) = (Vec::new(), Vec::new());
+    for _ in 0..calls {
+        s.charge_think_time();
+        let r = ExploreResult::from(&s.explore(&[], &mut NoControl).expect("explore"));
+        stops.push(r.stopped);
+        let p = sim.lock().expect("sim");
+        let path = path_of(p.world().trajectory(), u64::MAX, 0.25);
+        covered.push(true_coverage(scene, &area, &path, 5.0));
+    }
+    (covered, stops)
+}
+
+/// Issue #17's figure on the old fixtures: ground-truth coverage after explore 1, 2 and 3 from
+/// the spawn (the apartment's is in the test above). Before the fix the hotel room stopped at
+/// 0.65: its bathroom's doorway was a one-cell frontier, dropped as noise.
+#[test]
+fn explore_coverage_per_call_on_the_room_fixtures() {
+    let mut low = Vec::new();
+    for name in [
+        "flat",
+        "hotel_room",
+        "living_room",
+        "living_room_2",
+        "office",
+        "studio",
+    ] {
+        let (covered, stops) = coverage_per_call(&scene(&format!("{name}.json")), 3);
+        eprintln!("{name}: ground-truth coverage per explore call {covered:.3?}, stops {stops:?}");
+        if covered.last().is_none_or(|c| *c < 0.9) {
+            low.push((name, covered));
+        }
+    }
+    assert!(low.is_empty(), "under 0.9 after three explores: {low:?}");
+}
+
+/// Issue #17 point 3: on the two-level fixture, from the spawn, three explore calls reach
+/// ground-truth coverage of at least 0.85 of the reachable ground floor (the east zone lies
+/// beyond the one opening, under the staircase's high end).
+#[test]
+fn explore_covers_the_two_level_ground_floor() {
+    let (covered, stops) = coverage_per_call(&scene("two_level.json"), 3);
+    eprintln!("two_level: ground-truth coverage per explore call {covered:.3?}, stops {stops:?}");
+    assert!(
+        covered.last().is_some_and(|c| *c >= 0.85),
+        "covered {covered:?}: stops {stops:?}"
+    );
+}
+
+/// TEMP diagnosis: three explores on the scene at $EXPLORE_SCENE, candidates and a PNG per call.
+#[test]
+fn zz_explore_diagnosis() {
+    let Ok(path) = std::env::var("EXPLORE_SCENE") else {
+        return;
+    };
+    let out = std::env::var("EXPLORE_OUT").unwrap_or_else(|_| "/tmp/explore".into());
+    let scene = load_scene(std::path::Path::new(&path)).expect("scene");
+    let mut config = Config::default();
+    config.budget.think_time_s = Some(SIM_THINK_TIME_S);
+    let world = SimWorld::new(scene.clone(), WorldParams::default());
+    let sim = Arc::new(Mutex::new(SimPlatform::new(world)));
+    let _ = std::fs::create_dir_all(&out);
+    let trace = embodied_nav_mcp::nav::trace::Trace::create(std::path::Path::new(&format!("{out}/trace.jsonl"))).expect("trace");
+    let mut s = Navigator::new(config, Box::new(Shared(sim.clone())), Box::new(NullModel), Some(trace));
+    let area: Vec<Vec2> = {
+        let p = sim.lock().expect("sim");
+        points_xy(p.world().traversable()).into_iter().step_by(4).collect()
+    };
+    eprintln!("area {:.1} m2 (sim)", area.len() as f64 * 0.05 * 0.05 * 4.0);
+    for call in 1..=3 {
+        s.charge_think_time();
+        let r = ExploreResult::from(&s.explore(&[], &mut NoControl).expect("explore"));
+        let p = sim.lock().expect("sim");
+        let path = path_of(p.world().trajectory(), u64::MAX, 0.25);
+        let covered = true_coverage(&scene, &area, &path, 5.0);
+        eprintln!(
+            "explore {call}: {:?} {} steps, server {:.1}/{:.1} ({:.3}) truth {covered:.3} at ({:.1},{:.1})",
+            r.stopped, r.steps, r.coverage.seen_m2, r.coverage.traversable_m2, r.coverage.fraction, r.pose.x, r.pose.y
+        );
+        let pose = Vec2::new(r.pose.x, r.pose.y);
+        let seen = s.seen_area();
+        if let Some(m) = seen.map() {
+            eprintln!("  unseen reachable {:.2} m2", m.unseen_reachable_m2(pose, &[]));
+            for c in m.candidates(pose, &[], &[]) {
+                eprintln!("  cand {:?} cells {} centroid ({:.2},{:.2}) goal {:?} cost {:.1} gain {:.2}", c.verdict, c.cells, c.centroid.x, c.centroid.y, c.goal(), c.cost_m, c.gain_m2);
+            }
+            let (mut lo, mut hi) = (Vec2::new(1e9, 1e9), Vec2::new(-1e9, -1e9));
+            let cells: Vec<_> = m.cells().collect();
+            for (q, ..) in &cells {
+                lo = Vec2::new(lo.x.min(q.x), lo.y.min(q.y));
+                hi = Vec2::new(hi.x.max(q.x), hi.y.max(q.y));
+            }
+            let k = 40.0;
+            let (w, h) = (((hi.x - lo.x) * k) as u32 + 8, ((hi.y - lo.y) * k) as u32 + 8);
+            let mut img = image::RgbImage::from_pixel(w, h, image::Rgb([255, 255, 255]));
+            let mut put = |q: Vec2, c: [u8; 3], r: i32| {
+                let (x, y) = (((q.x - lo.x) * k) as i32 + 4, (h as i32 - 4) - ((q.y - lo.y) * k) as i32);
+                for dx in -r..=r {
+                    for dy in -r..=r {
+                        let (a, b) = (x + dx, y + dy);
+                        if a >= 0 && b >= 0 && (a as u32) < w && (b as u32) < h {
+                            img.put_pixel(a as u32, b as u32, image::Rgb(c));
+                        }
+                    }
+                }
+            };
+            for (q, t, sn, o) in &cells {
+                let c = if *o { [0, 0, 0] } else if *sn { [120, 200, 120] } else if *t { [230, 180, 180] } else { [255, 255, 255] };
+                put(*q, c, 4);
+            }
+            for q in &path {
+                put(*q, [0, 0, 255], 0);
+            }
+            for c in m.candidates(pose, &[], &[]) {
+                put(c.centroid, [255, 0, 255], 2);
+            }
+            put(pose, [255, 140, 0], 3);
+            let _ = std::fs::create_dir_all(&out);
+            img.save(format!("{out}/grid_{call}.png")).expect("png");
+        }
+    }
 }

@@ -2,7 +2,7 @@
 //! expected new coverage per metre of travel) until the caller's `found` holds, coverage
 //! plateaus, or the call's step budget (frontier visits or platform time) is spent.
 
-use crate::geometry::{KeepOut, Vec2};
+use crate::geometry::KeepOut;
 use crate::motion::seen_area::SeenArea;
 use crate::world::state::WorldState;
 
@@ -49,7 +49,7 @@ pub struct ExploreRun {
     pub stopped: ExploreStop,
     /// Frontiers visited (or tried).
     pub steps: u32,
-    /// Frontier goals the robot could not reach.
+    /// Frontier goals of this call the robot could not reach (or that showed almost nothing).
     pub failed_goals: u32,
 }
 
@@ -66,7 +66,7 @@ pub fn explore(
 ) -> Result<ExploreRun, DriveError> {
     let start_ns = limits.start_ns;
     let budget_end_ns = start_ns + (limits.call_budget_s * 1e9) as u64;
-    let mut failed: Vec<Vec2> = Vec::new();
+    let mut failed = 0u32;
     let mut steps = 0u32;
     let stopped = loop {
         if found(v.world()) {
@@ -76,7 +76,7 @@ pub fn explore(
             break ExploreStop::StepBudget;
         }
         let (_, pose) = current_pose(v)?;
-        let Some(choice) = seen.choose(pose.xy(), keep_outs, &failed) else {
+        let Some(choice) = seen.choose(pose.xy(), keep_outs) else {
             break ExploreStop::CoveragePlateau;
         };
         steps += 1;
@@ -101,6 +101,11 @@ pub fn explore(
             cutoff_ns: limits.cutoff_ns,
         };
         let outcome = follow_legs(v, seen, &choice.legs, &legs_limits, pacing, ctl, found)?;
+        let at = current_pose(v)?.1.xy();
+        v.trace(
+            "explore_visit",
+            serde_json::json!({ "outcome": format!("{outcome:?}"), "added_m2": round(seen.seen_m2() - seen_before, 100.0), "at": [round(at.x, 1000.0), round(at.y, 1000.0)] }),
+        );
         match outcome {
             LegsOutcome::Arrived => {
                 if seen.seen_m2() - seen_before < limits.plateau_gain_m2
@@ -108,10 +113,14 @@ pub fn explore(
                 {
                     // Arrived and saw nearly nothing new: the estimate was wrong here; do not
                     // come back.
-                    failed.push(choice.goal);
+                    seen.mark_failed(choice.goal);
+                    failed += 1;
                 }
             }
-            LegsOutcome::Stalled => failed.push(choice.goal),
+            LegsOutcome::Stalled => {
+                seen.mark_failed(choice.goal);
+                failed += 1;
+            }
             LegsOutcome::Budget => break ExploreStop::StepBudget,
             LegsOutcome::Cutoff => break ExploreStop::NavigationCutoff,
             LegsOutcome::Cancelled => break ExploreStop::Cancelled,
@@ -121,7 +130,7 @@ pub fn explore(
     Ok(ExploreRun {
         stopped,
         steps,
-        failed_goals: failed.len() as u32,
+        failed_goals: failed,
     })
 }
 
