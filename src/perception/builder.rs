@@ -532,6 +532,8 @@ impl Perception {
                 self.params.box_erode_fraction,
             );
             self.stats.admitted += admitted.len() as u64;
+            // One face's detections are one pass: fused jointly, at most one to a record.
+            let mut pass: Vec<(Observation, String, f64)> = Vec::new();
             for d in admitted {
                 match mask_lift(
                     visible.as_ref().unwrap_or(&world.scan_map),
@@ -544,7 +546,6 @@ impl Perception {
                 ) {
                     Ok(l) => {
                         self.stats.lifted += 1;
-                        let before = world.graph.len();
                         let mut obs = Observation::measured(
                             &d.label,
                             d.score,
@@ -556,18 +557,25 @@ impl Perception {
                         obs.view = Some(l.view);
                         let prior = priors.range_for(&d.label);
                         obs.max_depth_m = prior.depth_max_m;
-                        obs.max_size_m = Some(prior.max_m);
-                        let h = world.graph.observe(obs);
-                        if world.graph.len() > before {
-                            self.stats.minted += 1;
-                        } else {
-                            self.stats.updated += 1;
-                        }
-                        report.observed.push((h, d.label.clone(), d.score));
+                        obs.max_size_m = Some(prior.footprint_max_m.unwrap_or(prior.max_m));
+                        pass.push((obs, d.label.clone(), d.score));
                     }
                     Err(MaskReject::TooFewReturns { .. }) => self.stats.too_few_returns += 1,
                     Err(MaskReject::ImpliedSize { .. }) => self.stats.implausible_size += 1,
                 }
+            }
+            let before = world.graph.len();
+            let (observations, labels): (Vec<Observation>, Vec<(String, f64)>) = pass
+                .into_iter()
+                .map(|(o, label, score)| (o, (label, score)))
+                .unzip();
+            let n = observations.len();
+            let handles = world.graph.observe_pass(observations);
+            let minted = world.graph.len().saturating_sub(before);
+            self.stats.minted += minted as u64;
+            self.stats.updated += n.saturating_sub(minted) as u64;
+            for (h, (label, score)) in handles.into_iter().zip(labels) {
+                report.observed.push((h, label, score));
             }
         }
         report

@@ -21,6 +21,12 @@ pub struct SizeRange {
     /// as floor.
     #[serde(default)]
     pub height_max_m: Option<f64>,
+    /// Classes whose largest dimension is their height (a chair, a stool): the most plan length
+    /// (longer horizontal side) one such object has, metres. Fusion pools no supports spanning
+    /// much more (`world::graph::FusionParams::size_tolerance_m`), so two of them side by side
+    /// (dining chairs 0.77 m apart, issue #17) stay two records.
+    #[serde(default)]
+    pub footprint_max_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -57,6 +63,7 @@ impl SizePriors {
                 max_m: 3.0,
                 depth_max_m: None,
                 height_max_m: None,
+                footprint_max_m: None,
             },
             classes: BTreeMap::new(),
         })
@@ -95,5 +102,7 @@ mod tests {
         assert_eq!(p.range_for("chair").depth_max_m, None);
         assert_eq!(p.range_for("rug").height_max_m, Some(0.04));
         assert_eq!(p.range_for("table").height_max_m, None);
+        assert_eq!(p.range_for("office chair").footprint_max_m, Some(0.7));
+        assert_eq!(p.range_for("sofa").footprint_max_m, None);
     }
 }

@@ -3,6 +3,10 @@
 //! centroid proximity, and label agreement); otherwise it mints a new record and handle. A merged
 //! record's handle resolves to the survivor through the registry.
 //!
+//! Two detections of one detector pass (one camera face) are two objects by definition: a pass's
+//! observations are assigned to records jointly, at most one to a record, and two records seen in
+//! one pass are never merged ([`ObjectGraph::observe_pass`]; side-by-side chairs stay apart).
+//!
 //! A record's box is refitted to its accumulated, voxel-downsampled support between trimmed
 //! quantiles (`geometry::fit_box_trimmed`: stray returns cannot stretch it), completed where one
 //! face alone was seen; its label is the one its views mostly report (confidence votes).
@@ -86,6 +90,12 @@ pub struct FusionParams {
     /// desk's depth apart; two end to end span twice its length. 0.3 m: the range noise of two
     /// opposite faces (VLP-16 +-3 cm each) and the yaw error of a partial fit.
     pub size_tolerance_m: f64,
+    /// Two detections of one pass are two objects, except that one whose box has under this
+    /// fraction of the volume of the record it would join (taken by the other) is a fragment of
+    /// that object (a chair's leg or the top of its back, lifted apart from the rest), and joins
+    /// it. 0.33: ours; a whole chair beside a record of two fused chairs has about 0.4 of its
+    /// volume, the fragments that minted spurious records on the two-level fixture under 0.25.
+    pub fragment_volume_fraction: f64,
 }
 
 impl Default for FusionParams {
@@ -103,6 +113,7 @@ impl Default for FusionParams {
             merge_gap_m: 0.1,
             merge_min_height_overlap: 0.5,
             size_tolerance_m: 0.3,
+            fragment_volume_fraction: 0.33,
         }
     }
 }
@@ -194,6 +205,38 @@ pub struct ObjectRecord {
     /// an object first seen under a confused class ("chair" for an armchair) takes the class its
     /// views mostly report.
     pub label_votes: BTreeMap<String, f64>,
+    /// The detector passes that saw it (the newest [`MAX_PASSES_KEPT`], ascending): two records
+    /// sharing one were two detections of one pass, so two objects.
+    pub passes: Vec<u64>,
+}
+
+/// Passes kept per record for the two-objects test. 256: ours, a memory bound; at 2 Hz with four
+/// faces a record seen in every pass keeps the last half minute, and two neighbours are seen
+/// together again whenever both are in view.
+pub const MAX_PASSES_KEPT: usize = 256;
+
+/// Whether two ascending pass lists share a pass.
+fn share_a_pass(a: &[u64], b: &[u64]) -> bool {
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        match a[i].cmp(&b[j]) {
+            std::cmp::Ordering::Equal => return true,
+            std::cmp::Ordering::Less => i += 1,
+            std::cmp::Ordering::Greater => j += 1,
+        }
+    }
+    false
+}
+
+/// `a` and `b` (ascending) as one ascending list without repeats, the newest `MAX_PASSES_KEPT`.
+fn union_passes(a: &[u64], b: &[u64]) -> Vec<u64> {
+    let mut out: Vec<u64> = a.iter().chain(b).copied().collect();
+    out.sort_unstable();
+    out.dedup();
+    if out.len() > MAX_PASSES_KEPT {
+        out.drain(..out.len() - MAX_PASSES_KEPT);
+    }
+    out
 }
 
 impl ObjectRecord {
@@ -255,6 +298,8 @@ pub struct ObjectGraph {
     registry: Registry,
     records: BTreeMap<Handle, ObjectRecord>,
     agreement: Agreement,
+    /// The next detector pass's number ([`Self::observe_pass`]).
+    next_pass: u64,
 }
 
 impl ObjectGraph {
@@ -264,6 +309,7 @@ impl ObjectGraph {
             registry: Registry::default(),
             records: BTreeMap::new(),
             agreement: Agreement::default(),
+            next_pass: 0,
         }
     }
 
@@ -314,16 +360,20 @@ impl ObjectGraph {
         self.records.is_empty()
     }
 
-    /// The record a measured observation belongs to: same label, and overlapping or near.
-    fn match_record(
+    /// The records a measured observation may belong to, best first: same label and overlapping
+    /// or near (by IoU, then centroid distance), else the nearest record it is a part of
+    /// ([`Self::part_of`]). Each comes with its rank key (tier, IoU, distance) for
+    /// [`Self::observe_pass`]'s joint assignment.
+    fn candidates(
         &self,
         label: &str,
         bbox: &OrientedBox,
         support: &[Vec3],
         max_size_m: Option<f64>,
         max_depth_m: Option<f64>,
-    ) -> Option<Handle> {
-        self.records
+    ) -> Vec<(Handle, Rank)> {
+        let mut out: Vec<(Handle, Rank)> = self
+            .records
             .values()
             .filter(|r| self.agreement.agree(&r.label, label))
             .filter_map(|r| {
@@ -336,10 +386,22 @@ impl ObjectGraph {
             })
             // After the overlap test: the fit check may refit the pooled points.
             .filter(|(r, _, _)| self.record_fits(r, support, bbox, max_size_m, max_depth_m))
-            .map(|(r, iou, d)| (r.handle, iou, d))
-            .max_by(|a, b| a.1.total_cmp(&b.1).then(b.2.total_cmp(&a.2)))
-            .map(|t| t.0)
-            .or_else(|| self.part_of(label, bbox, support, max_size_m, max_depth_m))
+            .map(|(r, iou, d)| (r.handle, Rank { tier: 0, iou, d }))
+            .collect();
+        out.sort_by(|a, b| a.1.order(&b.1));
+        if out.is_empty()
+            && let Some((h, d)) = self.part_of(label, bbox, support, max_size_m, max_depth_m)
+        {
+            out.push((
+                h,
+                Rank {
+                    tier: 1,
+                    iou: 0.0,
+                    d,
+                },
+            ));
+        }
+        out
     }
 
     /// [`Self::fits_class`] for record `r` and an observation, with the observation's priors or
@@ -412,7 +474,7 @@ impl ObjectGraph {
         support: &[Vec3],
         max_size_m: Option<f64>,
         max_depth_m: Option<f64>,
-    ) -> Option<Handle> {
+    ) -> Option<(Handle, f64)> {
         self.records
             .values()
             .filter(|r| self.agreement.agree(&r.label, label))
@@ -423,7 +485,6 @@ impl ObjectGraph {
                 .then(|| (r.handle, (b.centre - bbox.centre).norm()))
             })
             .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|t| t.0)
     }
 
     fn downsample(&self, points: &mut Vec<Vec3>) {
@@ -491,33 +552,127 @@ impl ObjectGraph {
         (pool, view, fitted)
     }
 
-    /// Fold in an observation; returns the handle of the record it updated or created.
+    /// Fold in an observation; returns the handle of the record it updated or created. One
+    /// observation is a pass of its own ([`Self::observe_pass`]).
     pub fn observe(&mut self, obs: Observation) -> Handle {
-        let mut support = obs.support.clone();
-        self.downsample(&mut support);
-        let bbox =
-            (support.len() >= 4).then(|| self.fit(&support, obs.view.as_ref(), obs.max_depth_m));
-        if let Some(b) = &bbox
-            && let Some(h) =
-                self.match_record(&obs.label, b, &support, obs.max_size_m, obs.max_depth_m)
-        {
-            let (merged, view, fitted) = self.pooled(h, support, obs.view);
-            if let Some(r) = self.records.get_mut(&h) {
-                r.view = view;
-                r.support = merged;
-                r.bbox = fitted.or(r.bbox);
-                r.observations += 1;
-                r.confidence = r.confidence.max(obs.confidence);
-                r.last_seen_ns = r.last_seen_ns.max(obs.stamp_ns);
-                r.first_seen_ns = r.first_seen_ns.min(obs.stamp_ns);
-                r.provenance.insert(obs.provenance);
-                r.vote(&obs.label, obs.confidence);
-                if obs.bearing.is_some() {
-                    r.bearing = obs.bearing;
-                }
+        let mut hs = self.observe_pass(vec![obs]);
+        // One observation in, one handle out.
+        hs.pop()
+            .unwrap_or_else(|| self.registry.mint(HandleKind::Object))
+    }
+
+    /// Fold in the observations of one detector pass (one camera face's detections): returns, in
+    /// order, the handle each updated or created. They are two objects each by definition (the
+    /// detector reports an object once per face), so they are assigned jointly, at most one to a
+    /// record, the best-ranked pairs first (IoU, then centroid distance); the rest mint records.
+    /// Every record the pass touched remembers it, and records sharing a pass never merge.
+    pub fn observe_pass(&mut self, observations: Vec<Observation>) -> Vec<Handle> {
+        let pass = self.next_pass;
+        self.next_pass += 1;
+        let prepared: Vec<(Observation, Vec<Vec3>, Option<OrientedBox>)> = observations
+            .into_iter()
+            .map(|obs| {
+                let mut support = obs.support.clone();
+                self.downsample(&mut support);
+                let bbox = (support.len() >= 4)
+                    .then(|| self.fit(&support, obs.view.as_ref(), obs.max_depth_m));
+                (obs, support, bbox)
+            })
+            .collect();
+        let candidates: Vec<Vec<(Handle, Rank)>> = prepared
+            .iter()
+            .map(|(obs, support, bbox)| {
+                bbox.as_ref().map_or_else(Vec::new, |b| {
+                    self.candidates(&obs.label, b, support, obs.max_size_m, obs.max_depth_m)
+                })
+            })
+            .collect();
+        let mut pairs: Vec<(usize, Handle, Rank)> = candidates
+            .iter()
+            .enumerate()
+            .flat_map(|(i, c)| c.iter().map(move |(h, rank)| (i, *h, *rank)))
+            .collect();
+        pairs.sort_by(|a, b| a.2.order(&b.2).then(a.0.cmp(&b.0)));
+        let mut target: Vec<Option<Handle>> = vec![None; prepared.len()];
+        let mut taken: HashSet<Handle> = HashSet::new();
+        for (i, h, _) in pairs {
+            if target[i].is_none() && !taken.contains(&h) {
+                target[i] = Some(h);
+                taken.insert(h);
             }
-            return h;
         }
+        // A fragment (a leg, the top of a back) whose record another detection of the pass took
+        // is no evidence of a second object: it joins that record as it would alone.
+        for (i, (_, _, bbox)) in prepared.iter().enumerate() {
+            if target[i].is_some() {
+                continue;
+            }
+            let (Some(b), Some((best, _))) = (bbox, candidates[i].first()) else {
+                continue;
+            };
+            let record_volume = self
+                .records
+                .get(best)
+                .and_then(|r| r.bbox)
+                .map_or(0.0, |rb| rb.size.x * rb.size.y * rb.size.z);
+            if b.size.x * b.size.y * b.size.z < self.params.fragment_volume_fraction * record_volume
+            {
+                target[i] = Some(*best);
+            } else {
+                eprintln!(
+                    "FUSIONDBG loser mints {} {:?} cands {}",
+                    prepared[i].0.label,
+                    b,
+                    candidates[i].len()
+                );
+            }
+        }
+        for (i, (obs, _, bbox)) in prepared.iter().enumerate() {
+            if target[i].is_none() && candidates[i].is_empty() {
+                eprintln!("FUSIONDBG nocand mints {} {:?}", obs.label, bbox);
+            }
+        }
+        prepared
+            .into_iter()
+            .zip(target)
+            .map(|((obs, support, bbox), t)| match t {
+                Some(h) => {
+                    self.update(h, obs, support, pass);
+                    h
+                }
+                None => self.mint(obs, support, bbox, pass),
+            })
+            .collect()
+    }
+
+    /// Pool an observation into record `h`.
+    fn update(&mut self, h: Handle, obs: Observation, support: Vec<Vec3>, pass: u64) {
+        let (merged, view, fitted) = self.pooled(h, support, obs.view);
+        if let Some(r) = self.records.get_mut(&h) {
+            r.view = view;
+            r.support = merged;
+            r.bbox = fitted.or(r.bbox);
+            r.observations += 1;
+            r.confidence = r.confidence.max(obs.confidence);
+            r.last_seen_ns = r.last_seen_ns.max(obs.stamp_ns);
+            r.first_seen_ns = r.first_seen_ns.min(obs.stamp_ns);
+            r.provenance.insert(obs.provenance);
+            r.vote(&obs.label, obs.confidence);
+            if obs.bearing.is_some() {
+                r.bearing = obs.bearing;
+            }
+            r.passes = union_passes(&r.passes, &[pass]);
+        }
+    }
+
+    /// A new record for an observation that matched none.
+    fn mint(
+        &mut self,
+        obs: Observation,
+        support: Vec<Vec3>,
+        bbox: Option<OrientedBox>,
+        pass: u64,
+    ) -> Handle {
         let handle = self.registry.mint(HandleKind::Object);
         let label_votes = BTreeMap::from([(obs.label.clone(), obs.confidence.max(0.0))]);
         self.records.insert(
@@ -537,6 +692,7 @@ impl ObjectGraph {
                 view: obs.view,
                 max_depth_m: obs.max_depth_m,
                 max_size_m: obs.max_size_m,
+                passes: vec![pass],
             },
         );
         handle
@@ -566,6 +722,7 @@ impl ObjectGraph {
             r.last_seen_ns = r.last_seen_ns.max(l.last_seen_ns);
             r.provenance.extend(l.provenance);
             r.view = view;
+            r.passes = union_passes(&r.passes, &l.passes);
             for (label, v) in &l.label_votes {
                 r.vote(label, *v);
             }
@@ -592,7 +749,7 @@ impl ObjectGraph {
             let mut pair = None;
             'outer: for (i, a) in measured.iter().enumerate() {
                 for b in &measured[i + 1..] {
-                    if !self.agreement.agree(&a.1, &b.1) {
+                    if !self.agreement.agree(&a.1, &b.1) || self.seen_apart(a.0, b.0) {
                         continue;
                     }
                     let overlap = iou_3d(&a.2, &b.2) >= self.params.min_iou
@@ -617,6 +774,14 @@ impl ObjectGraph {
 }
 
 impl ObjectGraph {
+    /// Whether records `a` and `b` were two detections of one pass (so two objects).
+    pub fn seen_apart(&self, a: Handle, b: Handle) -> bool {
+        match (self.records.get(&a), self.records.get(&b)) {
+            (Some(ra), Some(rb)) => share_a_pass(&ra.passes, &rb.passes),
+            _ => false,
+        }
+    }
+
     /// [`Self::fits_class`] for two records, with either's priors.
     fn records_fit_class(&self, a: Handle, b: Handle) -> bool {
         match (self.records.get(&a), self.records.get(&b)) {
@@ -655,6 +820,25 @@ impl ObjectGraph {
             .collect();
         let both = fit_box(&corners);
         both.size.x.max(both.size.y) <= max_size_m
+    }
+}
+
+/// How well an observation matches a record: tier 0 overlaps or lies near it, tier 1 is a part
+/// of it; within a tier, higher 3D IoU and then a nearer centroid rank first.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Rank {
+    tier: u8,
+    iou: f64,
+    d: f64,
+}
+
+impl Rank {
+    /// Best first.
+    fn order(&self, other: &Rank) -> std::cmp::Ordering {
+        self.tier
+            .cmp(&other.tier)
+            .then(other.iou.total_cmp(&self.iou))
+            .then(self.d.total_cmp(&other.d))
     }
 }
 
@@ -795,6 +979,100 @@ mod tests {
         let p = h.observe(desk(slab(5.0, 5.7, 0.0, 0.65, 0.0, 0.75)));
         let q = h.observe(desk(slab(5.0, 5.7, 0.7, 1.4, 0.0, 0.75)));
         assert_eq!(p, q, "two halves of one desk");
+    }
+
+    /// A chair's observation as the builder makes it: the class's plan length (0.7 m) as its
+    /// size cap.
+    fn chair(support: Vec<Vec3>) -> Observation {
+        let mut o = Observation::measured("chair", 0.9, support, 1, Provenance::Detector);
+        o.max_size_m = Some(0.7);
+        o
+    }
+
+    /// Chairs 0.45 x 0.5 x 0.9 m along x, centres `apart_m` apart: each one's full support, and
+    /// the sides facing each other (what a view into the gap between them returns), whose
+    /// centroids lie within `max_centroid_m` of each other.
+    fn chair_row(apart_m: f64) -> [Vec<Vec3>; 4] {
+        [
+            slab(-0.225, 0.225, -0.25, 0.25, 0.0, 0.9),
+            slab(apart_m - 0.225, apart_m + 0.225, -0.25, 0.25, 0.0, 0.9),
+            slab(0.1, 0.225, -0.25, 0.25, 0.0, 0.9),
+            slab(apart_m - 0.225, apart_m - 0.1, -0.25, 0.25, 0.0, 0.9),
+        ]
+    }
+
+    #[test]
+    fn two_chairs_side_by_side_stay_two_records() {
+        for apart_m in [0.6, 0.7, 0.8] {
+            let [a, b, a_side, b_side] = chair_row(apart_m);
+            let mut g = ObjectGraph::new(FusionParams::default());
+            // Seen together in one face: two detections, two objects, though each is only the
+            // side facing the other and their centroids lie within the centroid radius.
+            let hs = g.observe_pass(vec![chair(a_side.clone()), chair(b_side.clone())]);
+            assert_eq!(hs.len(), 2);
+            assert_ne!(hs[0], hs[1], "{apart_m} m apart, one pass: two records");
+            // Then one at a time, from passes of their own, the facing sides among them.
+            for support in [b_side.clone(), a.clone(), a_side, b.clone(), b_side, a, b] {
+                g.observe(chair(support));
+            }
+            g.merge_pass();
+            let boxes: Vec<OrientedBox> = g.records().filter_map(|r| r.bbox).collect();
+            assert_eq!(boxes.len(), 2, "{apart_m} m apart: {boxes:?}");
+            for b in &boxes {
+                let long = b.size.x.max(b.size.y);
+                assert!(long < 0.6, "{apart_m} m apart: a record spans {long:.2} m");
+            }
+        }
+        // Seen only one at a time, the facing sides first (they join: 0.5 m of chair), the
+        // second chair's whole support would make 1.15 m, more than one chair's plan (0.7 m
+        // plus the tolerance): it stays a record of its own, and the merge pass keeps it apart.
+        let [a, b, a_side, b_side] = chair_row(0.7);
+        let mut g = ObjectGraph::new(FusionParams::default());
+        for support in [a_side, b_side, a] {
+            g.observe(chair(support));
+        }
+        let hb = g.observe(chair(b));
+        g.merge_pass();
+        assert_eq!(
+            g.len(),
+            2,
+            "{:?}",
+            g.records().map(|r| r.bbox).collect::<Vec<_>>()
+        );
+        assert!(g.get(hb).is_some_and(|r| r.observations == 1));
+    }
+
+    #[test]
+    fn a_sofa_seen_from_both_ends_stays_one_record() {
+        // A 2 m x 0.9 m sofa: from its west end the armrest and the front's west part, from its
+        // east end the other armrest and the front's east part; passes of their own.
+        let sofa = |support: Vec<Vec3>, viewer_x: f64| {
+            let mut o = Observation::measured("sofa", 0.9, support, 1, Provenance::Detector);
+            o.max_size_m = Some(3.2);
+            o.view = Some(ViewExtent {
+                viewer: crate::geometry::Vec2::new(viewer_x, -1.5),
+                z_min: 0.0,
+                z_max: 0.85,
+            });
+            o
+        };
+        let mut west = slab(0.0, 0.2, 0.0, 0.9, 0.0, 0.85);
+        west.extend(slab(0.0, 1.2, 0.0, 0.05, 0.0, 0.45));
+        let mut east = slab(1.8, 2.0, 0.0, 0.9, 0.0, 0.85);
+        east.extend(slab(0.8, 2.0, 0.0, 0.05, 0.0, 0.45));
+        let mut g = ObjectGraph::new(FusionParams::default());
+        let w = g.observe(sofa(west.clone(), -1.0));
+        let e = g.observe(sofa(east.clone(), 3.0));
+        assert_eq!(w, e, "both ends of one sofa");
+        g.merge_pass();
+        assert_eq!(g.len(), 1);
+        let b = g.get(w).and_then(|r| r.bbox).expect("measured");
+        assert!(b.size.x.max(b.size.y) > 1.9, "the whole length: {b:?}");
+        // Seen from each end in turn again, and in one face once (the detector reports it once).
+        for (support, x) in [(west.clone(), -1.0), (east, 3.0), (west, -1.0)] {
+            assert_eq!(g.observe_pass(vec![sofa(support, x)]), vec![w]);
+        }
+        assert_eq!(g.len(), 1);
     }
 
     #[test]

@@ -31,6 +31,20 @@ use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
 
 use crate::support::tour::{drive, fixture, tour};
 
+/// A scene by name: `fixtures/scenes/NAME.json` when it exists, else the object list
+/// `fixtures/scenes/NAME/object_list.txt` imported through the library (the two-level home of
+/// issue #17 before its scene file is committed). The one place the test imports a list.
+fn scene_named(name: &str) -> Scene {
+    let dir = format!("{}/fixtures/scenes", env!("CARGO_MANIFEST_DIR"));
+    if std::path::Path::new(&format!("{dir}/{name}.json")).exists() {
+        return fixture(name);
+    }
+    let list = format!("{dir}/{name}/object_list.txt");
+    let text = std::fs::read_to_string(&list).unwrap_or_else(|e| panic!("{list}: {e}"));
+    embodied_nav_mcp::sim::import::import_object_list(&text, None, name)
+        .unwrap_or_else(|e| panic!("{list} imports: {e}"))
+}
+
 /// What the detector saw, per processed frame: every visible object's largest area over the faces.
 #[derive(Debug, Default)]
 struct Seen {
@@ -289,7 +303,7 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
     };
     let mut total = Score::default();
     for name in scenes {
-        let scene = fixture(name);
+        let scene = scene_named(name);
         let (mut s, seen) = session(
             &scene,
             Config::default(),
