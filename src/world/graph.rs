@@ -618,18 +618,6 @@ impl ObjectGraph {
             if b.size.x * b.size.y * b.size.z < self.params.fragment_volume_fraction * record_volume
             {
                 target[i] = Some(*best);
-            } else {
-                eprintln!(
-                    "FUSIONDBG loser mints {} {:?} cands {}",
-                    prepared[i].0.label,
-                    b,
-                    candidates[i].len()
-                );
-            }
-        }
-        for (i, (obs, _, bbox)) in prepared.iter().enumerate() {
-            if target[i].is_none() && candidates[i].is_empty() {
-                eprintln!("FUSIONDBG nocand mints {} {:?}", obs.label, bbox);
             }
         }
         prepared
@@ -1003,7 +991,7 @@ mod tests {
 
     #[test]
     fn two_chairs_side_by_side_stay_two_records() {
-        for apart_m in [0.6, 0.7, 0.8] {
+        for apart_m in [0.5, 0.6, 0.7, 0.8] {
             let [a, b, a_side, b_side] = chair_row(apart_m);
             let mut g = ObjectGraph::new(FusionParams::default());
             // Seen together in one face: two detections, two objects, though each is only the
@@ -1040,6 +1028,73 @@ mod tests {
             g.records().map(|r| r.bbox).collect::<Vec<_>>()
         );
         assert!(g.get(hb).is_some_and(|r| r.observations == 1));
+    }
+
+    #[test]
+    fn two_detections_of_one_pass_never_merge() {
+        // Two boxes of one class with no size prior, 0.3 m apart and overlapping: alone, from
+        // passes of their own, the second joins the first (the control).
+        let a = slab(0.0, 0.4, 0.0, 0.4, 0.0, 0.4);
+        let b = slab(0.3, 0.7, 0.0, 0.4, 0.0, 0.4);
+        let item = |support: Vec<Vec3>| {
+            Observation::measured("box", 0.9, support, 1, Provenance::Detector)
+        };
+        let mut apart = ObjectGraph::new(FusionParams::default());
+        let ha = apart.observe(item(a.clone()));
+        assert_eq!(apart.observe(item(b.clone())), ha, "the control: one pass each joins");
+        // Detected together in one face, they are two objects: two records ...
+        let mut g = ObjectGraph::new(FusionParams::default());
+        let hs = g.observe_pass(vec![item(a.clone()), item(b.clone())]);
+        assert_eq!(hs.len(), 2);
+        assert_ne!(hs[0], hs[1], "one pass: two records");
+        assert!(g.seen_apart(hs[0], hs[1]));
+        // ... which later single views update one each, the better-overlapping one ...
+        assert_eq!(g.observe(item(a.clone())), hs[0]);
+        assert_eq!(g.observe(item(b.clone())), hs[1]);
+        // ... and which the merge pass never joins, though they overlap.
+        assert!(g.merge_pass().is_empty());
+        assert_eq!(g.len(), 2);
+        // Seen together again, each detection goes to its own record, not both to one.
+        let again = g.observe_pass(vec![item(b), item(a)]);
+        assert_eq!(again, vec![hs[1], hs[0]]);
+        assert_eq!(g.len(), 2);
+        // The exception: a fragment of the pass (under `fragment_volume_fraction` of the volume
+        // of the record it would join, which the other detection took) is part of that object.
+        let leg = slab(0.0, 0.05, 0.0, 0.05, 0.0, 0.4);
+        let with_leg = g.observe_pass(vec![item(slab(0.0, 0.4, 0.0, 0.4, 0.0, 0.4)), item(leg)]);
+        assert_eq!(with_leg, vec![hs[0], hs[0]], "a leg joins its object");
+        assert_eq!(g.len(), 2);
+    }
+
+    #[test]
+    fn extent_beyond_the_class_prior_splits() {
+        // Two 0.65 m-long parts overlapping by 0.2 m (IoU 0.18, centroids 0.45 m apart): one
+        // 1.1 m object, or two chairs of at most 0.7 m each. The class's prior decides.
+        let a = slab(0.0, 0.65, 0.0, 0.45, 0.0, 0.9);
+        let b = slab(0.45, 1.1, 0.0, 0.45, 0.0, 0.9);
+        let obs = |support: Vec<Vec3>, max_size_m: Option<f64>| {
+            let mut o = Observation::measured("chair", 0.9, support, 1, Provenance::Detector);
+            o.max_size_m = max_size_m;
+            o
+        };
+        // No prior, or one the union fits (a sofa's 3.2 m): one record.
+        for prior in [None, Some(3.2)] {
+            let mut g = ObjectGraph::new(FusionParams::default());
+            let ha = g.observe(obs(a.clone(), prior));
+            assert_eq!(g.observe(obs(b.clone(), prior)), ha, "prior {prior:?}: joins");
+        }
+        // A chair's plan (0.7 m; 1.1 m is past it plus the 0.3 m tolerance): two records, and
+        // the merge pass keeps them apart.
+        let mut g = ObjectGraph::new(FusionParams::default());
+        let ha = g.observe(obs(a, Some(0.7)));
+        let hb = g.observe(obs(b, Some(0.7)));
+        assert_ne!(ha, hb, "beyond a chair's plan: two chairs");
+        assert!(!g.seen_apart(ha, hb), "kept apart by extent alone");
+        assert!(g.merge_pass().is_empty());
+        for h in [ha, hb] {
+            let long = g.get(h).and_then(|r| r.bbox).map(|b| b.size.x.max(b.size.y));
+            assert!(long.is_some_and(|l| l < 0.7), "{long:?}");
+        }
     }
 
     #[test]

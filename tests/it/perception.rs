@@ -294,6 +294,7 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
             "office",
             "hotel_room",
             "apartment",
+            "two_level",
         ]
     } else {
         match std::env::var("PERCEPTION_SCENES") {
