@@ -55,13 +55,21 @@ fn footprint_intersection_area(a: &OrientedBox, b: &OrientedBox) -> f64 {
     }
 }
 
-/// 3D IoU of yaw-oriented boxes: footprint polygon intersection times height overlap, over the union.
-pub fn iou_3d(a: &OrientedBox, b: &OrientedBox) -> f64 {
+/// The volume two yaw-oriented boxes share: footprint polygon intersection times height overlap.
+pub fn intersection_volume(a: &OrientedBox, b: &OrientedBox) -> f64 {
     let h = (a.z_max().min(b.z_max()) - a.z_min().max(b.z_min())).max(0.0);
     if h <= 0.0 {
         return 0.0;
     }
-    let inter = footprint_intersection_area(a, b) * h;
+    footprint_intersection_area(a, b) * h
+}
+
+/// 3D IoU of yaw-oriented boxes: footprint polygon intersection times height overlap, over the union.
+pub fn iou_3d(a: &OrientedBox, b: &OrientedBox) -> f64 {
+    let inter = intersection_volume(a, b);
+    if inter <= 0.0 {
+        return 0.0;
+    }
     let union = a.volume() + b.volume() - inter;
     if union <= 0.0 {
         0.0

@@ -24,7 +24,7 @@ mod obb;
 mod vec;
 
 pub use camera::Bearing;
-pub use iou::iou_3d;
+pub use iou::{intersection_volume, iou_3d};
 pub use metric::{
     KeepOut, Passage, Segment2, footprint_distance, footprint_gap_m, footprints_overlap,
     object_distance, passage_segment,

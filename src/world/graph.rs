@@ -27,7 +27,7 @@ use std::collections::{BTreeMap, BTreeSet, HashSet};
 use crate::contract::SharedMatcher;
 use crate::geometry::{
     Bearing, OrientedBox, Vec3, ViewExtent, complete_box, fit_box, fit_box_trimmed,
-    footprint_gap_m, iou_3d,
+    footprint_gap_m, intersection_volume, iou_3d,
 };
 use crate::handle::{Handle, HandleError, HandleKind, Registry};
 
@@ -96,6 +96,11 @@ pub struct FusionParams {
     /// it. 0.33: ours; a whole chair beside a record of two fused chairs has about 0.4 of its
     /// volume, the fragments that minted spurious records on the two-level fixture under 0.25.
     pub fragment_volume_fraction: f64,
+    /// Two detections of one pass whose boxes share at least this fraction of the smaller one's
+    /// volume are one object reported twice (a detector's duplicate box, or a mask bled over a
+    /// neighbour that still holds the object), not two: the second joins the record the first
+    /// took. Side-by-side objects share next to none of their volume. 0.5: ours.
+    pub duplicate_overlap_fraction: f64,
 }
 
 impl Default for FusionParams {
@@ -114,6 +119,7 @@ impl Default for FusionParams {
             merge_min_height_overlap: 0.5,
             size_tolerance_m: 0.3,
             fragment_volume_fraction: 0.33,
+            duplicate_overlap_fraction: 0.5,
         }
     }
 }
@@ -602,7 +608,9 @@ impl ObjectGraph {
             }
         }
         // A fragment (a leg, the top of a back) whose record another detection of the pass took
-        // is no evidence of a second object: it joins that record as it would alone.
+        // is no evidence of a second object: it joins that record as it would alone. So does a
+        // detection whose box mostly overlaps the box of the detection that took the record.
+        let winners: Vec<Option<Handle>> = target.clone();
         for (i, (_, _, bbox)) in prepared.iter().enumerate() {
             if target[i].is_some() {
                 continue;
@@ -614,9 +622,17 @@ impl ObjectGraph {
                 .records
                 .get(best)
                 .and_then(|r| r.bbox)
-                .map_or(0.0, |rb| rb.size.x * rb.size.y * rb.size.z);
-            if b.size.x * b.size.y * b.size.z < self.params.fragment_volume_fraction * record_volume
-            {
+                .map_or(0.0, |rb| rb.volume());
+            let fragment = b.volume() < self.params.fragment_volume_fraction * record_volume;
+            let duplicate = winners
+                .iter()
+                .position(|w| w.as_ref() == Some(best))
+                .and_then(|j| prepared[j].2.as_ref())
+                .is_some_and(|w| {
+                    intersection_volume(b, w)
+                        >= self.params.duplicate_overlap_fraction * b.volume().min(w.volume())
+                });
+            if fragment || duplicate {
                 target[i] = Some(*best);
             }
         }
@@ -1041,7 +1057,11 @@ mod tests {
         };
         let mut apart = ObjectGraph::new(FusionParams::default());
         let ha = apart.observe(item(a.clone()));
-        assert_eq!(apart.observe(item(b.clone())), ha, "the control: one pass each joins");
+        assert_eq!(
+            apart.observe(item(b.clone())),
+            ha,
+            "the control: one pass each joins"
+        );
         // Detected together in one face, they are two objects: two records ...
         let mut g = ObjectGraph::new(FusionParams::default());
         let hs = g.observe_pass(vec![item(a.clone()), item(b.clone())]);
@@ -1067,6 +1087,33 @@ mod tests {
     }
 
     #[test]
+    fn one_object_reported_twice_in_a_pass_is_one_record() {
+        // A stool's record, then a pass with the stool again and a second, larger box of the same
+        // class around it (a mask bled over a neighbour): the larger one holds all of the first,
+        // so it is the same object reported twice and joins the record; no second stool.
+        let stool = slab(0.0, 0.35, 0.0, 0.35, 0.0, 0.65);
+        let item = |support: Vec<Vec3>| {
+            Observation::measured("stool", 0.9, support, 1, Provenance::Detector)
+        };
+        let mut g = ObjectGraph::new(FusionParams::default());
+        let h = g.observe(item(stool.clone()));
+        let bled = slab(-0.1, 0.5, -0.1, 0.5, 0.1, 0.6);
+        let hs = g.observe_pass(vec![item(stool), item(bled)]);
+        assert_eq!(hs, vec![h, h], "one stool reported twice");
+        assert_eq!(g.len(), 1);
+        // The control: the same larger box beside the stool, not around it, is a second object.
+        let beside = slab(0.25, 0.85, -0.1, 0.5, 0.1, 0.6);
+        let mut g = ObjectGraph::new(FusionParams::default());
+        let h = g.observe(item(slab(0.0, 0.35, 0.0, 0.35, 0.0, 0.65)));
+        let hs = g.observe_pass(vec![
+            item(slab(0.0, 0.35, 0.0, 0.35, 0.0, 0.65)),
+            item(beside),
+        ]);
+        assert_eq!(hs[0], h);
+        assert_ne!(hs[1], h, "side by side: two objects");
+    }
+
+    #[test]
     fn extent_beyond_the_class_prior_splits() {
         // Two 0.65 m-long parts overlapping by 0.2 m (IoU 0.18, centroids 0.45 m apart): one
         // 1.1 m object, or two chairs of at most 0.7 m each. The class's prior decides.
@@ -1081,7 +1128,11 @@ mod tests {
         for prior in [None, Some(3.2)] {
             let mut g = ObjectGraph::new(FusionParams::default());
             let ha = g.observe(obs(a.clone(), prior));
-            assert_eq!(g.observe(obs(b.clone(), prior)), ha, "prior {prior:?}: joins");
+            assert_eq!(
+                g.observe(obs(b.clone(), prior)),
+                ha,
+                "prior {prior:?}: joins"
+            );
         }
         // A chair's plan (0.7 m; 1.1 m is past it plus the 0.3 m tolerance): two records, and
         // the merge pass keeps them apart.
@@ -1092,7 +1143,10 @@ mod tests {
         assert!(!g.seen_apart(ha, hb), "kept apart by extent alone");
         assert!(g.merge_pass().is_empty());
         for h in [ha, hb] {
-            let long = g.get(h).and_then(|r| r.bbox).map(|b| b.size.x.max(b.size.y));
+            let long = g
+                .get(h)
+                .and_then(|r| r.bbox)
+                .map(|b| b.size.x.max(b.size.y));
             assert!(long.is_some_and(|l| l < 0.7), "{long:?}");
         }
     }

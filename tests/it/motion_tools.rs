@@ -54,7 +54,9 @@ impl Platform for Shared {
 }
 
 fn scene(name: &str) -> Scene {
-    if name == "two_level.json" && let Ok(p) = std::env::var("TMP_TWO_LEVEL") {
+    if name == "two_level.json"
+        && let Ok(p) = std::env::var("TMP_TWO_LEVEL")
+    {
         return load_scene(std::path::Path::new(&p)).expect("tmp scene");
     }
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -155,7 +157,12 @@ fn explore_covers_the_apartment_within_the_navigation_cutoff() {
         stops.push(r.stopped);
         let truth = {
             let p = sim.lock().expect("sim");
-            true_coverage(&scene, &area, &path_of(p.world().trajectory(), u64::MAX, 0.25), 5.0)
+            true_coverage(
+                &scene,
+                &area,
+                &path_of(p.world().trajectory(), u64::MAX, 0.25),
+                5.0,
+            )
         };
         eprintln!(
             "explore {calls}: {:?}, {} steps, seen {:.1} of {:.1} m2 ({:.3}), ground truth {truth:.3}, at ({:.1}, {:.1}), {:.0} s left",
@@ -542,11 +549,22 @@ fn zz_explore_diagnosis() {
     let world = SimWorld::new(scene.clone(), WorldParams::default());
     let sim = Arc::new(Mutex::new(SimPlatform::new(world)));
     let _ = std::fs::create_dir_all(&out);
-    let trace = embodied_nav_mcp::nav::trace::Trace::create(std::path::Path::new(&format!("{out}/trace.jsonl"))).expect("trace");
-    let mut s = Navigator::new(config, Box::new(Shared(sim.clone())), Box::new(NullModel), Some(trace));
+    let trace = embodied_nav_mcp::nav::trace::Trace::create(std::path::Path::new(&format!(
+        "{out}/trace.jsonl"
+    )))
+    .expect("trace");
+    let mut s = Navigator::new(
+        config,
+        Box::new(Shared(sim.clone())),
+        Box::new(NullModel),
+        Some(trace),
+    );
     let area: Vec<Vec2> = {
         let p = sim.lock().expect("sim");
-        points_xy(p.world().traversable()).into_iter().step_by(4).collect()
+        points_xy(p.world().traversable())
+            .into_iter()
+            .step_by(4)
+            .collect()
     };
     eprintln!("area {:.1} m2 (sim)", area.len() as f64 * 0.05 * 0.05 * 4.0);
     for call in 1..=3 {
@@ -557,14 +575,32 @@ fn zz_explore_diagnosis() {
         let covered = true_coverage(&scene, &area, &path, 5.0);
         eprintln!(
             "explore {call}: {:?} {} steps, server {:.1}/{:.1} ({:.3}) truth {covered:.3} at ({:.1},{:.1})",
-            r.stopped, r.steps, r.coverage.seen_m2, r.coverage.traversable_m2, r.coverage.fraction, r.pose.x, r.pose.y
+            r.stopped,
+            r.steps,
+            r.coverage.seen_m2,
+            r.coverage.traversable_m2,
+            r.coverage.fraction,
+            r.pose.x,
+            r.pose.y
         );
         let pose = Vec2::new(r.pose.x, r.pose.y);
         let seen = s.seen_area();
         if let Some(m) = seen.map() {
-            eprintln!("  unseen reachable {:.2} m2", m.unseen_reachable_m2(pose, &[]));
+            eprintln!(
+                "  unseen reachable {:.2} m2",
+                m.unseen_reachable_m2(pose, &[])
+            );
             for c in m.candidates(pose, &[], &[]) {
-                eprintln!("  cand {:?} cells {} centroid ({:.2},{:.2}) goal {:?} cost {:.1} gain {:.2}", c.verdict, c.cells, c.centroid.x, c.centroid.y, c.goal(), c.cost_m, c.gain_m2);
+                eprintln!(
+                    "  cand {:?} cells {} centroid ({:.2},{:.2}) goal {:?} cost {:.1} gain {:.2}",
+                    c.verdict,
+                    c.cells,
+                    c.centroid.x,
+                    c.centroid.y,
+                    c.goal(),
+                    c.cost_m,
+                    c.gain_m2
+                );
             }
             let (mut lo, mut hi) = (Vec2::new(1e9, 1e9), Vec2::new(-1e9, -1e9));
             let cells: Vec<_> = m.cells().collect();
@@ -573,10 +609,16 @@ fn zz_explore_diagnosis() {
                 hi = Vec2::new(hi.x.max(q.x), hi.y.max(q.y));
             }
             let k = 40.0;
-            let (w, h) = (((hi.x - lo.x) * k) as u32 + 8, ((hi.y - lo.y) * k) as u32 + 8);
+            let (w, h) = (
+                ((hi.x - lo.x) * k) as u32 + 8,
+                ((hi.y - lo.y) * k) as u32 + 8,
+            );
             let mut img = image::RgbImage::from_pixel(w, h, image::Rgb([255, 255, 255]));
             let mut put = |q: Vec2, c: [u8; 3], r: i32| {
-                let (x, y) = (((q.x - lo.x) * k) as i32 + 4, (h as i32 - 4) - ((q.y - lo.y) * k) as i32);
+                let (x, y) = (
+                    ((q.x - lo.x) * k) as i32 + 4,
+                    (h as i32 - 4) - ((q.y - lo.y) * k) as i32,
+                );
                 for dx in -r..=r {
                     for dy in -r..=r {
                         let (a, b) = (x + dx, y + dy);
@@ -587,7 +629,15 @@ fn zz_explore_diagnosis() {
                 }
             };
             for (q, t, sn, o) in &cells {
-                let c = if *o { [0, 0, 0] } else if *sn { [120, 200, 120] } else if *t { [230, 180, 180] } else { [255, 255, 255] };
+                let c = if *o {
+                    [0, 0, 0]
+                } else if *sn {
+                    [120, 200, 120]
+                } else if *t {
+                    [230, 180, 180]
+                } else {
+                    [255, 255, 255]
+                };
                 put(*q, c, 4);
             }
             for q in &path {

@@ -2,7 +2,8 @@
 //! while the palette detector, the mask lift and fusion build the object graph at 2 Hz; the graph
 //! is scored against the scene's ground truth (issue #5, "Done when"):
 //! - of the objects the default vocabulary admits that cover >= 200 px in >= 3 processed frames,
-//!   >= 90% have exactly one record;
+//!   >= 90% have exactly one record (a record whose footprint also holds the centre of a second
+//!   object of the class, a row of chairs fused into one, counts for neither: issue #17);
 //! - duplicates are < 5% of records;
 //! - the median 3D IoU with ground truth is > 0.5 for those objects larger than 0.3 m;
 //! - objects outside the vocabulary are counted separately.
@@ -11,7 +12,7 @@
 //! `expand_vocab`, and `verify_present` recovers a small object the default floor missed.
 //!
 //! CI runs two scenes; `PERCEPTION_SCENES=all cargo test --release --test it perception:: -- --nocapture`
-//! runs every fixture.
+//! runs every fixture, the two-level home of issue #17 included.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::{Arc, Mutex};
@@ -135,6 +136,10 @@ struct Score {
     ious: Vec<f64>,
     outside_vocab: usize,
     unassigned_records: usize,
+    /// Records whose footprint holds the centre of a second object of their object's class: a row
+    /// of chairs fused into one (issue #17). The object such a record is assigned to does not
+    /// count as having exactly one record, though it has one.
+    merged: usize,
 }
 
 /// Assign each measured record to the ground-truth object its box overlaps most (or whose
@@ -201,11 +206,21 @@ fn score(s: &Navigator, scene: &Scene, seen: &Seen) -> Score {
             .get(id)
             .map(|v| v.iter().filter(|(l, _)| l == class).collect())
             .unwrap_or_default();
-        if recs.len() == 1 {
+        let (gt, gt_label) = &boxes[id];
+        let merged = recs.len() == 1
+            && boxes.iter().any(|(other, (o, label))| {
+                other != id
+                    && label == gt_label
+                    && recs[0]
+                        .1
+                        .contains(Vec3::new(o.centre.x, o.centre.y, recs[0].1.centre.z))
+            });
+        if merged {
+            sc.merged += 1;
+        } else if recs.len() == 1 {
             sc.exactly_one += 1;
         }
-        let (gt, _) = &boxes[id];
-        if recs.len() != 1 && std::env::var("PERCEPTION_MISSES").is_ok() {
+        if (recs.len() != 1 || merged) && std::env::var("PERCEPTION_MISSES").is_ok() {
             // What happened to the miss: two records, or none assigned to it (and then whether a
             // record of its class lies on it but scored against a neighbour).
             let near: Vec<String> = s
@@ -231,8 +246,13 @@ fn score(s: &Navigator, scene: &Scene, seen: &Seen) -> Score {
                 })
                 .collect();
             eprintln!(
-                "  MISS {id} {class} (frames {frames}): {} records; gt c=({:.2},{:.2},{:.2}) s=({:.2},{:.2},{:.2}); own-class records on it (maybe matched to a neighbour): {near:?}",
+                "  MISS {id} {class} (frames {frames}): {} records{}; gt c=({:.2},{:.2},{:.2}) s=({:.2},{:.2},{:.2}); own-class records on it (maybe matched to a neighbour): {near:?}",
                 recs.len(),
+                if merged {
+                    ", merged with a neighbour"
+                } else {
+                    ""
+                },
                 gt.centre.x,
                 gt.centre.y,
                 gt.centre.z,
@@ -317,10 +337,11 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
         let mut sc = score(&s, &scene, &seen);
         let stats = s.perception().map(|p| p.stats).unwrap_or_default();
         eprintln!(
-            "{name}: eligible {} exactly-one {} ({:.0}%), records {} duplicates {} ({:.1}%), median IoU {:.3} over {}, outside vocab {}, unassigned records {}; {:?}",
+            "{name}: eligible {} exactly-one {} ({:.0}%), merged {}, records {} duplicates {} ({:.1}%), median IoU {:.3} over {}, outside vocab {}, unassigned records {}; {:?}",
             sc.eligible,
             sc.exactly_one,
             100.0 * sc.exactly_one as f64 / sc.eligible.max(1) as f64,
+            sc.merged,
             sc.records,
             sc.duplicates,
             100.0 * sc.duplicates as f64 / sc.records.max(1) as f64,
@@ -332,6 +353,7 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
         );
         total.eligible += sc.eligible;
         total.exactly_one += sc.exactly_one;
+        total.merged += sc.merged;
         total.records += sc.records;
         total.duplicates += sc.duplicates;
         total.ious.extend(sc.ious);
@@ -341,9 +363,10 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
     let dup = total.duplicates as f64 / total.records.max(1) as f64;
     let iou = median(&mut total.ious);
     eprintln!(
-        "overall: {} eligible, exactly one {:.1}%, duplicates {:.1}% of {} records, median IoU {:.3} over {}, outside vocabulary {}",
+        "overall: {} eligible, exactly one {:.1}%, merged with a neighbour {}, duplicates {:.1}% of {} records, median IoU {:.3} over {}, outside vocabulary {}",
         total.eligible,
         100.0 * one,
+        total.merged,
         100.0 * dup,
         total.records,
         iou,
@@ -361,7 +384,10 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
     // 85.5% / 3.9% / 0.589 with MiniLM; flat classes keeping their floor returns (the rug), the
     // fragment join asking for a shared height (a TV on its cabinet) and updates held to the
     // class's size and depth (desks pushed together) make it 93.5% / 2.5% / 0.593 (all seven
-    // fixtures: 92.4% / 4.3% / 0.596, hence the floor). The misses
+    // fixtures: 92.4% / 4.3% / 0.596, hence the floor). Issue #17 (one face's detections fused
+    // jointly, chairs held to their plan length, a detection overlapping the pass's winner joining
+    // it): all eight scenes with two_level 92.2% / 1.2% / 0.593 (two_level 81% with two merged
+    // rows before, 92% and none after; the seven older scenes unchanged). The misses
     // left: a ceiling light and a chair the lidar never returns from, and a remote with fewer
     // than the paper's 10 returns in any frame.
     assert!(
