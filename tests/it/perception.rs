@@ -2,8 +2,8 @@
 //! while the palette detector, the mask lift and fusion build the object graph at 2 Hz; the graph
 //! is scored against the scene's ground truth (issue #5, "Done when"):
 //! - of the objects the default vocabulary admits that cover >= 200 px in >= 3 processed frames,
-//!   >= 90% have exactly one record (a record whose footprint also holds the centre of a second
-//!   object of the class, a row of chairs fused into one, counts for neither: issue #17);
+//!   at least 90% have exactly one record (a record whose footprint also holds the centre of a
+//!   second object of the class, a row of chairs fused into one, counts for neither: issue #17);
 //! - duplicates are < 5% of records;
 //! - the median 3D IoU with ground truth is > 0.5 for those objects larger than 0.3 m;
 //! - objects outside the vocabulary are counted separately.
