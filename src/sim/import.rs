@@ -68,8 +68,8 @@ use std::path::PathBuf;
 
 use super::colours::colour_of_word;
 use super::scene::{
-    MOUNTING_KEY, MOUNTING_WALL, Rgb, Scene, SceneObject, Spawn, Structure, StructureKind,
-    footprint_gap_m,
+    FLOOR_TOP_MAX_M, MOUNTING_KEY, MOUNTING_WALL, OVERHEAD_BOTTOM_MIN_M, Rgb, Scene, SceneObject,
+    Spawn, Structure, StructureKind, footprint_gap_m,
 };
 use crate::geometry::Vec2;
 use list::{ListBox, Role, Warnings, axis_diff_rad, is_anonymous, normalised, parse_line, role_of};
@@ -106,6 +106,10 @@ pub const WALL_MAX_THICKNESS_M: f64 = 0.6;
 pub const FRAME_WALL_MAX_AXIS_DIFF_RAD: f64 = 15.0 * PI / 180.0;
 /// ... and the frame's centre is at most this far outside the wall's footprint (list jitter).
 pub const FRAME_IN_WALL_MAX_OFFSET_M: f64 = 0.15;
+/// ... and at least this fraction of the frame's (or door's) height is within the wall's (ours: a
+/// door in its wall shares all of it, less fitting noise; an upper level's door above a
+/// ground-floor wall shares none, and must not open the ground floor's wall beneath it).
+pub const FRAME_WALL_MIN_HEIGHT_SHARE: f64 = 0.5;
 /// A door belongs to the nearest frame whose centre is at most this far from its own: an open
 /// door swung 90 degrees has its centre about 0.7 door widths from the frame's.
 pub const DOOR_TO_FRAME_MAX_DIST_M: f64 = 1.2;
@@ -271,15 +275,69 @@ fn renumber_duplicates(
     }
 }
 
-/// Walls a box of `half_len_m` along `axis` at `p` stands in: parallel within
+/// Labels of floor coverings, after normalisation: whatever their box, they lie on the floor.
+pub const FLOOR_COVERING_LABELS: &[&str] = &[
+    "carpet",
+    "carpets",
+    "rug",
+    "rugs",
+    "mat",
+    "mats",
+    "doormat",
+    "door mat",
+    "bath mat",
+    "floor mat",
+];
+/// A floor covering whose box reaches the planner's obstacle height is given this thickness, its
+/// bottom kept (ours: a thick rug is 2-3 cm; a scanned carpet's box is deeper by the floor's
+/// unevenness, or reaches the ceiling when its segment bled into the walls, and as a block it would
+/// fill the room it lies in).
+pub const FLOOR_COVERING_THICKNESS_M: f64 = 0.03;
+
+/// Floor coverings ([`FLOOR_COVERING_LABELS`]) standing on the ground floor (bottom under
+/// [`OVERHEAD_BOTTOM_MIN_M`]) whose box reaches [`FLOOR_TOP_MAX_M`] are flattened to
+/// [`FLOOR_COVERING_THICKNESS_M`], with a warning naming the line: the robot drives over a carpet.
+fn flatten_floor_coverings(boxes: &mut [ListBox], warnings: &mut Warnings) {
+    for b in boxes.iter_mut() {
+        let covering = FLOOR_COVERING_LABELS.contains(&normalised(&b.label).as_str());
+        if !covering || b.z_min() >= OVERHEAD_BOTTOM_MIN_M || b.z_max() < FLOOR_TOP_MAX_M {
+            continue;
+        }
+        let (bottom, height) = (b.z_min(), b.size[2]);
+        b.size[2] = FLOOR_COVERING_THICKNESS_M;
+        b.centre[2] = bottom + FLOOR_COVERING_THICKNESS_M / 2.0;
+        warnings.push(
+            b.line,
+            format!(
+                "`{}` is a floor covering {height:.2} m high: flattened to {FLOOR_COVERING_THICKNESS_M} m on its bottom (driven over)",
+                b.label
+            ),
+        );
+    }
+}
+
+/// Walls box `b` (`half_len_m` along `axis`) stands in: parallel within
 /// [`FRAME_WALL_MAX_AXIS_DIFF_RAD`], centre within [`FRAME_IN_WALL_MAX_OFFSET_M`] of the wall's
-/// faces, overlapping the wall along its length. (index, along, |across|), nearest the wall's
+/// faces, overlapping the wall along its length, and sharing at least
+/// [`FRAME_WALL_MIN_HEIGHT_SHARE`] of its height with the wall's (an upper level's door over a
+/// ground-floor wall stands in no ground-floor wall). (index, along, |across|), nearest the wall's
 /// centre line first.
-fn walls_holding(walls: &[WallCut], p: Vec2, axis: f64, half_len_m: f64) -> Vec<(usize, f64, f64)> {
+fn walls_holding(
+    walls: &[WallCut],
+    b: &ListBox,
+    axis: f64,
+    half_len_m: f64,
+) -> Vec<(usize, f64, f64)> {
+    let p = b.xy();
+    let height = (b.z_max() - b.z_min()).max(MIN_PIECE_M);
     let mut out: Vec<(usize, f64, f64)> = walls
         .iter()
         .enumerate()
         .filter(|(_, w)| axis_diff_rad(w.axis_rad, axis) <= FRAME_WALL_MAX_AXIS_DIFF_RAD)
+        .filter(|(_, w)| {
+            let shared = b.z_max().min(w.z_max) - b.z_min().max(w.z_min);
+            shared >= FRAME_WALL_MIN_HEIGHT_SHARE * height
+        })
         .filter_map(|(k, w)| {
             let (along, across) = w.local(p);
             let off = across.abs() - w.thickness_m / 2.0;
@@ -305,6 +363,7 @@ fn assemble(
     mut warnings: Warnings,
 ) -> Result<Imported, ImportError> {
     renumber_duplicates(&mut boxes, &colours, &mut warnings);
+    flatten_floor_coverings(&mut boxes, &mut warnings);
     let mut dropped = 0usize;
     let mut floors = Vec::new();
     let mut ceilings = Vec::new();
@@ -386,7 +445,7 @@ fn assemble(
     for f in &frames {
         let (frame_axis, frame_len, frame_depth) = f.long_axis();
         // The walls it stands in: parallel, and the frame's centre on (or just off) the footprint.
-        let hosts = walls_holding(&walls, f.xy(), frame_axis, frame_len / 2.0);
+        let hosts = walls_holding(&walls, f, frame_axis, frame_len / 2.0);
         let axis = match hosts.first() {
             Some(&(k, _, _)) => walls[k].axis_rad,
             None => {
@@ -401,9 +460,12 @@ fn assemble(
             .first()
             .map_or(frame_depth, |&(k, _, _)| walls[k].thickness_m);
         for &(k, along, _) in &hosts {
-            walls[k]
-                .cuts
-                .push((along - frame_len / 2.0, along + frame_len / 2.0, f.z_max()));
+            walls[k].cuts.push(Cut {
+                from: along - frame_len / 2.0,
+                to: along + frame_len / 2.0,
+                bottom: f.z_min(),
+                top: f.z_max(),
+            });
         }
         let u = Vec2::new(axis.cos(), axis.sin());
         let opening_w = (frame_len - 2.0 * JAMB_THICKNESS_M).max(MIN_PIECE_M);
@@ -485,7 +547,7 @@ fn assemble(
         .chain(doorways.iter().map(|d| (*d, true)));
     for (d, named_doorway) in unframed {
         let (door_axis, door_len, door_depth) = d.long_axis();
-        let hosts = walls_holding(&walls, d.xy(), door_axis, door_len / 2.0);
+        let hosts = walls_holding(&walls, d, door_axis, door_len / 2.0);
         let Some(&(host, _, _)) = hosts.first() else {
             if named_doorway {
                 dropped += 1;
@@ -507,9 +569,12 @@ fn assemble(
         };
         let wall_thickness = walls[host].thickness_m;
         for &(k, along, _) in &hosts {
-            walls[k]
-                .cuts
-                .push((along - door_len / 2.0, along + door_len / 2.0, d.z_max()));
+            walls[k].cuts.push(Cut {
+                from: along - door_len / 2.0,
+                to: along + door_len / 2.0,
+                bottom: d.z_min(),
+                top: d.z_max(),
+            });
         }
         if named_doorway {
             doorway_count += 1;
@@ -763,8 +828,19 @@ struct WallCut {
     thickness_m: f64,
     z_min: f64,
     z_max: f64,
-    /// (start, end) along the axis from the centre, and the top of the frame that made the cut.
-    cuts: Vec<(f64, f64, f64)>,
+    /// The openings cut into it.
+    cuts: Vec<Cut>,
+}
+
+/// An opening cut into a wall by a frame, door or doorway standing in it.
+struct Cut {
+    /// Start and end along the wall's axis, from its centre.
+    from: f64,
+    to: f64,
+    /// Bottom and top of the box that made the cut: the wall stays below and above it (a sill, a
+    /// header; on a wall two storeys high, the storey the opening is not in).
+    bottom: f64,
+    top: f64,
 }
 
 impl WallCut {
@@ -799,20 +875,25 @@ impl WallCut {
             self.axis_rad,
         )
     }
-    /// The wall less its openings: full-height pieces between cuts, header pieces above frames.
+    /// The wall less its openings: full-height pieces between cuts, header pieces above them and
+    /// sill pieces below them.
     fn pieces(mut self) -> Vec<Structure> {
-        self.cuts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        self.cuts.sort_by(|a, b| a.from.total_cmp(&b.from));
         let mut out = Vec::new();
         let mut s = -self.half_len_m;
-        for &(c0, c1, top) in &self.cuts {
-            let c0 = c0.max(-self.half_len_m);
-            let c1 = c1.min(self.half_len_m);
+        for c in &self.cuts {
+            let c0 = c.from.max(-self.half_len_m);
+            let c1 = c.to.min(self.half_len_m);
             if c0 - s > MIN_PIECE_M {
                 out.push(self.piece(s, c0, self.z_min, self.z_max));
             }
             let from = c0.max(s);
-            if c1 - from > MIN_PIECE_M && self.z_max - top > MIN_PIECE_M {
-                out.push(self.piece(from, c1, top, self.z_max));
+            if c1 - from > MIN_PIECE_M && self.z_max - c.top > MIN_PIECE_M {
+                out.push(self.piece(from, c1, c.top.max(self.z_min), self.z_max));
+            }
+            // A sill lower than the planner's obstacle height is fitting noise at a door's foot.
+            if c1 - from > MIN_PIECE_M && c.bottom - self.z_min > FLOOR_TOP_MAX_M {
+                out.push(self.piece(from, c1, self.z_min, c.bottom.min(self.z_max)));
             }
             s = s.max(c1);
         }

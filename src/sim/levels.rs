@@ -59,6 +59,15 @@ pub const RAIL_LABELS: &[&str] = &[
     "rails",
     "balustrade",
     "balustrades",
+    // HM3D's names: a handrail is a "stair handle", a rail of the flight a "stairs railing".
+    "stair handle",
+    "stair handles",
+    "stairs handle",
+    "stairs handles",
+    "stairs railing",
+    "stairs railings",
+    "stairs rail",
+    "stairs rails",
 ];
 
 /// How far beyond a staircase's end (m) the upper floor slab it meets may begin. Ours: object
@@ -77,8 +86,10 @@ pub const STAIR_RAIL_MAX_GAP_M: f64 = 0.3;
 pub const STAIR_RAIL_MAX_AXIS_DIFF_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
 
 /// A stair rail starts at most this high (m) above the flight's foot: it rises from the floor
-/// beside the first steps.
-pub const STAIR_RAIL_MAX_FOOT_DZ_M: f64 = 0.5;
+/// beside the first steps (its posts in the box), or its box starts at the handrail itself, a
+/// handrail's height over the first tread (ours: building codes ask 0.86-0.97 m, plus one rise;
+/// scanned layouts box the handrail alone, 0.9 m up).
+pub const STAIR_RAIL_MAX_FOOT_DZ_M: f64 = 1.2;
 
 /// A label lower-cased, underscores and runs of whitespace made single spaces, trimmed.
 pub fn normalise_label(label: &str) -> String {
@@ -541,6 +552,31 @@ mod tests {
         assert!(is_obstacle_box(&segs[0]));
         assert!(segs.last().unwrap().z_min() > OVERHEAD_BOTTOM_MIN_M);
         assert!((segs.last().unwrap().z_max() - 3.8).abs() < 1e-9);
+    }
+
+    /// HM3D boxes the handrail alone: a `stair handle` from 0.9 m over the first tread to 0.9 m
+    /// over the landing, beside the flight. It follows the flight's slope (its 6 m box as a solid
+    /// block 0.9 m up would wall off the free space under the high end).
+    #[test]
+    fn a_scanned_stair_handle_starting_at_handrail_height_follows_the_flight() {
+        let stairs = object(1, "stair", [0.0, 0.0, 1.45], [3.6, 1.1, 2.9], 0.0);
+        let handle = object(2, "Stair Handle", [0.0, 0.5, 2.35], [3.6, 0.12, 2.9], 3.1);
+        let mut sc = scene(
+            vec![stairs, handle],
+            vec![
+                slab([0.0, 0.0], [20.0, 20.0], 0.0, 0.0),
+                slab([4.8, 0.0], [6.0, 8.0], 2.9, 0.0),
+            ],
+        );
+        assert!(resolve(&mut sc).is_empty());
+        let ObjectForm::StairRail(side) = sc.objects[1].form() else {
+            panic!("{:?}", sc.objects[1].attributes)
+        };
+        // Its heading is reversed (3.1 rad): it rises toward its own -length, the flight's +x.
+        assert_eq!(side, RiseSide::MinusLength);
+        let segs = sc.objects[1].solid_boxes();
+        assert!(segs.last().unwrap().z_min() > OVERHEAD_BOTTOM_MIN_M);
+        assert!(segs.last().unwrap().centre.x > segs[0].centre.x);
     }
 
     #[test]

@@ -429,3 +429,84 @@ fn cut_and_blanked_inputs_never_panic() {
         }
     }
 }
+
+/// An upper level's door (and frame) over a ground-floor wall's line opens the upper storey only:
+/// a wall two storeys high keeps its ground-floor part beneath the opening, and a ground-floor
+/// wall under an upper door stands in no door at all (issue #17: HM3D's upper-floor doors opened
+/// holes in the ground floor's walls under them).
+#[test]
+fn an_upper_floor_door_leaves_the_ground_floor_wall_beneath_it_whole() {
+    // The dividing wall two storeys high (0..5.5 m), an upper slab, a doorway box up on it.
+    let tall = "0 2 0 -0.05 8 4 0.1 0 \"floor\"\n\
+                1 2 2 2.75 8 0.2 5.5 0 \"wall\"\n\
+                2 2 -2 2.75 8 0.2 5.5 0 \"wall\"\n\
+                3 -2 0 2.75 4 0.2 5.5 1.5707963 \"wall\"\n\
+                4 6 0 2.75 4 0.2 5.5 1.5707963 \"wall\"\n\
+                5 2 0 2.75 4 0.2 5.5 1.5707963 \"wall\"\n\
+                6 2 0 2.85 8 4 0.1 0 \"floor\"\n\
+                7 2 0 3.95 0.9 0.2 2.1 1.5707963 \"door\"\n";
+    let i = import_text(tall, None, "t").unwrap();
+    warned(&i, 8, "spans its wall's thickness");
+    assert!(!reaches(&i.scene, EAST), "{:?}", i.scene.description);
+    // The wall's piece under the opening reaches from the floor to the opening's bottom.
+    assert!(
+        i.scene.structures_of(StructureKind::Wall).any(|w| {
+            let b = w.bbox();
+            b.z_min().abs() < 1e-9
+                && (b.z_max() - 2.9).abs() < 1e-6
+                && b.contains_xy(Vec2::new(2.0, 0.0))
+        }),
+        "a sill piece under the upper doorway"
+    );
+    // A ground-floor wall (2.7 m) under an upper door: the door stands in no wall.
+    let i = import_text(
+        &two_rooms("6 2 0 2.85 8 4 0.1 0 \"floor\"\n7 2 0 3.95 0.9 0.04 2.1 1.5707963 \"door\"\n"),
+        None,
+        "t",
+    )
+    .unwrap();
+    warned(&i, 8, "stands in no wall");
+    assert!(!reaches(&i.scene, EAST));
+    // The same door on the ground floor opens the wall as before.
+    let i = import_text(
+        &two_rooms("6 2 0 1.05 0.9 0.2 2.1 1.5707963 \"door\"\n"),
+        None,
+        "t",
+    )
+    .unwrap();
+    assert!(reaches(&i.scene, EAST));
+}
+
+/// A floor covering is driven over whatever its box: a scanned carpet whose box reaches the
+/// ceiling, or one 0.26 m deep, is flattened with a warning naming its line, and the room is free.
+#[test]
+fn a_carpet_box_reaching_up_is_flattened_and_driven_over() {
+    let text = two_rooms(
+        "6 0 0 1.36 3.5 3.5 2.7 0 \"Carpet\"\n\
+         7 4 0 0.12 3.5 3.5 0.26 0 \"rug\"\n\
+         8 4 1 0.4 0.5 0.5 0.8 0 \"chair\"\n",
+    );
+    let i = import_text(&text, None, "t").unwrap();
+    warned(&i, 7, "floor covering 2.70 m high: flattened");
+    warned(&i, 8, "floor covering 0.26 m high: flattened");
+    for id in [6, 7] {
+        let o = i.scene.object(id).unwrap();
+        assert!(!o.is_obstacle(), "{id}");
+        assert!(o.bbox().z_min().abs() < 0.02, "its bottom kept");
+    }
+    assert!(i.scene.object(8).unwrap().is_obstacle());
+    assert!(reaches(&i.scene, Vec2::new(0.5, 0.5)));
+}
+
+/// A door with no frame standing in no wall is kept where it stands, with a warning naming it.
+#[test]
+fn a_door_in_no_wall_and_without_frame_is_kept_where_it_stands() {
+    let i = import_text(
+        &two_rooms("6 0 1 1.05 0.9 0.04 2.1 0 \"door\"\n"),
+        None,
+        "t",
+    )
+    .unwrap();
+    warned(&i, 7, "stands in no wall: kept where it stands");
+    assert_eq!(i.scene.structures_of(StructureKind::Door).count(), 1);
+}
