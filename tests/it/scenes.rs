@@ -566,6 +566,27 @@ fn two_level() -> Scene {
     load_scene(&repo().join("fixtures/scenes/two_level.json")).unwrap()
 }
 
+/// The committed two_level.json is what today's importer makes of its source list
+/// (fixtures/scenes/two_level/object_list.txt, `sim import ... --name two_level`, spawn at the
+/// origin): regenerate it with that command when the importer changes what it makes.
+#[test]
+fn two_level_json_is_the_import_of_its_object_list() {
+    let text =
+        std::fs::read_to_string(repo().join("fixtures/scenes/two_level/object_list.txt")).unwrap();
+    let mut imported = import_object_list(&text, None, "two_level").unwrap();
+    let committed = two_level();
+    assert_eq!((committed.spawn.x, committed.spawn.y), (0.0, 0.0));
+    // The CLI's description adds the spawn report; compare everything else byte for byte.
+    imported.description = committed.description.clone();
+    let file = std::fs::read_to_string(repo().join("fixtures/scenes/two_level.json")).unwrap();
+    assert!(
+        scene_to_json(&imported) == file,
+        "fixtures/scenes/two_level.json is stale: run `embodied-nav-mcp sim import \
+         fixtures/scenes/two_level/object_list.txt --name two_level --out \
+         fixtures/scenes/two_level.json`"
+    );
+}
+
 /// Cell of the ground-truth grid (m): coarser than the simulator's 0.05 m so the two areas are
 /// not the same computation.
 const TRUTH_CELL_M: f64 = 0.1;
