@@ -46,6 +46,9 @@
 //! | a wall thicker than [`WALL_MAX_THICKNESS_M`] | dropped, warning: the bounding box of a bent wall, which as a block would fill rooms |
 //! | a door without a frame | see above, warning |
 //! | a door spanning a wall's thickness | a doorway, warning |
+//! | a door or frame sharing under [`FRAME_WALL_MIN_HEIGHT_SHARE`] of its height with a wall | stands in no wall (an upper level's door cuts no ground-floor wall); a cut keeps the wall below the opening |
+//! | an open door box deeper than [`OPEN_LEAF_MAX_DEPTH_M`] | a leaf along its diagonal from the hinge (`open_leaf`), not a block filling the doorway |
+//! | a floor covering ([`FLOOR_COVERING_LABELS`]) reaching the obstacle height | flattened to [`FLOOR_COVERING_THICKNESS_M`], warning: driven over |
 //! | an object of an upper level with no floor beneath it | kept (overhead to the robot, seen by camera and lidar), warning |
 //! | bad number, missing field, unclosed quote | error |
 //!
@@ -349,6 +352,57 @@ fn walls_holding(
     out
 }
 
+/// An open door box deeper than this is the box around a leaf standing at an angle, not the leaf
+/// (ours: a leaf is 0.035-0.05 m, with handles and scan noise up to about 0.08 m).
+pub const OPEN_LEAF_MAX_DEPTH_M: f64 = 0.1;
+/// Thickness of the leaf put in such a box.
+pub const LEAF_THICKNESS_M: f64 = 0.04;
+
+/// The Door structure of an open door `d` of a frame whose ends are `jambs`. A box no deeper than
+/// [`OPEN_LEAF_MAX_DEPTH_M`] is the leaf itself. A deeper one is the bounding box of a leaf ajar at
+/// an angle (scanned layouts box the leaf axis-aligned to their own fit, 0.2-0.6 m deep): the leaf
+/// is the box's diagonal from its hinge, the corner nearest a jamb, [`LEAF_THICKNESS_M`] thick. As
+/// the solid box it would fill the doorway it swings in; the leaf leaves the opening's other side
+/// as free as the real door does.
+fn open_leaf(d: &ListBox, jambs: [Vec2; 2]) -> Structure {
+    let (_, _, depth) = d.long_axis();
+    let solid = Structure {
+        kind: StructureKind::Door,
+        centre: d.centre,
+        size: d.size,
+        heading_rad: d.heading_rad,
+        synthesised: false,
+    };
+    if depth <= OPEN_LEAF_MAX_DEPTH_M {
+        return solid;
+    }
+    let c = d.xy();
+    let (hl, hw) = (d.size[0] / 2.0, d.size[1] / 2.0);
+    let corners = [(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)]
+        .map(|(x, y)| c + Vec2::new(x, y).rotated(d.heading_rad));
+    let gap = |p: Vec2| jambs[0].distance(p).min(jambs[1].distance(p));
+    let Some(hinge) = corners
+        .into_iter()
+        .min_by(|a, b| gap(*a).total_cmp(&gap(*b)))
+    else {
+        return solid;
+    };
+    let run = (c - hinge) * 2.0;
+    let len = run.norm();
+    if len <= LEAF_THICKNESS_M {
+        return solid;
+    }
+    structure(
+        StructureKind::Door,
+        c,
+        d.z_min(),
+        d.z_max(),
+        len,
+        LEAF_THICKNESS_M,
+        run.y.atan2(run.x),
+    )
+}
+
 /// Whether a door box `depth_m` deep spans a wall `wall_m` thick (a doorway, not a leaf).
 fn spans_wall(depth_m: f64, wall_m: f64) -> bool {
     depth_m >= DOORWAY_MIN_DEPTH_M.max(DOORWAY_MIN_DEPTH_FRACTION * wall_m)
@@ -534,7 +588,11 @@ fn assemble(
                 ));
             } else {
                 open_count += 1;
-                structures.push(as_structure(StructureKind::Door, d));
+                let jambs = [
+                    f.xy() - u * (frame_len / 2.0),
+                    f.xy() + u * (frame_len / 2.0),
+                ];
+                structures.push(open_leaf(d, jambs));
             }
         }
     }

@@ -510,3 +510,61 @@ fn a_door_in_no_wall_and_without_frame_is_kept_where_it_stands() {
     warned(&i, 7, "stands in no wall: kept where it stands");
     assert_eq!(i.scene.structures_of(StructureKind::Door).count(), 1);
 }
+
+/// An open door whose box is deeper than a leaf is the box around a leaf ajar at an angle: the
+/// leaf runs along its diagonal from the hinge (the corner nearest a jamb), so the doorway's other
+/// side stays passable; the solid box would fill it.
+#[test]
+fn an_ajar_door_box_is_a_diagonal_leaf_not_a_block_in_the_doorway() {
+    // A 1.0 m frame in the dividing wall; the leaf swung about 70 degrees into the east room, its
+    // box 0.9 m deep and 0.3 m along the wall, hinged at the north jamb.
+    let text = two_rooms(
+        "6 2 0 1.05 1.0 0.2 2.1 1.5707963 \"door frame\"\n\
+         7 2.48 0.3 1.05 0.9 0.3 2.1 0 \"door\"\n",
+    );
+    let i = import_text(&text, None, "t").unwrap();
+    assert!(
+        i.scene
+            .description
+            .as_deref()
+            .unwrap()
+            .contains("(1 open, 0 closed"),
+        "{:?}",
+        i.scene.description
+    );
+    let leaf = i.scene.structures_of(StructureKind::Door).next().unwrap();
+    assert!((leaf.size[1] - 0.04).abs() < 1e-9, "{leaf:?}");
+    assert!(
+        (leaf.size[0] - (0.9f64.hypot(0.3))).abs() < 1e-9,
+        "{leaf:?}"
+    );
+    // It starts at the hinge, next to the north jamb.
+    let b = leaf.bbox();
+    let hinge_end = b.centre.xy() - Vec2::new(b.size.x / 2.0, 0.0).rotated(b.yaw_rad);
+    let far_end = b.centre.xy() + Vec2::new(b.size.x / 2.0, 0.0).rotated(b.yaw_rad);
+    let near_jamb = |p: Vec2| {
+        p.distance(Vec2::new(2.0, 0.5))
+            .min(p.distance(Vec2::new(2.0, -0.5)))
+    };
+    assert!(
+        near_jamb(hinge_end).min(near_jamb(far_end)) < 0.1,
+        "{leaf:?}"
+    );
+    assert!(reaches(&i.scene, EAST), "{:?}", i.scene.description);
+    // A thin open leaf is kept as its box.
+    let thin = import_text(
+        &two_rooms(
+            "6 2 0 1.05 1.0 0.2 2.1 1.5707963 \"door frame\"\n\
+             7 2.48 0.45 1.05 0.9 0.04 2.1 0 \"door\"\n",
+        ),
+        None,
+        "t",
+    )
+    .unwrap();
+    let leaf = thin
+        .scene
+        .structures_of(StructureKind::Door)
+        .next()
+        .unwrap();
+    assert!((leaf.size[0] - 0.9).abs() < 1e-9 && (leaf.size[1] - 0.04).abs() < 1e-9);
+}
