@@ -48,6 +48,7 @@
 //! | a door spanning a wall's thickness | a doorway, warning |
 //! | a door or frame sharing under [`FRAME_WALL_MIN_HEIGHT_SHARE`] of its height with a wall | stands in no wall (an upper level's door cuts no ground-floor wall); a cut keeps the wall below the opening |
 //! | an open door box deeper than [`OPEN_LEAF_MAX_DEPTH_M`] | a leaf along its diagonal from the hinge (`open_leaf`), not a block filling the doorway |
+//! | a wall rising past the ground storey ([`STOREY_WALL_MAX_TOP_M`]) through a ground-floor room's interior | the upper storey's wall: its ground part left out, warning (`storey_wall_over_a_room`) |
 //! | a floor covering ([`FLOOR_COVERING_LABELS`]) reaching the obstacle height | flattened to [`FLOOR_COVERING_THICKNESS_M`], warning: driven over |
 //! | an object of an upper level with no floor beneath it | kept (overhead to the robot, seen by camera and lidar), warning |
 //! | bad number, missing field, unclosed quote | error |
@@ -319,6 +320,68 @@ fn flatten_floor_coverings(boxes: &mut [ListBox], warnings: &mut Warnings) {
     }
 }
 
+/// A wall box whose top is more than this above the ground floor's top reaches into the storey
+/// above (ours: a ground storey is 2.4-3.0 m high; its walls' boxes end at its ceiling, about 2.8 m
+/// in the HM3D house).
+pub const STOREY_WALL_MAX_TOP_M: f64 = 3.3;
+/// A point of a wall's centre line at least this far inside a ground floor box, from every edge,
+/// stands in that room's interior (ours: scanned layouts give each room its own floor box, and a
+/// room's walls lie along its edges, within their own thickness and fitting noise).
+pub const WALL_IN_ROOM_MIN_DEPTH_M: f64 = 0.5;
+/// Where along a wall (fractions of its half length from the centre) it is tested for standing in
+/// a room's interior.
+const WALL_SAMPLES: [f64; 5] = [-0.8, -0.4, 0.0, 0.4, 0.8];
+
+/// A wall box rising past the ground storey ([`STOREY_WALL_MAX_TOP_M`]) whose centre line runs
+/// through a ground-floor room's interior ([`WALL_IN_ROOM_MIN_DEPTH_M`] inside a ground floor box)
+/// is the storey above's wall: its box reaches down to the ground floor (a two-storey wall mesh's
+/// bounding box), but the room's floor runs on under it, so on the ground floor it stands nowhere.
+/// Returns the wall with its bottom raised to the ground storey's height (the lowest ceiling over
+/// it, else [`DEFAULT_WALL_HEIGHT_M`] above the ground floor); `None` for every other wall.
+fn storey_wall_over_a_room(wall: &ListBox, boxes: &[ListBox]) -> Option<ListBox> {
+    let floors: Vec<&ListBox> = boxes
+        .iter()
+        .filter(|b| role_of(&b.label) == Role::Floor)
+        .collect();
+    let ground_top = floors
+        .iter()
+        .map(|f| f.z_max())
+        .fold(f64::INFINITY, f64::min);
+    if !ground_top.is_finite() || wall.z_max() - ground_top <= STOREY_WALL_MAX_TOP_M {
+        return None;
+    }
+    let ground: Vec<&&ListBox> = floors
+        .iter()
+        .filter(|f| f.z_max() <= ground_top + spawn::GROUND_FLOOR_MAX_RISE_M)
+        .collect();
+    let (axis, len, _) = wall.long_axis();
+    let u = Vec2::new(axis.cos(), axis.sin());
+    let in_a_room = WALL_SAMPLES.iter().any(|t| {
+        let p = wall.xy() + u * (t * len / 2.0);
+        ground
+            .iter()
+            .any(|f| f.footprint_contains(p, -WALL_IN_ROOM_MIN_DEPTH_M))
+    });
+    if !in_a_room {
+        return None;
+    }
+    let storey_top = boxes
+        .iter()
+        .filter(|c| role_of(&c.label) == Role::Ceiling && c.footprint_contains(wall.xy(), 0.0))
+        .map(|c| c.z_min())
+        .filter(|z| *z > ground_top + OVERHEAD_BOTTOM_MIN_M && *z < wall.z_max())
+        .fold(f64::INFINITY, f64::min);
+    let bottom = if storey_top.is_finite() {
+        storey_top
+    } else {
+        ground_top + DEFAULT_WALL_HEIGHT_M
+    };
+    let mut upper = wall.clone();
+    upper.size[2] = wall.z_max() - bottom;
+    upper.centre[2] = (wall.z_max() + bottom) / 2.0;
+    Some(upper)
+}
+
 /// Walls box `b` (`half_len_m` along `axis`) stands in: parallel within
 /// [`FRAME_WALL_MAX_AXIS_DIFF_RAD`], centre within [`FRAME_IN_WALL_MAX_OFFSET_M`] of the wall's
 /// faces, overlapping the wall along its length, and sharing at least
@@ -441,7 +504,21 @@ fn assemble(
                     ),
                 );
             }
-            Role::Wall => walls.push(WallCut::from_box(b)),
+            Role::Wall => match storey_wall_over_a_room(b, &boxes) {
+                Some(upper) => {
+                    warnings.push(
+                        b.line,
+                        format!(
+                            "`{}` rises {:.2} m, past the ground storey, and runs through a ground-floor room's floor: the upper storey's wall, its part below {:.2} m left out",
+                            b.label,
+                            b.z_max(),
+                            upper.z_min()
+                        ),
+                    );
+                    walls.push(WallCut::from_box(&upper));
+                }
+                None => walls.push(WallCut::from_box(b)),
+            },
             Role::DoorFrame => frame_pieces.push(b.clone()),
             Role::Door if b.long_axis().1 > DOOR_MAX_LENGTH_M => {
                 dropped += 1;

@@ -436,8 +436,10 @@ fn cut_and_blanked_inputs_never_panic() {
 /// holes in the ground floor's walls under them).
 #[test]
 fn an_upper_floor_door_leaves_the_ground_floor_wall_beneath_it_whole() {
-    // The dividing wall two storeys high (0..5.5 m), an upper slab, a doorway box up on it.
-    let tall = "0 2 0 -0.05 8 4 0.1 0 \"floor\"\n\
+    // The dividing wall two storeys high (0..5.5 m), an upper slab, a doorway box up on it; one
+    // floor box a room, as scanned layouts have them, so the wall lies on their shared edge.
+    let tall = "0 0 0 -0.05 4 4 0.1 0 \"floor\"\n\
+                9 4 0 -0.05 4 4 0.1 0 \"floor\"\n\
                 1 2 2 2.75 8 0.2 5.5 0 \"wall\"\n\
                 2 2 -2 2.75 8 0.2 5.5 0 \"wall\"\n\
                 3 -2 0 2.75 4 0.2 5.5 1.5707963 \"wall\"\n\
@@ -446,7 +448,7 @@ fn an_upper_floor_door_leaves_the_ground_floor_wall_beneath_it_whole() {
                 6 2 0 2.85 8 4 0.1 0 \"floor\"\n\
                 7 2 0 3.95 0.9 0.2 2.1 1.5707963 \"door\"\n";
     let i = import_text(tall, None, "t").unwrap();
-    warned(&i, 8, "spans its wall's thickness");
+    warned(&i, 9, "spans its wall's thickness");
     assert!(!reaches(&i.scene, EAST), "{:?}", i.scene.description);
     // The wall's piece under the opening reaches from the floor to the opening's bottom.
     assert!(
@@ -567,4 +569,34 @@ fn an_ajar_door_box_is_a_diagonal_leaf_not_a_block_in_the_doorway() {
         .next()
         .unwrap();
     assert!((leaf.size[0] - 0.9).abs() < 1e-9 && (leaf.size[1] - 0.04).abs() < 1e-9);
+}
+
+/// A wall box rising past the ground storey through the interior of a ground-floor room's floor
+/// box is the upper storey's wall (HM3D boxes a two-storey wall mesh from the ground floor up):
+/// its ground part is left out, with a warning naming its line. A tall wall along the rooms'
+/// floor edges stays whole, and so does a storey-high wall through a room.
+#[test]
+fn a_two_storey_wall_box_through_a_room_is_the_upper_storeys_wall() {
+    // One floor box under both halves; the wall at x = 2 rises to 5.5 m.
+    let text = "0 2 0 -0.05 8 4 0.1 0 \"floor\"\n\
+                1 2 2 1.35 8 0.2 2.7 0 \"wall\"\n\
+                2 2 -2 1.35 8 0.2 2.7 0 \"wall\"\n\
+                3 -2 0 1.35 4 0.2 2.7 1.5707963 \"wall\"\n\
+                4 6 0 1.35 4 0.2 2.7 1.5707963 \"wall\"\n\
+                5 2 0 2.75 4 0.2 5.5 1.5707963 \"wall\"\n";
+    let i = import_text(text, None, "t").unwrap();
+    warned(&i, 6, "the upper storey's wall");
+    assert!(reaches(&i.scene, EAST), "{:?}", i.scene.description);
+    let lifted = i
+        .scene
+        .structures_of(StructureKind::Wall)
+        .find(|w| w.bbox().contains_xy(Vec2::new(2.0, 0.0)))
+        .unwrap();
+    assert!(lifted.bbox().z_min() > 1.25 && (lifted.bbox().z_max() - 5.5).abs() < 1e-9);
+    // A storey-high wall through the room stays (two_rooms), and so does a tall wall on the edge
+    // between two rooms' floor boxes (the upper-door test above).
+    assert!(!reaches(
+        &import_text(&two_rooms(""), None, "t").unwrap().scene,
+        EAST
+    ));
 }
