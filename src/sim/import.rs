@@ -329,11 +329,15 @@ pub const STOREY_WALL_MAX_TOP_M: f64 = 3.3;
 /// room's walls lie along its edges, within their own thickness and fitting noise).
 pub const WALL_IN_ROOM_MIN_DEPTH_M: f64 = 0.5;
 /// Where along a wall (fractions of its half length from the centre) it is tested for standing in
-/// a room's interior.
+/// a room's interior ...
 const WALL_SAMPLES: [f64; 5] = [-0.8, -0.4, 0.0, 0.4, 0.8];
+/// ... and at least this many of those points inside one floor box make it run through that room
+/// (ours: one alone may be a wall's end poking into a skewed neighbour's floor box).
+pub const WALL_IN_ROOM_MIN_SAMPLES: usize = 2;
 
 /// A wall box rising past the ground storey ([`STOREY_WALL_MAX_TOP_M`]) whose centre line runs
-/// through a ground-floor room's interior ([`WALL_IN_ROOM_MIN_DEPTH_M`] inside a ground floor box)
+/// through a ground-floor room's interior ([`WALL_IN_ROOM_MIN_SAMPLES`] of its points
+/// [`WALL_IN_ROOM_MIN_DEPTH_M`] inside one ground floor box)
 /// is the storey above's wall: its box reaches down to the ground floor (a two-storey wall mesh's
 /// bounding box), but the room's floor runs on under it, so on the ground floor it stands nowhere.
 /// Returns the wall with its bottom raised to the ground storey's height (the lowest ceiling over
@@ -356,11 +360,16 @@ fn storey_wall_over_a_room(wall: &ListBox, boxes: &[ListBox]) -> Option<ListBox>
         .collect();
     let (axis, len, _) = wall.long_axis();
     let u = Vec2::new(axis.cos(), axis.sin());
-    let in_a_room = WALL_SAMPLES.iter().any(|t| {
-        let p = wall.xy() + u * (t * len / 2.0);
-        ground
+    let samples: Vec<Vec2> = WALL_SAMPLES
+        .iter()
+        .map(|t| wall.xy() + u * (t * len / 2.0))
+        .collect();
+    let in_a_room = ground.iter().any(|f| {
+        samples
             .iter()
-            .any(|f| f.footprint_contains(p, -WALL_IN_ROOM_MIN_DEPTH_M))
+            .filter(|p| f.footprint_contains(**p, -WALL_IN_ROOM_MIN_DEPTH_M))
+            .count()
+            >= WALL_IN_ROOM_MIN_SAMPLES
     });
     if !in_a_room {
         return None;
