@@ -31,14 +31,15 @@ const HOUSE: &str = "hm3d_00238_object_result.csv";
 const OFFICE: &str = "scannet_scene0010_01_object_result.csv";
 const LAYOUTS: [&str; 2] = [HOUSE, OFFICE];
 /// The area reachable from the automatic spawn is at least this fraction of the free ground floor
-/// (ours: the rest is rooms behind closed doors, under the stairs, or behind walls whose scanned
-/// box hides the opening; measured 0.40 on the house, 1.0 on the office).
+/// (ours: the rest is rooms behind closed or ajar doors, under the stairs, or behind walls whose
+/// scanned box hides the opening; measured 0.60 on the house, 0.71 on the office).
 const MIN_REACHABLE_FRACTION: f64 = 0.35;
 /// The house's first room: the figure for what three explores saw before (m^2).
 const HOUSE_FIRST_ROOM_M2: f64 = 22.5;
 /// More than this reachable means the spawn's area reaches well past the first room through the
-/// doors the importer opened (ours: measured 47.6 m^2).
-const HOUSE_MIN_REACHABLE_M2: f64 = 40.0;
+/// doors the importer opened and under the upper storey's walls (ours: measured 75.2 m^2; 47.6
+/// before two-storey wall boxes through a room were read as the upper storey's).
+const HOUSE_MIN_REACHABLE_M2: f64 = 60.0;
 /// Three `explore` calls from the automatic spawn cover at least this fraction of the house's
 /// reachable ground floor (the Done-when line 5).
 const HOUSE_MIN_COVERAGE: f64 = 0.6;
