@@ -351,7 +351,12 @@ fn storey_wall_over_a_room(wall: &ListBox, boxes: &[ListBox]) -> Option<ListBox>
         .iter()
         .map(|f| f.z_max())
         .fold(f64::INFINITY, f64::min);
-    if !ground_top.is_finite() || wall.z_max() - ground_top <= STOREY_WALL_MAX_TOP_M {
+    // Only a wall reaching down into the ground storey's obstacle band; an upper storey's wall
+    // boxed from its own floor up is overhead already.
+    if !ground_top.is_finite()
+        || wall.z_max() - ground_top <= STOREY_WALL_MAX_TOP_M
+        || wall.z_min() - ground_top > OVERHEAD_BOTTOM_MIN_M
+    {
         return None;
     }
     let ground: Vec<&&ListBox> = floors

@@ -593,6 +593,14 @@ fn a_two_storey_wall_box_through_a_room_is_the_upper_storeys_wall() {
         .find(|w| w.bbox().contains_xy(Vec2::new(2.0, 0.0)))
         .unwrap();
     assert!(lifted.bbox().z_min() > 1.25 && (lifted.bbox().z_max() - 5.5).abs() < 1e-9);
+    // An upper storey's wall boxed from its own floor up (2.9 to 5.5 m) is left as it is.
+    let upper = format!("{text}6 2 1 4.2 2 0.2 2.6 0 \"wall\"\n");
+    let i = import_text(&upper, None, "t").unwrap();
+    assert!(!i.warnings.iter().any(|w| w.line == 7), "{:?}", i.warnings);
+    assert!(i.scene.structures_of(StructureKind::Wall).any(|w| {
+        let b = w.bbox();
+        (b.z_min() - 2.9).abs() < 1e-9 && (b.z_max() - 5.5).abs() < 1e-9
+    }));
     // A storey-high wall through the room stays (two_rooms), and so does a tall wall on the edge
     // between two rooms' floor boxes (the upper-door test above).
     assert!(!reaches(
