@@ -46,6 +46,10 @@
 //! | a wall thicker than [`WALL_MAX_THICKNESS_M`] | dropped, warning: the bounding box of a bent wall, which as a block would fill rooms |
 //! | a door without a frame | see above, warning |
 //! | a door spanning a wall's thickness | a doorway, warning |
+//! | a door or frame sharing under [`FRAME_WALL_MIN_HEIGHT_SHARE`] of its height with a wall | stands in no wall (an upper level's door cuts no ground-floor wall); a cut keeps the wall below the opening |
+//! | an open door box deeper than [`OPEN_LEAF_MAX_DEPTH_M`] | a leaf along its diagonal from the hinge (`open_leaf`), not a block filling the doorway |
+//! | a wall rising past the ground storey ([`STOREY_WALL_MAX_TOP_M`]) through a ground-floor room's interior | the upper storey's wall: its ground part left out, warning (`storey_wall_over_a_room`) |
+//! | a floor covering ([`FLOOR_COVERING_LABELS`]) reaching the obstacle height | flattened to [`FLOOR_COVERING_THICKNESS_M`], warning: driven over |
 //! | an object of an upper level with no floor beneath it | kept (overhead to the robot, seen by camera and lidar), warning |
 //! | bad number, missing field, unclosed quote | error |
 //!
@@ -68,8 +72,8 @@ use std::path::PathBuf;
 
 use super::colours::colour_of_word;
 use super::scene::{
-    MOUNTING_KEY, MOUNTING_WALL, Rgb, Scene, SceneObject, Spawn, Structure, StructureKind,
-    footprint_gap_m,
+    FLOOR_TOP_MAX_M, MOUNTING_KEY, MOUNTING_WALL, OVERHEAD_BOTTOM_MIN_M, Rgb, Scene, SceneObject,
+    Spawn, Structure, StructureKind, footprint_gap_m,
 };
 use crate::geometry::Vec2;
 use list::{ListBox, Role, Warnings, axis_diff_rad, is_anonymous, normalised, parse_line, role_of};
@@ -106,6 +110,10 @@ pub const WALL_MAX_THICKNESS_M: f64 = 0.6;
 pub const FRAME_WALL_MAX_AXIS_DIFF_RAD: f64 = 15.0 * PI / 180.0;
 /// ... and the frame's centre is at most this far outside the wall's footprint (list jitter).
 pub const FRAME_IN_WALL_MAX_OFFSET_M: f64 = 0.15;
+/// ... and at least this fraction of the frame's (or door's) height is within the wall's (ours: a
+/// door in its wall shares all of it, less fitting noise; an upper level's door above a
+/// ground-floor wall shares none, and must not open the ground floor's wall beneath it).
+pub const FRAME_WALL_MIN_HEIGHT_SHARE: f64 = 0.5;
 /// A door belongs to the nearest frame whose centre is at most this far from its own: an open
 /// door swung 90 degrees has its centre about 0.7 door widths from the frame's.
 pub const DOOR_TO_FRAME_MAX_DIST_M: f64 = 1.2;
@@ -271,15 +279,145 @@ fn renumber_duplicates(
     }
 }
 
-/// Walls a box of `half_len_m` along `axis` at `p` stands in: parallel within
+/// Labels of floor coverings, after normalisation: whatever their box, they lie on the floor.
+pub const FLOOR_COVERING_LABELS: &[&str] = &[
+    "carpet",
+    "carpets",
+    "rug",
+    "rugs",
+    "mat",
+    "mats",
+    "doormat",
+    "door mat",
+    "bath mat",
+    "floor mat",
+];
+/// A floor covering whose box reaches the planner's obstacle height is given this thickness, its
+/// bottom kept (ours: a thick rug is 2-3 cm; a scanned carpet's box is deeper by the floor's
+/// unevenness, or reaches the ceiling when its segment bled into the walls, and as a block it would
+/// fill the room it lies in).
+pub const FLOOR_COVERING_THICKNESS_M: f64 = 0.03;
+
+/// Floor coverings ([`FLOOR_COVERING_LABELS`]) standing on the ground floor (bottom under
+/// [`OVERHEAD_BOTTOM_MIN_M`]) whose box reaches [`FLOOR_TOP_MAX_M`] are flattened to
+/// [`FLOOR_COVERING_THICKNESS_M`], with a warning naming the line: the robot drives over a carpet.
+fn flatten_floor_coverings(boxes: &mut [ListBox], warnings: &mut Warnings) {
+    for b in boxes.iter_mut() {
+        let covering = FLOOR_COVERING_LABELS.contains(&normalised(&b.label).as_str());
+        if !covering || b.z_min() >= OVERHEAD_BOTTOM_MIN_M || b.z_max() < FLOOR_TOP_MAX_M {
+            continue;
+        }
+        let (bottom, height) = (b.z_min(), b.size[2]);
+        b.size[2] = FLOOR_COVERING_THICKNESS_M;
+        b.centre[2] = bottom + FLOOR_COVERING_THICKNESS_M / 2.0;
+        warnings.push(
+            b.line,
+            format!(
+                "`{}` is a floor covering {height:.2} m high: flattened to {FLOOR_COVERING_THICKNESS_M} m on its bottom (driven over)",
+                b.label
+            ),
+        );
+    }
+}
+
+/// A wall box whose top is more than this above the ground floor's top reaches into the storey
+/// above (ours: a ground storey is 2.4-3.0 m high; its walls' boxes end at its ceiling, about 2.8 m
+/// in the HM3D house).
+pub const STOREY_WALL_MAX_TOP_M: f64 = 3.3;
+/// A point of a wall's centre line at least this far inside a ground floor box, from every edge,
+/// stands in that room's interior (ours: scanned layouts give each room its own floor box, and a
+/// room's walls lie along its edges, within their own thickness and fitting noise).
+pub const WALL_IN_ROOM_MIN_DEPTH_M: f64 = 0.5;
+/// Where along a wall (fractions of its half length from the centre) it is tested for standing in
+/// a room's interior ...
+const WALL_SAMPLES: [f64; 5] = [-0.8, -0.4, 0.0, 0.4, 0.8];
+/// ... and at least this many of those points inside one floor box make it run through that room
+/// (ours: one alone may be a wall's end poking into a skewed neighbour's floor box).
+pub const WALL_IN_ROOM_MIN_SAMPLES: usize = 2;
+
+/// A wall box rising past the ground storey ([`STOREY_WALL_MAX_TOP_M`]) whose centre line runs
+/// through a ground-floor room's interior ([`WALL_IN_ROOM_MIN_SAMPLES`] of its points
+/// [`WALL_IN_ROOM_MIN_DEPTH_M`] inside one ground floor box)
+/// is the storey above's wall: its box reaches down to the ground floor (a two-storey wall mesh's
+/// bounding box), but the room's floor runs on under it, so on the ground floor it stands nowhere.
+/// Returns the wall with its bottom raised to the ground storey's height (the lowest ceiling over
+/// it, else [`DEFAULT_WALL_HEIGHT_M`] above the ground floor); `None` for every other wall.
+fn storey_wall_over_a_room(wall: &ListBox, boxes: &[ListBox]) -> Option<ListBox> {
+    let floors: Vec<&ListBox> = boxes
+        .iter()
+        .filter(|b| role_of(&b.label) == Role::Floor)
+        .collect();
+    let ground_top = floors
+        .iter()
+        .map(|f| f.z_max())
+        .fold(f64::INFINITY, f64::min);
+    // Only a wall reaching down into the ground storey's obstacle band; an upper storey's wall
+    // boxed from its own floor up is overhead already.
+    if !ground_top.is_finite()
+        || wall.z_max() - ground_top <= STOREY_WALL_MAX_TOP_M
+        || wall.z_min() - ground_top > OVERHEAD_BOTTOM_MIN_M
+    {
+        return None;
+    }
+    let ground: Vec<&&ListBox> = floors
+        .iter()
+        .filter(|f| f.z_max() <= ground_top + spawn::GROUND_FLOOR_MAX_RISE_M)
+        .collect();
+    let (axis, len, _) = wall.long_axis();
+    let u = Vec2::new(axis.cos(), axis.sin());
+    let samples: Vec<Vec2> = WALL_SAMPLES
+        .iter()
+        .map(|t| wall.xy() + u * (t * len / 2.0))
+        .collect();
+    let in_a_room = ground.iter().any(|f| {
+        samples
+            .iter()
+            .filter(|p| f.footprint_contains(**p, -WALL_IN_ROOM_MIN_DEPTH_M))
+            .count()
+            >= WALL_IN_ROOM_MIN_SAMPLES
+    });
+    if !in_a_room {
+        return None;
+    }
+    let storey_top = boxes
+        .iter()
+        .filter(|c| role_of(&c.label) == Role::Ceiling && c.footprint_contains(wall.xy(), 0.0))
+        .map(|c| c.z_min())
+        .filter(|z| *z > ground_top + OVERHEAD_BOTTOM_MIN_M && *z < wall.z_max())
+        .fold(f64::INFINITY, f64::min);
+    let bottom = if storey_top.is_finite() {
+        storey_top
+    } else {
+        ground_top + DEFAULT_WALL_HEIGHT_M
+    };
+    let mut upper = wall.clone();
+    upper.size[2] = wall.z_max() - bottom;
+    upper.centre[2] = (wall.z_max() + bottom) / 2.0;
+    Some(upper)
+}
+
+/// Walls box `b` (`half_len_m` along `axis`) stands in: parallel within
 /// [`FRAME_WALL_MAX_AXIS_DIFF_RAD`], centre within [`FRAME_IN_WALL_MAX_OFFSET_M`] of the wall's
-/// faces, overlapping the wall along its length. (index, along, |across|), nearest the wall's
+/// faces, overlapping the wall along its length, and sharing at least
+/// [`FRAME_WALL_MIN_HEIGHT_SHARE`] of its height with the wall's (an upper level's door over a
+/// ground-floor wall stands in no ground-floor wall). (index, along, |across|), nearest the wall's
 /// centre line first.
-fn walls_holding(walls: &[WallCut], p: Vec2, axis: f64, half_len_m: f64) -> Vec<(usize, f64, f64)> {
+fn walls_holding(
+    walls: &[WallCut],
+    b: &ListBox,
+    axis: f64,
+    half_len_m: f64,
+) -> Vec<(usize, f64, f64)> {
+    let p = b.xy();
+    let height = (b.z_max() - b.z_min()).max(MIN_PIECE_M);
     let mut out: Vec<(usize, f64, f64)> = walls
         .iter()
         .enumerate()
         .filter(|(_, w)| axis_diff_rad(w.axis_rad, axis) <= FRAME_WALL_MAX_AXIS_DIFF_RAD)
+        .filter(|(_, w)| {
+            let shared = b.z_max().min(w.z_max) - b.z_min().max(w.z_min);
+            shared >= FRAME_WALL_MIN_HEIGHT_SHARE * height
+        })
         .filter_map(|(k, w)| {
             let (along, across) = w.local(p);
             let off = across.abs() - w.thickness_m / 2.0;
@@ -289,6 +427,57 @@ fn walls_holding(walls: &[WallCut], p: Vec2, axis: f64, half_len_m: f64) -> Vec<
         .collect();
     out.sort_by(|a, b| a.2.total_cmp(&b.2).then(a.0.cmp(&b.0)));
     out
+}
+
+/// An open door box deeper than this is the box around a leaf standing at an angle, not the leaf
+/// (ours: a leaf is 0.035-0.05 m, with handles and scan noise up to about 0.08 m).
+pub const OPEN_LEAF_MAX_DEPTH_M: f64 = 0.1;
+/// Thickness of the leaf put in such a box.
+pub const LEAF_THICKNESS_M: f64 = 0.04;
+
+/// The Door structure of an open door `d` of a frame whose ends are `jambs`. A box no deeper than
+/// [`OPEN_LEAF_MAX_DEPTH_M`] is the leaf itself. A deeper one is the bounding box of a leaf ajar at
+/// an angle (scanned layouts box the leaf axis-aligned to their own fit, 0.2-0.6 m deep): the leaf
+/// is the box's diagonal from its hinge, the corner nearest a jamb, [`LEAF_THICKNESS_M`] thick. As
+/// the solid box it would fill the doorway it swings in; the leaf leaves the opening's other side
+/// as free as the real door does.
+fn open_leaf(d: &ListBox, jambs: [Vec2; 2]) -> Structure {
+    let (_, _, depth) = d.long_axis();
+    let solid = Structure {
+        kind: StructureKind::Door,
+        centre: d.centre,
+        size: d.size,
+        heading_rad: d.heading_rad,
+        synthesised: false,
+    };
+    if depth <= OPEN_LEAF_MAX_DEPTH_M {
+        return solid;
+    }
+    let c = d.xy();
+    let (hl, hw) = (d.size[0] / 2.0, d.size[1] / 2.0);
+    let corners = [(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)]
+        .map(|(x, y)| c + Vec2::new(x, y).rotated(d.heading_rad));
+    let gap = |p: Vec2| jambs[0].distance(p).min(jambs[1].distance(p));
+    let Some(hinge) = corners
+        .into_iter()
+        .min_by(|a, b| gap(*a).total_cmp(&gap(*b)))
+    else {
+        return solid;
+    };
+    let run = (c - hinge) * 2.0;
+    let len = run.norm();
+    if len <= LEAF_THICKNESS_M {
+        return solid;
+    }
+    structure(
+        StructureKind::Door,
+        c,
+        d.z_min(),
+        d.z_max(),
+        len,
+        LEAF_THICKNESS_M,
+        run.y.atan2(run.x),
+    )
 }
 
 /// Whether a door box `depth_m` deep spans a wall `wall_m` thick (a doorway, not a leaf).
@@ -305,6 +494,7 @@ fn assemble(
     mut warnings: Warnings,
 ) -> Result<Imported, ImportError> {
     renumber_duplicates(&mut boxes, &colours, &mut warnings);
+    flatten_floor_coverings(&mut boxes, &mut warnings);
     let mut dropped = 0usize;
     let mut floors = Vec::new();
     let mut ceilings = Vec::new();
@@ -328,7 +518,21 @@ fn assemble(
                     ),
                 );
             }
-            Role::Wall => walls.push(WallCut::from_box(b)),
+            Role::Wall => match storey_wall_over_a_room(b, &boxes) {
+                Some(upper) => {
+                    warnings.push(
+                        b.line,
+                        format!(
+                            "`{}` rises {:.2} m, past the ground storey, and runs through a ground-floor room's floor: the upper storey's wall, its part below {:.2} m left out",
+                            b.label,
+                            b.z_max(),
+                            upper.z_min()
+                        ),
+                    );
+                    walls.push(WallCut::from_box(&upper));
+                }
+                None => walls.push(WallCut::from_box(b)),
+            },
             Role::DoorFrame => frame_pieces.push(b.clone()),
             Role::Door if b.long_axis().1 > DOOR_MAX_LENGTH_M => {
                 dropped += 1;
@@ -386,7 +590,7 @@ fn assemble(
     for f in &frames {
         let (frame_axis, frame_len, frame_depth) = f.long_axis();
         // The walls it stands in: parallel, and the frame's centre on (or just off) the footprint.
-        let hosts = walls_holding(&walls, f.xy(), frame_axis, frame_len / 2.0);
+        let hosts = walls_holding(&walls, f, frame_axis, frame_len / 2.0);
         let axis = match hosts.first() {
             Some(&(k, _, _)) => walls[k].axis_rad,
             None => {
@@ -401,9 +605,12 @@ fn assemble(
             .first()
             .map_or(frame_depth, |&(k, _, _)| walls[k].thickness_m);
         for &(k, along, _) in &hosts {
-            walls[k]
-                .cuts
-                .push((along - frame_len / 2.0, along + frame_len / 2.0, f.z_max()));
+            walls[k].cuts.push(Cut {
+                from: along - frame_len / 2.0,
+                to: along + frame_len / 2.0,
+                bottom: f.z_min(),
+                top: f.z_max(),
+            });
         }
         let u = Vec2::new(axis.cos(), axis.sin());
         let opening_w = (frame_len - 2.0 * JAMB_THICKNESS_M).max(MIN_PIECE_M);
@@ -472,7 +679,11 @@ fn assemble(
                 ));
             } else {
                 open_count += 1;
-                structures.push(as_structure(StructureKind::Door, d));
+                let jambs = [
+                    f.xy() - u * (frame_len / 2.0),
+                    f.xy() + u * (frame_len / 2.0),
+                ];
+                structures.push(open_leaf(d, jambs));
             }
         }
     }
@@ -485,7 +696,7 @@ fn assemble(
         .chain(doorways.iter().map(|d| (*d, true)));
     for (d, named_doorway) in unframed {
         let (door_axis, door_len, door_depth) = d.long_axis();
-        let hosts = walls_holding(&walls, d.xy(), door_axis, door_len / 2.0);
+        let hosts = walls_holding(&walls, d, door_axis, door_len / 2.0);
         let Some(&(host, _, _)) = hosts.first() else {
             if named_doorway {
                 dropped += 1;
@@ -507,9 +718,12 @@ fn assemble(
         };
         let wall_thickness = walls[host].thickness_m;
         for &(k, along, _) in &hosts {
-            walls[k]
-                .cuts
-                .push((along - door_len / 2.0, along + door_len / 2.0, d.z_max()));
+            walls[k].cuts.push(Cut {
+                from: along - door_len / 2.0,
+                to: along + door_len / 2.0,
+                bottom: d.z_min(),
+                top: d.z_max(),
+            });
         }
         if named_doorway {
             doorway_count += 1;
@@ -763,8 +977,19 @@ struct WallCut {
     thickness_m: f64,
     z_min: f64,
     z_max: f64,
-    /// (start, end) along the axis from the centre, and the top of the frame that made the cut.
-    cuts: Vec<(f64, f64, f64)>,
+    /// The openings cut into it.
+    cuts: Vec<Cut>,
+}
+
+/// An opening cut into a wall by a frame, door or doorway standing in it.
+struct Cut {
+    /// Start and end along the wall's axis, from its centre.
+    from: f64,
+    to: f64,
+    /// Bottom and top of the box that made the cut: the wall stays below and above it (a sill, a
+    /// header; on a wall two storeys high, the storey the opening is not in).
+    bottom: f64,
+    top: f64,
 }
 
 impl WallCut {
@@ -799,20 +1024,25 @@ impl WallCut {
             self.axis_rad,
         )
     }
-    /// The wall less its openings: full-height pieces between cuts, header pieces above frames.
+    /// The wall less its openings: full-height pieces between cuts, header pieces above them and
+    /// sill pieces below them.
     fn pieces(mut self) -> Vec<Structure> {
-        self.cuts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        self.cuts.sort_by(|a, b| a.from.total_cmp(&b.from));
         let mut out = Vec::new();
         let mut s = -self.half_len_m;
-        for &(c0, c1, top) in &self.cuts {
-            let c0 = c0.max(-self.half_len_m);
-            let c1 = c1.min(self.half_len_m);
+        for c in &self.cuts {
+            let c0 = c.from.max(-self.half_len_m);
+            let c1 = c.to.min(self.half_len_m);
             if c0 - s > MIN_PIECE_M {
                 out.push(self.piece(s, c0, self.z_min, self.z_max));
             }
             let from = c0.max(s);
-            if c1 - from > MIN_PIECE_M && self.z_max - top > MIN_PIECE_M {
-                out.push(self.piece(from, c1, top, self.z_max));
+            if c1 - from > MIN_PIECE_M && self.z_max - c.top > MIN_PIECE_M {
+                out.push(self.piece(from, c1, c.top.max(self.z_min), self.z_max));
+            }
+            // A sill lower than the planner's obstacle height is fitting noise at a door's foot.
+            if c1 - from > MIN_PIECE_M && c.bottom - self.z_min > FLOOR_TOP_MAX_M {
+                out.push(self.piece(from, c1, self.z_min, c.bottom.min(self.z_max)));
             }
             s = s.max(c1);
         }

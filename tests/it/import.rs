@@ -429,3 +429,182 @@ fn cut_and_blanked_inputs_never_panic() {
         }
     }
 }
+
+/// An upper level's door (and frame) over a ground-floor wall's line opens the upper storey only:
+/// a wall two storeys high keeps its ground-floor part beneath the opening, and a ground-floor
+/// wall under an upper door stands in no door at all (issue #17: HM3D's upper-floor doors opened
+/// holes in the ground floor's walls under them).
+#[test]
+fn an_upper_floor_door_leaves_the_ground_floor_wall_beneath_it_whole() {
+    // The dividing wall two storeys high (0..5.5 m), an upper slab, a doorway box up on it; one
+    // floor box a room, as scanned layouts have them, so the wall lies on their shared edge.
+    let tall = "0 0 0 -0.05 4 4 0.1 0 \"floor\"\n\
+                9 4 0 -0.05 4 4 0.1 0 \"floor\"\n\
+                1 2 2 2.75 8 0.2 5.5 0 \"wall\"\n\
+                2 2 -2 2.75 8 0.2 5.5 0 \"wall\"\n\
+                3 -2 0 2.75 4 0.2 5.5 1.5707963 \"wall\"\n\
+                4 6 0 2.75 4 0.2 5.5 1.5707963 \"wall\"\n\
+                5 2 0 2.75 4 0.2 5.5 1.5707963 \"wall\"\n\
+                6 2 0 2.85 8 4 0.1 0 \"floor\"\n\
+                7 2 0 3.95 0.9 0.2 2.1 1.5707963 \"door\"\n";
+    let i = import_text(tall, None, "t").unwrap();
+    warned(&i, 9, "spans its wall's thickness");
+    assert!(!reaches(&i.scene, EAST), "{:?}", i.scene.description);
+    // The wall's piece under the opening reaches from the floor to the opening's bottom.
+    assert!(
+        i.scene.structures_of(StructureKind::Wall).any(|w| {
+            let b = w.bbox();
+            b.z_min().abs() < 1e-9
+                && (b.z_max() - 2.9).abs() < 1e-6
+                && b.contains_xy(Vec2::new(2.0, 0.0))
+        }),
+        "a sill piece under the upper doorway"
+    );
+    // A ground-floor wall (2.7 m) under an upper door: the door stands in no wall.
+    let i = import_text(
+        &two_rooms("6 2 0 2.85 8 4 0.1 0 \"floor\"\n7 2 0 3.95 0.9 0.04 2.1 1.5707963 \"door\"\n"),
+        None,
+        "t",
+    )
+    .unwrap();
+    warned(&i, 8, "stands in no wall");
+    assert!(!reaches(&i.scene, EAST));
+    // The same door on the ground floor opens the wall as before.
+    let i = import_text(
+        &two_rooms("6 2 0 1.05 0.9 0.2 2.1 1.5707963 \"door\"\n"),
+        None,
+        "t",
+    )
+    .unwrap();
+    assert!(reaches(&i.scene, EAST));
+}
+
+/// A floor covering is driven over whatever its box: a scanned carpet whose box reaches the
+/// ceiling, or one 0.26 m deep, is flattened with a warning naming its line, and the room is free.
+#[test]
+fn a_carpet_box_reaching_up_is_flattened_and_driven_over() {
+    let text = two_rooms(
+        "6 0 0 1.36 3.5 3.5 2.7 0 \"Carpet\"\n\
+         7 4 0 0.12 3.5 3.5 0.26 0 \"rug\"\n\
+         8 4 1 0.4 0.5 0.5 0.8 0 \"chair\"\n",
+    );
+    let i = import_text(&text, None, "t").unwrap();
+    warned(&i, 7, "floor covering 2.70 m high: flattened");
+    warned(&i, 8, "floor covering 0.26 m high: flattened");
+    for id in [6, 7] {
+        let o = i.scene.object(id).unwrap();
+        assert!(!o.is_obstacle(), "{id}");
+        assert!(o.bbox().z_min().abs() < 0.02, "its bottom kept");
+    }
+    assert!(i.scene.object(8).unwrap().is_obstacle());
+    assert!(reaches(&i.scene, Vec2::new(0.5, 0.5)));
+}
+
+/// A door with no frame standing in no wall is kept where it stands, with a warning naming it.
+#[test]
+fn a_door_in_no_wall_and_without_frame_is_kept_where_it_stands() {
+    let i = import_text(
+        &two_rooms("6 0 1 1.05 0.9 0.04 2.1 0 \"door\"\n"),
+        None,
+        "t",
+    )
+    .unwrap();
+    warned(&i, 7, "stands in no wall: kept where it stands");
+    assert_eq!(i.scene.structures_of(StructureKind::Door).count(), 1);
+}
+
+/// An open door whose box is deeper than a leaf is the box around a leaf ajar at an angle: the
+/// leaf runs along its diagonal from the hinge (the corner nearest a jamb), so the doorway's other
+/// side stays passable; the solid box would fill it.
+#[test]
+fn an_ajar_door_box_is_a_diagonal_leaf_not_a_block_in_the_doorway() {
+    // A 1.0 m frame in the dividing wall; the leaf swung about 70 degrees into the east room, its
+    // box 0.9 m deep and 0.3 m along the wall, hinged at the north jamb.
+    let text = two_rooms(
+        "6 2 0 1.05 1.0 0.2 2.1 1.5707963 \"door frame\"\n\
+         7 2.48 0.3 1.05 0.9 0.3 2.1 0 \"door\"\n",
+    );
+    let i = import_text(&text, None, "t").unwrap();
+    assert!(
+        i.scene
+            .description
+            .as_deref()
+            .unwrap()
+            .contains("(1 open, 0 closed"),
+        "{:?}",
+        i.scene.description
+    );
+    let leaf = i.scene.structures_of(StructureKind::Door).next().unwrap();
+    assert!((leaf.size[1] - 0.04).abs() < 1e-9, "{leaf:?}");
+    assert!(
+        (leaf.size[0] - (0.9f64.hypot(0.3))).abs() < 1e-9,
+        "{leaf:?}"
+    );
+    // It starts at the hinge, next to the north jamb.
+    let b = leaf.bbox();
+    let hinge_end = b.centre.xy() - Vec2::new(b.size.x / 2.0, 0.0).rotated(b.yaw_rad);
+    let far_end = b.centre.xy() + Vec2::new(b.size.x / 2.0, 0.0).rotated(b.yaw_rad);
+    let near_jamb = |p: Vec2| {
+        p.distance(Vec2::new(2.0, 0.5))
+            .min(p.distance(Vec2::new(2.0, -0.5)))
+    };
+    assert!(
+        near_jamb(hinge_end).min(near_jamb(far_end)) < 0.1,
+        "{leaf:?}"
+    );
+    assert!(reaches(&i.scene, EAST), "{:?}", i.scene.description);
+    // A thin open leaf is kept as its box.
+    let thin = import_text(
+        &two_rooms(
+            "6 2 0 1.05 1.0 0.2 2.1 1.5707963 \"door frame\"\n\
+             7 2.48 0.45 1.05 0.9 0.04 2.1 0 \"door\"\n",
+        ),
+        None,
+        "t",
+    )
+    .unwrap();
+    let leaf = thin
+        .scene
+        .structures_of(StructureKind::Door)
+        .next()
+        .unwrap();
+    assert!((leaf.size[0] - 0.9).abs() < 1e-9 && (leaf.size[1] - 0.04).abs() < 1e-9);
+}
+
+/// A wall box rising past the ground storey through the interior of a ground-floor room's floor
+/// box is the upper storey's wall (HM3D boxes a two-storey wall mesh from the ground floor up):
+/// its ground part is left out, with a warning naming its line. A tall wall along the rooms'
+/// floor edges stays whole, and so does a storey-high wall through a room.
+#[test]
+fn a_two_storey_wall_box_through_a_room_is_the_upper_storeys_wall() {
+    // One floor box under both halves; the wall at x = 2 rises to 5.5 m.
+    let text = "0 2 0 -0.05 8 4 0.1 0 \"floor\"\n\
+                1 2 2 1.35 8 0.2 2.7 0 \"wall\"\n\
+                2 2 -2 1.35 8 0.2 2.7 0 \"wall\"\n\
+                3 -2 0 1.35 4 0.2 2.7 1.5707963 \"wall\"\n\
+                4 6 0 1.35 4 0.2 2.7 1.5707963 \"wall\"\n\
+                5 2 0 2.75 4 0.2 5.5 1.5707963 \"wall\"\n";
+    let i = import_text(text, None, "t").unwrap();
+    warned(&i, 6, "the upper storey's wall");
+    assert!(reaches(&i.scene, EAST), "{:?}", i.scene.description);
+    let lifted = i
+        .scene
+        .structures_of(StructureKind::Wall)
+        .find(|w| w.bbox().contains_xy(Vec2::new(2.0, 0.0)))
+        .unwrap();
+    assert!(lifted.bbox().z_min() > 1.25 && (lifted.bbox().z_max() - 5.5).abs() < 1e-9);
+    // An upper storey's wall boxed from its own floor up (2.9 to 5.5 m) is left as it is.
+    let upper = format!("{text}6 2 1 4.2 2 0.2 2.6 0 \"wall\"\n");
+    let i = import_text(&upper, None, "t").unwrap();
+    assert!(!i.warnings.iter().any(|w| w.line == 7), "{:?}", i.warnings);
+    assert!(i.scene.structures_of(StructureKind::Wall).any(|w| {
+        let b = w.bbox();
+        (b.z_min() - 2.9).abs() < 1e-9 && (b.z_max() - 5.5).abs() < 1e-9
+    }));
+    // A storey-high wall through the room stays (two_rooms), and so does a tall wall on the edge
+    // between two rooms' floor boxes (the upper-door test above).
+    assert!(!reaches(
+        &import_text(&two_rooms(""), None, "t").unwrap().scene,
+        EAST
+    ));
+}
