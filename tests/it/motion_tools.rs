@@ -3,127 +3,25 @@
 //! ray cast at sensor height) and finds an object of a named class that the spawn cannot see; the
 //! question's clock refuses motion after the cutoff.
 
-use std::sync::{Arc, Mutex};
-
 use embodied_nav_mcp::config::{Config, SIM_THINK_TIME_S};
-use embodied_nav_mcp::contract::{Marker, Platform, PlatformError, Pose2D, SensorFrame};
 use embodied_nav_mcp::geometry::{Vec2, Vec3};
 use embodied_nav_mcp::mcp::results::{ExploreResult, ExploreStop};
 use embodied_nav_mcp::motion::model::NullModel;
-use embodied_nav_mcp::nav::{Navigator, NoControl};
-use embodied_nav_mcp::sim::platform::SimPlatform;
-use embodied_nav_mcp::sim::raycast::{AngularRaster, RayOrigin, cast};
+use embodied_nav_mcp::nav::NoControl;
 use embodied_nav_mcp::sim::scene::Scene;
 use embodied_nav_mcp::sim::scene_io::load_scene;
 use embodied_nav_mcp::sim::traversable::points_xy;
-use embodied_nav_mcp::sim::world::{SimWorld, TrajectorySample, WorldParams};
+use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
 
+use crate::support::coverage::{motion_session as session, path_of, true_coverage};
 use crate::support::tour::sight_line;
 
-/// The simulator behind a shared handle, so the test can read the ground truth after the session
-/// has driven it.
-struct Shared(Arc<Mutex<SimPlatform>>);
-
-impl Platform for Shared {
-    fn now_ns(&self) -> u64 {
-        self.0.lock().map(|p| p.now_ns()).unwrap_or(0)
-    }
-    fn drain_frames(&mut self) -> Vec<SensorFrame> {
-        self.0
-            .lock()
-            .map(|mut p| p.drain_frames())
-            .unwrap_or_default()
-    }
-    fn capture_image(&mut self) -> Option<SensorFrame> {
-        self.0.lock().ok()?.capture_image()
-    }
-    fn advance(&mut self, duration_ns: u64) {
-        if let Ok(mut p) = self.0.lock() {
-            p.advance(duration_ns);
-        }
-    }
-    fn send_waypoint(&mut self, w: Pose2D) -> Result<(), PlatformError> {
-        self.0.lock().expect("sim").send_waypoint(w)
-    }
-    fn send_marker(&mut self, m: Marker) -> Result<(), PlatformError> {
-        self.0.lock().expect("sim").send_marker(m)
-    }
-    fn send_count(&mut self, c: i32) -> Result<(), PlatformError> {
-        self.0.lock().expect("sim").send_count(c)
-    }
+fn fixtures_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes")
 }
 
 fn scene(name: &str) -> Scene {
-    if name == "two_level.json" && let Ok(p) = std::env::var("TMP_TWO_LEVEL") {
-        return load_scene(std::path::Path::new(&p)).expect("tmp scene");
-    }
-    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures/scenes")
-        .join(name);
-    load_scene(&p).expect("fixture scene")
-}
-
-fn session(scene: Scene, config: Config) -> (Navigator, Arc<Mutex<SimPlatform>>) {
-    let world = SimWorld::new(scene, WorldParams::default());
-    let sim = Arc::new(Mutex::new(SimPlatform::new(world)));
-    let s = Navigator::new(
-        config,
-        Box::new(Shared(sim.clone())),
-        Box::new(NullModel),
-        None,
-    );
-    (s, sim)
-}
-
-/// Ground-truth coverage: the fraction of `area` within `range_m` of, and in unoccluded line of
-/// sight at sensor height from, some pose of `path` (a horizontal ring of scene rays per pose).
-fn true_coverage(scene: &Scene, area: &[Vec2], path: &[Vec2], range_m: f64) -> f64 {
-    let columns = 1440;
-    let raster = AngularRaster::new(
-        0.0,
-        std::f64::consts::TAU / columns as f64,
-        columns,
-        vec![0.0],
-    )
-    .expect("ring raster");
-    let mut seen = vec![false; area.len()];
-    for p in path {
-        let hits = cast(
-            scene,
-            &raster,
-            &RayOrigin {
-                position: Vec3::new(p.x, p.y, 0.75),
-                yaw_rad: 0.0,
-            },
-        );
-        for (i, q) in area.iter().enumerate() {
-            if seen[i] {
-                continue;
-            }
-            let d = q.distance(*p);
-            if d > range_m {
-                continue;
-            }
-            let az = (*q - *p).angle().rem_euclid(std::f64::consts::TAU);
-            let col = ((az / std::f64::consts::TAU * columns as f64).round() as usize) % columns;
-            if d <= hits[col].range_m + 0.05 {
-                seen[i] = true;
-            }
-        }
-    }
-    seen.iter().filter(|s| **s).count() as f64 / area.len().max(1) as f64
-}
-
-/// Poses of the path at least `step_m` apart, up to `until_ns`.
-fn path_of(traj: &[TrajectorySample], until_ns: u64, step_m: f64) -> Vec<Vec2> {
-    let mut out: Vec<Vec2> = Vec::new();
-    for s in traj.iter().filter(|s| s.stamp_ns <= until_ns) {
-        let p = s.pose.xy();
-        if out.last().is_none_or(|l| l.distance(p) >= step_m) {
-            out.push(p);
-        }
-    }
-    out
+    load_scene(&fixtures_dir().join(name)).expect("fixture scene")
 }
 
 #[test]
@@ -467,10 +365,33 @@ fn orbit_refines_boxes_seen_from_one_side() {
     assert!(m1 >= 0.5 && m1 > m0, "median IoU {m0} -> {m1}");
 }
 
-/// Ground-truth coverage of the reachable ground floor (the simulator's own traversable area,
-/// what its robot drives on) after each of `calls` explore calls from the spawn, with the stop
-/// reasons.
-fn coverage_per_call(scene: &Scene, calls: usize) -> (Vec<f64>, Vec<ExploreStop>) {
+/// Ground-truth coverage is sampled on every this-many points of the simulator's area.
+const COVERAGE_SAMPLE_STEP: usize = 4;
+/// Range of the coverage measure (m): issue #6's criterion.
+const COVERAGE_RANGE_M: f64 = 5.0;
+/// Poses of the driven path this far apart are coverage viewpoints (m): one coverage cell.
+const PATH_STEP_M: f64 = 0.25;
+
+/// One scene's explore calls from the spawn: ground-truth coverage of the simulator's own
+/// traversable area (the ground floor its robot drives, 4-connected to the spawn) after each call,
+/// each call's stop reason, and the unseen area the server's own map still holds within reach
+/// when the last call ends (m^2).
+#[derive(Debug)]
+struct ExploreRow {
+    scene: String,
+    covered: Vec<f64>,
+    stops: Vec<ExploreStop>,
+    unseen_within_reach_m2: f64,
+}
+
+impl ExploreRow {
+    fn last(&self) -> f64 {
+        self.covered.last().copied().unwrap_or(0.0)
+    }
+}
+
+/// `calls` explore calls from the spawn of `scene`, think time charged before each.
+fn explore_row(name: &str, scene: &Scene, calls: usize) -> ExploreRow {
     let mut config = Config::default();
     config.budget.think_time_s = Some(SIM_THINK_TIME_S);
     let (mut s, sim) = session(scene.clone(), config);
@@ -478,127 +399,95 @@ fn coverage_per_call(scene: &Scene, calls: usize) -> (Vec<f64>, Vec<ExploreStop>
         let p = sim.lock().expect("sim");
         points_xy(p.world().traversable())
             .into_iter()
-            .step_by(4)
+            .step_by(COVERAGE_SAMPLE_STEP)
             .collect()
     };
     let (mut covered, mut stops) = (Vec::new(), Vec::new());
+    let mut pose = Vec2::new(scene.spawn.x, scene.spawn.y);
     for _ in 0..calls {
         s.charge_think_time();
         let r = ExploreResult::from(&s.explore(&[], &mut NoControl).expect("explore"));
         stops.push(r.stopped);
+        pose = Vec2::new(r.pose.x, r.pose.y);
         let p = sim.lock().expect("sim");
-        let path = path_of(p.world().trajectory(), u64::MAX, 0.25);
-        covered.push(true_coverage(scene, &area, &path, 5.0));
+        let path = path_of(p.world().trajectory(), u64::MAX, PATH_STEP_M);
+        covered.push(true_coverage(scene, &area, &path, COVERAGE_RANGE_M));
     }
-    (covered, stops)
+    let unseen_within_reach_m2 = s
+        .seen_area()
+        .map()
+        .map_or(0.0, |m| m.unseen_reachable_m2(pose, &[]));
+    ExploreRow {
+        scene: name.to_string(),
+        covered,
+        stops,
+        unseen_within_reach_m2,
+    }
 }
 
-/// Issue #17's figure on the old fixtures: ground-truth coverage after explore 1, 2 and 3 from
-/// the spawn (the apartment's is in the test above). Before the fix the hotel room stopped at
-/// 0.65: its bathroom's doorway was a one-cell frontier, dropped as noise.
+/// The rows as a table (scene, coverage after each call, stop reasons).
+fn table(rows: &[ExploreRow]) -> String {
+    let calls = rows.iter().map(|r| r.covered.len()).max().unwrap_or(0);
+    let mut out = format!("{:<14}", "scene");
+    for c in 1..=calls {
+        out.push_str(&format!(" call {c:<2}"));
+    }
+    out.push_str("  unseen in reach  stops\n");
+    for r in rows {
+        out.push_str(&format!("{:<14}", r.scene));
+        for c in &r.covered {
+            out.push_str(&format!(" {c:>7.3}"));
+        }
+        out.push_str(&format!(
+            "  {:>12.1} m2  {:?}\n",
+            r.unseen_within_reach_m2, r.stops
+        ));
+    }
+    out
+}
+
+/// Every fixture scene (fixtures/scenes/*.json), sorted by name.
+fn fixture_scenes() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(fixtures_dir())
+        .expect("fixtures/scenes")
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let n = e.file_name().into_string().ok()?;
+            n.strip_suffix(".json").map(str::to_string)
+        })
+        .collect();
+    names.sort();
+    names
+}
+
+/// Three explore calls from the spawn keep at least this ground-truth coverage on every fixture
+/// (ours: the issue's two-level figure; before issue #17 the hotel room stopped at 0.65).
+const EVERY_FIXTURE_MIN_COVERAGE: f64 = 0.85;
+
+/// Issue #17's figure on every fixture scene: ground-truth coverage after explore 1, 2 and 3 from
+/// the spawn, printed as a table (`--nocapture`). Before the fix the hotel room stopped at 0.65:
+/// its bathroom's doorway was a one-cell frontier, dropped as noise.
 #[test]
 fn explore_coverage_per_call_on_the_room_fixtures() {
-    let mut low = Vec::new();
-    for name in [
-        "flat",
-        "hotel_room",
-        "living_room",
-        "living_room_2",
-        "office",
-        "studio",
-    ] {
-        let (covered, stops) = coverage_per_call(&scene(&format!("{name}.json")), 3);
-        eprintln!("{name}: ground-truth coverage per explore call {covered:.3?}, stops {stops:?}");
-        if covered.last().is_none_or(|c| *c < 0.9) {
-            low.push((name, covered));
-        }
-    }
-    assert!(low.is_empty(), "under 0.9 after three explores: {low:?}");
+    let rows: Vec<ExploreRow> = fixture_scenes()
+        .iter()
+        .map(|name| explore_row(name, &scene(&format!("{name}.json")), 3))
+        .collect();
+    eprintln!("ground-truth coverage per explore call\n{}", table(&rows));
+    assert!(rows.len() >= 8, "fixtures: {rows:?}");
+    let low: Vec<&ExploreRow> = rows
+        .iter()
+        .filter(|r| r.last() < EVERY_FIXTURE_MIN_COVERAGE)
+        .collect();
+    assert!(low.is_empty(), "under {EVERY_FIXTURE_MIN_COVERAGE} after three explores: {low:?}");
 }
 
 /// Issue #17 point 3: on the two-level fixture, from the spawn, three explore calls reach
 /// ground-truth coverage of at least 0.85 of the reachable ground floor (the east zone lies
-/// beyond the one opening, under the staircase's high end).
+/// beyond the openings beside and under the staircase's high end).
 #[test]
 fn explore_covers_the_two_level_ground_floor() {
-    let (covered, stops) = coverage_per_call(&scene("two_level.json"), 3);
-    eprintln!("two_level: ground-truth coverage per explore call {covered:.3?}, stops {stops:?}");
-    assert!(
-        covered.last().is_some_and(|c| *c >= 0.85),
-        "covered {covered:?}: stops {stops:?}"
-    );
-}
-
-/// TEMP diagnosis: three explores on the scene at $EXPLORE_SCENE, candidates and a PNG per call.
-#[test]
-fn zz_explore_diagnosis() {
-    let Ok(path) = std::env::var("EXPLORE_SCENE") else {
-        return;
-    };
-    let out = std::env::var("EXPLORE_OUT").unwrap_or_else(|_| "/tmp/explore".into());
-    let scene = load_scene(std::path::Path::new(&path)).expect("scene");
-    let mut config = Config::default();
-    config.budget.think_time_s = Some(SIM_THINK_TIME_S);
-    let world = SimWorld::new(scene.clone(), WorldParams::default());
-    let sim = Arc::new(Mutex::new(SimPlatform::new(world)));
-    let _ = std::fs::create_dir_all(&out);
-    let trace = embodied_nav_mcp::nav::trace::Trace::create(std::path::Path::new(&format!("{out}/trace.jsonl"))).expect("trace");
-    let mut s = Navigator::new(config, Box::new(Shared(sim.clone())), Box::new(NullModel), Some(trace));
-    let area: Vec<Vec2> = {
-        let p = sim.lock().expect("sim");
-        points_xy(p.world().traversable()).into_iter().step_by(4).collect()
-    };
-    eprintln!("area {:.1} m2 (sim)", area.len() as f64 * 0.05 * 0.05 * 4.0);
-    for call in 1..=3 {
-        s.charge_think_time();
-        let r = ExploreResult::from(&s.explore(&[], &mut NoControl).expect("explore"));
-        let p = sim.lock().expect("sim");
-        let path = path_of(p.world().trajectory(), u64::MAX, 0.25);
-        let covered = true_coverage(&scene, &area, &path, 5.0);
-        eprintln!(
-            "explore {call}: {:?} {} steps, server {:.1}/{:.1} ({:.3}) truth {covered:.3} at ({:.1},{:.1})",
-            r.stopped, r.steps, r.coverage.seen_m2, r.coverage.traversable_m2, r.coverage.fraction, r.pose.x, r.pose.y
-        );
-        let pose = Vec2::new(r.pose.x, r.pose.y);
-        let seen = s.seen_area();
-        if let Some(m) = seen.map() {
-            eprintln!("  unseen reachable {:.2} m2", m.unseen_reachable_m2(pose, &[]));
-            for c in m.candidates(pose, &[], &[]) {
-                eprintln!("  cand {:?} cells {} centroid ({:.2},{:.2}) goal {:?} cost {:.1} gain {:.2}", c.verdict, c.cells, c.centroid.x, c.centroid.y, c.goal(), c.cost_m, c.gain_m2);
-            }
-            let (mut lo, mut hi) = (Vec2::new(1e9, 1e9), Vec2::new(-1e9, -1e9));
-            let cells: Vec<_> = m.cells().collect();
-            for (q, ..) in &cells {
-                lo = Vec2::new(lo.x.min(q.x), lo.y.min(q.y));
-                hi = Vec2::new(hi.x.max(q.x), hi.y.max(q.y));
-            }
-            let k = 40.0;
-            let (w, h) = (((hi.x - lo.x) * k) as u32 + 8, ((hi.y - lo.y) * k) as u32 + 8);
-            let mut img = image::RgbImage::from_pixel(w, h, image::Rgb([255, 255, 255]));
-            let mut put = |q: Vec2, c: [u8; 3], r: i32| {
-                let (x, y) = (((q.x - lo.x) * k) as i32 + 4, (h as i32 - 4) - ((q.y - lo.y) * k) as i32);
-                for dx in -r..=r {
-                    for dy in -r..=r {
-                        let (a, b) = (x + dx, y + dy);
-                        if a >= 0 && b >= 0 && (a as u32) < w && (b as u32) < h {
-                            img.put_pixel(a as u32, b as u32, image::Rgb(c));
-                        }
-                    }
-                }
-            };
-            for (q, t, sn, o) in &cells {
-                let c = if *o { [0, 0, 0] } else if *sn { [120, 200, 120] } else if *t { [230, 180, 180] } else { [255, 255, 255] };
-                put(*q, c, 4);
-            }
-            for q in &path {
-                put(*q, [0, 0, 255], 0);
-            }
-            for c in m.candidates(pose, &[], &[]) {
-                put(c.centroid, [255, 0, 255], 2);
-            }
-            put(pose, [255, 140, 0], 3);
-            let _ = std::fs::create_dir_all(&out);
-            img.save(format!("{out}/grid_{call}.png")).expect("png");
-        }
-    }
+    let row = explore_row("two_level", &scene("two_level.json"), 3);
+    eprintln!("{}", table(std::slice::from_ref(&row)));
+    assert!(row.last() >= 0.85, "{row:?}");
 }
