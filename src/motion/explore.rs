@@ -594,7 +594,12 @@ impl CoverageMap {
 
     /// One cluster judged: its goal (the reachable cluster cell nearest the cluster's centroid),
     /// travel cost, expected gain and verdict.
-    fn candidate(&self, cluster: &[usize], cost: &[f64], failed_goals: &[Vec2]) -> FrontierCandidate {
+    fn candidate(
+        &self,
+        cluster: &[usize],
+        cost: &[f64],
+        failed_goals: &[Vec2],
+    ) -> FrontierCandidate {
         let centroid = cluster
             .iter()
             .fold(Vec2::new(0.0, 0.0), |s, &k| s + self.centre(k))
@@ -838,10 +843,16 @@ mod tests {
         let start = m.nearest_traversable(from).expect("start");
         let mut prev = m.centre(start);
         for l in &legs {
-            assert!(m.straight_passable(prev, *l, start, &[]), "{prev:?} -> {l:?}");
+            assert!(
+                m.straight_passable(prev, *l, start, &[]),
+                "{prev:?} -> {l:?}"
+            );
             assert!(l.distance(prev) <= 2.5 + 1e-9, "{prev:?} -> {l:?}");
             prev = *l;
         }
-        assert_eq!(legs.last().map(|l| l.distance(Vec2::new(6.0, 3.5)) < 0.2), Some(true));
+        assert_eq!(
+            legs.last().map(|l| l.distance(Vec2::new(6.0, 3.5)) < 0.2),
+            Some(true)
+        );
     }
 }

@@ -53,7 +53,12 @@ fn explore_covers_the_apartment_within_the_navigation_cutoff() {
         stops.push(r.stopped);
         let truth = {
             let p = sim.lock().expect("sim");
-            true_coverage(&scene, &area, &path_of(p.world().trajectory(), u64::MAX, 0.25), 5.0)
+            true_coverage(
+                &scene,
+                &area,
+                &path_of(p.world().trajectory(), u64::MAX, 0.25),
+                5.0,
+            )
         };
         eprintln!(
             "explore {calls}: {:?}, {} steps, seen {:.1} of {:.1} m2 ({:.3}), ground truth {truth:.3}, at ({:.1}, {:.1}), {:.0} s left",
@@ -479,7 +484,10 @@ fn explore_coverage_per_call_on_the_room_fixtures() {
         .iter()
         .filter(|r| r.last() < EVERY_FIXTURE_MIN_COVERAGE)
         .collect();
-    assert!(low.is_empty(), "under {EVERY_FIXTURE_MIN_COVERAGE} after three explores: {low:?}");
+    assert!(
+        low.is_empty(),
+        "under {EVERY_FIXTURE_MIN_COVERAGE} after three explores: {low:?}"
+    );
 }
 
 /// Issue #17 point 3: on the two-level fixture, from the spawn, three explore calls reach
