@@ -1,7 +1,10 @@
 //! Issue #6 motion tools on the simulator, in process: `explore` covers the apartment from a spawn
 //! that sees little within the navigation cutoff (judged against the scene's ground truth: a scene
 //! ray cast at sensor height) and finds an object of a named class that the spawn cannot see; the
-//! question's clock refuses motion after the cutoff.
+//! question's clock refuses motion after the cutoff. Issue #17: three explores from the spawn of
+//! every fixture scene, ground-truth coverage after each call printed as a table
+//! (`cargo test --test it motion_tools::explore_coverage_per_call -- --nocapture`), and the
+//! two-level fixture's ground floor covered. The measure is tests/it/support/coverage.rs's.
 
 use embodied_nav_mcp::config::{Config, SIM_THINK_TIME_S};
 use embodied_nav_mcp::geometry::{Vec2, Vec3};
