@@ -180,6 +180,9 @@ pub struct CoverageMap {
     occluder: Vec<bool>,
     traversable_cells: usize,
     seen_cells: usize,
+    /// Per cell: traversable with a non-traversable 8-neighbour (the area's rim). A cell is
+    /// traversable when any platform point lies in it, so a rim cell may be mostly wall or jamb.
+    rim: Vec<bool>,
 }
 
 /// Dijkstra's queue entry (min-heap on cost).
@@ -233,6 +236,7 @@ impl CoverageMap {
             occluder: vec![false; nx * ny],
             traversable_cells: 0,
             seen_cells: 0,
+            rim: vec![false; nx * ny],
         };
         for p in &pts {
             if let Some(i) = m.index(*p)
@@ -242,6 +246,9 @@ impl CoverageMap {
                 m.traversable_cells += 1;
             }
         }
+        m.rim = (0..nx * ny)
+            .map(|k| m.traversable[k] && m.neighbours(k).any(|(n, _)| !m.traversable[n]))
+            .collect();
         m
     }
 
@@ -528,15 +535,21 @@ impl CoverageMap {
     }
 
     /// Whether the segment from `a` to `b` runs over traversable cells only, outside the
-    /// keep-outs (the cell `start` excepted: a robot inside a zone may leave it).
+    /// keep-outs (the cell `start` excepted: a robot inside a zone may leave it), and off the
+    /// area's rim except in the cells of its own ends. A rim cell holds some platform point but may
+    /// be mostly jamb: a straight leg through a doorway's rim cells cut past the jamb, and the
+    /// local planner stalled against it (the apartment's bathroom door, issue #17); through the
+    /// rim the legs follow the cell path instead.
     fn straight_passable(&self, a: Vec2, b: Vec2, start: usize, keep_outs: &[KeepOut]) -> bool {
         let d = b - a;
+        let ends = (self.index(a), self.index(b));
         // Quarter-cell steps: a corner of a cell off the area is not stepped over.
         let steps = (d.norm() / (self.params.cell_m * 0.25)).ceil().max(1.0) as usize;
         (0..=steps).all(|s| {
             let p = a + d * (s as f64 / steps as f64);
             self.index(p).is_some_and(|k| {
                 self.traversable[k]
+                    && (!self.rim[k] || ends.0 == Some(k) || ends.1 == Some(k))
                     && (k == start || !keep_outs.iter().any(|z| z.contains(self.centre(k))))
             })
         })
