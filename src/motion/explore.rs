@@ -868,4 +868,41 @@ mod tests {
             Some(true)
         );
     }
+
+    /// Issue #17 (the apartment's bathroom door): no straight leg crosses a rim cell of the area
+    /// (a cell with a non-traversable neighbour, possibly mostly jamb) except at its own ends, so
+    /// through a one-cell doorway the legs follow the cell path; across open floor they stay long.
+    #[test]
+    fn legs_keep_off_the_rim_between_their_ends() {
+        let pts: Vec<Vec2> = block(0.0, 3.6, 0.0, 4.0)
+            .chain(block(3.6, 4.4, 2.0, 2.25))
+            .chain(block(4.4, 8.0, 0.0, 4.0))
+            .collect();
+        let m = CoverageMap::new(pts, ExploreParams::default());
+        let from = Vec2::new(1.0, 0.5);
+        let (legs, _) = m
+            .path(from, Vec2::new(6.5, 3.0), &[])
+            .expect("through the doorway");
+        let start = m.nearest_traversable(from).expect("start");
+        let mut prev = m.centre(start);
+        for l in &legs {
+            let (a, b) = (m.index(prev), m.index(*l));
+            let d = *l - prev;
+            let n = (d.norm() / 0.05).ceil().max(1.0) as usize;
+            for s in 0..=n {
+                let k = m.index(prev + d * (s as f64 / n as f64));
+                assert!(
+                    k.is_some_and(
+                        |k| m.traversable[k] && (!m.rim[k] || Some(k) == a || Some(k) == b)
+                    ),
+                    "{prev:?} -> {l:?} crosses the rim"
+                );
+            }
+            prev = *l;
+        }
+        // The doorway's cells (x 3.6..4.4) are each a leg end; the open floor before it is one leg.
+        let in_door = legs.iter().filter(|l| (3.6..4.4).contains(&l.x)).count();
+        assert!(in_door >= 3, "{legs:?}");
+        assert!(legs.len() <= 12, "{legs:?}");
+    }
 }
