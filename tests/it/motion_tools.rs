@@ -468,13 +468,15 @@ fn fixture_scenes() -> Vec<String> {
     names
 }
 
-/// Three explore calls from the spawn keep at least this ground-truth coverage on every fixture
-/// (ours: the issue's two-level figure; before issue #17 the hotel room stopped at 0.65).
-const EVERY_FIXTURE_MIN_COVERAGE: f64 = 0.85;
+/// Three explore calls from the spawn reach at least this ground-truth coverage on every fixture
+/// (ours: the room fixtures' floor before issue #17 added the apartment and two_level to the
+/// table; measured at least 0.986 on each after call 3, the hotel room 0.648 before).
+const EVERY_FIXTURE_MIN_COVERAGE: f64 = 0.9;
 
 /// Issue #17's figure on every fixture scene: ground-truth coverage after explore 1, 2 and 3 from
 /// the spawn, printed as a table (`--nocapture`). Before the fix the hotel room stopped at 0.65:
-/// its bathroom's doorway was a one-cell frontier, dropped as noise.
+/// its bathroom's doorway was a one-cell frontier, dropped as noise; the apartment stopped at 0.88,
+/// three frontiers given up after legs through its bathroom door cut past the jamb.
 #[test]
 fn explore_coverage_per_call_on_the_room_fixtures() {
     let rows: Vec<ExploreRow> = fixture_scenes()
