@@ -14,22 +14,16 @@
 //! CI runs two scenes; `PERCEPTION_SCENES=all cargo test --release --test it perception:: -- --nocapture`
 //! runs every fixture, the two-level home of issue #17 included.
 
-use std::collections::{BTreeMap, BTreeSet};
-use std::sync::{Arc, Mutex};
+use std::collections::BTreeMap;
 
 use embodied_nav_mcp::config::Config;
-use embodied_nav_mcp::contract::{Detection, Detector, DetectorError, Image, SharedMatcher};
+use embodied_nav_mcp::contract::SharedMatcher;
 use embodied_nav_mcp::geometry::{OrientedBox, Vec3, iou_3d};
 use embodied_nav_mcp::mcp::results::{GroundResult, VerifyResult};
-use embodied_nav_mcp::motion::model::NullModel;
-use embodied_nav_mcp::nav::Navigator;
-use embodied_nav_mcp::perception::builder::Perception;
-use embodied_nav_mcp::perception::matcher::choose_matcher;
-use embodied_nav_mcp::sim::detector::{PaletteDetector, PaletteDetectorParams};
-use embodied_nav_mcp::sim::platform::SimPlatform;
+use embodied_nav_mcp::sim::detector::PaletteDetectorParams;
 use embodied_nav_mcp::sim::scene::Scene;
-use embodied_nav_mcp::sim::world::{SimWorld, WorldParams};
 
+use crate::support::graph_score::{Score, Seen, matcher, perception_session, score};
 use crate::support::tour::{drive, fixture, tour};
 
 /// A scene by name: `fixtures/scenes/NAME.json` when it exists, else the object list
@@ -44,257 +38,6 @@ fn scene_named(name: &str) -> Scene {
     let text = std::fs::read_to_string(&list).unwrap_or_else(|e| panic!("{list}: {e}"));
     embodied_nav_mcp::sim::import::import_object_list(&text, None, name)
         .unwrap_or_else(|e| panic!("{list} imports: {e}"))
-}
-
-/// What the detector saw, per processed frame: every visible object's largest area over the faces.
-#[derive(Debug, Default)]
-struct Seen {
-    frames: BTreeMap<u64, BTreeMap<u32, (usize, Option<String>)>>,
-}
-
-/// The palette detector, with its ground truth recorded for scoring (the server never sees it).
-struct Recording {
-    inner: PaletteDetector,
-    seen: Arc<Mutex<Seen>>,
-}
-
-impl Detector for Recording {
-    fn name(&self) -> &str {
-        self.inner.name()
-    }
-    fn vocabulary(&self) -> Vec<String> {
-        self.inner.vocabulary()
-    }
-    fn vocabulary_fixed(&self) -> bool {
-        self.inner.vocabulary_fixed()
-    }
-    fn set_vocabulary(&mut self, classes: &[String]) -> Result<(), DetectorError> {
-        self.inner.set_vocabulary(classes)
-    }
-    fn detect(
-        &mut self,
-        image: &Image,
-        stamp_ns: u64,
-        min_score: f64,
-    ) -> Result<Vec<Detection>, DetectorError> {
-        let out = self.inner.detect(image, stamp_ns, min_score)?;
-        let truth = self.inner.last_truth();
-        let mut seen = self.seen.lock().unwrap_or_else(|p| p.into_inner());
-        let frame = seen.frames.entry(stamp_ns).or_default();
-        for v in &truth.visible {
-            let e = frame.entry(v.object_id).or_insert((0, v.class.clone()));
-            e.0 = e.0.max(v.area_px);
-        }
-        Ok(out)
-    }
-}
-
-fn matcher(config: &Config) -> SharedMatcher {
-    let mut config = config.clone();
-    config.fill_from_env();
-    choose_matcher(&config.matcher_settings())
-}
-
-/// A session on `scene` with a recording palette detector.
-fn session(
-    scene: &Scene,
-    config: Config,
-    params: PaletteDetectorParams,
-    seed: u64,
-) -> (Navigator, Arc<Mutex<Seen>>) {
-    let m = matcher(&config);
-    let seen = Arc::new(Mutex::new(Seen::default()));
-    let det = Recording {
-        inner: PaletteDetector::new(scene, m.clone(), params, seed),
-        seen: seen.clone(),
-    };
-    let perception =
-        Perception::new(Box::new(det), config.perception_params()).expect("perception starts");
-    let world = SimWorld::new(
-        scene.clone(),
-        WorldParams {
-            seed,
-            ..WorldParams::default()
-        },
-    );
-    let s = Navigator::new(
-        config,
-        Box::new(SimPlatform::new(world)),
-        Box::new(NullModel),
-        None,
-    )
-    .with_perception(Some(perception), m);
-    (s, seen)
-}
-
-#[derive(Debug, Default)]
-struct Score {
-    eligible: usize,
-    exactly_one: usize,
-    records: usize,
-    duplicates: usize,
-    ious: Vec<f64>,
-    outside_vocab: usize,
-    unassigned_records: usize,
-    /// Records whose footprint holds the centre of a second object of their object's class: a row
-    /// of chairs fused into one (issue #17). The object such a record is assigned to does not
-    /// count as having exactly one record, though it has one.
-    merged: usize,
-}
-
-/// Assign each measured record to the ground-truth object its box overlaps most (or whose
-/// footprint holds its centre), then count.
-fn score(s: &Navigator, scene: &Scene, seen: &Seen) -> Score {
-    let mut frames_big: BTreeMap<u32, (usize, Option<String>)> = BTreeMap::new();
-    for frame in seen.frames.values() {
-        for (id, (area, class)) in frame {
-            if *area >= 200 {
-                let e = frames_big.entry(*id).or_insert((0, class.clone()));
-                e.0 += 1;
-            }
-        }
-    }
-    let boxes: BTreeMap<u32, (OrientedBox, String)> = scene
-        .objects
-        .iter()
-        .map(|o| (o.id, (o.bbox(), o.label.clone())))
-        .collect();
-    let mut by_object: BTreeMap<u32, Vec<(String, OrientedBox)>> = BTreeMap::new();
-    let mut sc = Score::default();
-    for r in s.world().graph.records() {
-        let Some(b) = r.bbox else { continue };
-        sc.records += 1;
-        let best = boxes
-            .iter()
-            .map(|(id, (gt, _))| {
-                let inside =
-                    gt.grown_xy(0.1)
-                        .contains(Vec3::new(b.centre.x, b.centre.y, gt.centre.z));
-                (*id, iou_3d(&b, gt), inside)
-            })
-            .filter(|(_, iou, inside)| *iou > 0.0 || *inside)
-            .max_by(|a, b| {
-                (a.2, a.1)
-                    .partial_cmp(&(b.2, b.1))
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            });
-        match best {
-            Some((id, _, _)) => by_object.entry(id).or_default().push((r.label.clone(), b)),
-            None => sc.unassigned_records += 1,
-        }
-    }
-    for (id, recs) in &by_object {
-        // Records of one object beyond the first of each label are duplicates.
-        let mut labels = BTreeSet::new();
-        for (l, _) in recs {
-            if !labels.insert(l.clone()) {
-                sc.duplicates += 1;
-            }
-        }
-        let _ = id;
-    }
-    for (id, (frames, class)) in &frames_big {
-        if *frames < 3 {
-            continue;
-        }
-        let Some(class) = class else {
-            sc.outside_vocab += 1;
-            continue;
-        };
-        sc.eligible += 1;
-        let recs: Vec<&(String, OrientedBox)> = by_object
-            .get(id)
-            .map(|v| v.iter().filter(|(l, _)| l == class).collect())
-            .unwrap_or_default();
-        let (gt, gt_label) = &boxes[id];
-        let merged = recs.len() == 1
-            && boxes.iter().any(|(other, (o, label))| {
-                other != id
-                    && label == gt_label
-                    && recs[0]
-                        .1
-                        .contains(Vec3::new(o.centre.x, o.centre.y, recs[0].1.centre.z))
-            });
-        if merged {
-            sc.merged += 1;
-        } else if recs.len() == 1 {
-            sc.exactly_one += 1;
-        }
-        if (recs.len() != 1 || merged) && std::env::var("PERCEPTION_MISSES").is_ok() {
-            // What happened to the miss: two records, or none assigned to it (and then whether a
-            // record of its class lies on it but scored against a neighbour).
-            let near: Vec<String> = s
-                .world()
-                .graph
-                .records()
-                .filter(|r| r.label == *class)
-                .filter_map(|r| r.bbox)
-                .filter(|b| {
-                    iou_3d(b, gt) > 0.0
-                        || gt
-                            .grown_xy(0.3)
-                            .contains(Vec3::new(b.centre.x, b.centre.y, gt.centre.z))
-                })
-                .map(|b| {
-                    format!(
-                        "c=({:.2},{:.2},{:.2}) iou {:.2}",
-                        b.centre.x,
-                        b.centre.y,
-                        b.centre.z,
-                        iou_3d(&b, gt)
-                    )
-                })
-                .collect();
-            eprintln!(
-                "  MISS {id} {class} (frames {frames}): {} records{}; gt c=({:.2},{:.2},{:.2}) s=({:.2},{:.2},{:.2}); own-class records on it (maybe matched to a neighbour): {near:?}",
-                recs.len(),
-                if merged {
-                    ", merged with a neighbour"
-                } else {
-                    ""
-                },
-                gt.centre.x,
-                gt.centre.y,
-                gt.centre.z,
-                gt.size.x,
-                gt.size.y,
-                gt.size.z,
-            );
-        }
-        if std::env::var("PERCEPTION_DEBUG").is_ok() {
-            eprintln!(
-                "  {id} {class}: gt c=({:.2},{:.2},{:.2}) s=({:.2},{:.2},{:.2}) yaw {:.0}",
-                gt.centre.x,
-                gt.centre.y,
-                gt.centre.z,
-                gt.size.x,
-                gt.size.y,
-                gt.size.z,
-                gt.yaw_rad.to_degrees()
-            );
-            for (l, b) in by_object.get(id).map(|v| v.as_slice()).unwrap_or_default() {
-                eprintln!(
-                    "      rec {l}: c=({:.2},{:.2},{:.2}) s=({:.2},{:.2},{:.2}) yaw {:.0} iou {:.2}",
-                    b.centre.x,
-                    b.centre.y,
-                    b.centre.z,
-                    b.size.x,
-                    b.size.y,
-                    b.size.z,
-                    b.yaw_rad.to_degrees(),
-                    iou_3d(b, gt)
-                );
-            }
-        }
-        if gt.size.x.max(gt.size.y).max(gt.size.z) > 0.3 {
-            if let Some((_, b)) = recs.first() {
-                sc.ious.push(iou_3d(b, gt));
-            } else {
-                sc.ious.push(0.0);
-            }
-        }
-    }
-    sc
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -325,7 +68,7 @@ fn the_graph_holds_one_record_per_object_with_tight_boxes() {
     let mut total = Score::default();
     for name in scenes {
         let scene = scene_named(name);
-        let (mut s, seen) = session(
+        let (mut s, seen) = perception_session(
             &scene,
             Config::default(),
             PaletteDetectorParams::default(),
@@ -469,7 +212,8 @@ fn expand_vocab_before_a_drive_records_a_class_outside_the_prior() {
     let stops = tour(&scene, 6.0, 6);
     let mut found_any = 0;
     for expand in [false, true] {
-        let (mut s, seen) = session(&scene, config.clone(), PaletteDetectorParams::default(), 11);
+        let (mut s, seen) =
+            perception_session(&scene, config.clone(), PaletteDetectorParams::default(), 11);
         if expand {
             for x in &outside {
                 let r = s.expand_vocab(x).expect("expand_vocab");
@@ -553,7 +297,7 @@ fn expand_vocab_before_a_drive_records_a_class_outside_the_prior() {
 fn verify_present_recovers_a_small_object_under_the_default_floor() {
     let scene = fixture("living_room");
     let config = Config::default();
-    let (mut s, seen) = session(&scene, config, PaletteDetectorParams::default(), 5);
+    let (mut s, seen) = perception_session(&scene, config, PaletteDetectorParams::default(), 5);
     // Let a few ticks pass where the robot stands: the spawn's frames are the recent ones.
     let stops = tour(&scene, 2.0, 1);
     drive(&mut s, &stops);
@@ -637,7 +381,8 @@ fn verify_present_recovers_a_small_object_under_the_default_floor() {
 #[ignore]
 fn diagnose_single_view_boxes() {
     let scene = fixture(&std::env::var("PERCEPTION_SCENES").unwrap_or("office".into()));
-    let (mut s, _seen) = session(&scene, Config::default(), PaletteDetectorParams::exact(), 7);
+    let (mut s, _seen) =
+        perception_session(&scene, Config::default(), PaletteDetectorParams::exact(), 7);
     for _ in 0..10 {
         s.platform_mut().advance(100_000_000);
         s.sync();
@@ -684,7 +429,7 @@ fn diagnose_support() {
     use embodied_nav_mcp::geometry::fit_box;
     let name = std::env::var("PERCEPTION_SCENES").unwrap_or("office".into());
     let scene = fixture(&name);
-    let (mut s, _seen) = session(
+    let (mut s, _seen) = perception_session(
         &scene,
         Config::default(),
         PaletteDetectorParams::default(),
@@ -825,7 +570,7 @@ fn diagnose_support() {
 fn diagnose_returns() {
     let name = std::env::var("PERCEPTION_SCENES").unwrap_or("living_room".into());
     let scene = fixture(&name);
-    let (mut s, _seen) = session(
+    let (mut s, _seen) = perception_session(
         &scene,
         Config::default(),
         PaletteDetectorParams::default(),

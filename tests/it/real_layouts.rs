@@ -19,6 +19,7 @@ use embodied_nav_mcp::config::{Config, SIM_THINK_TIME_S};
 use embodied_nav_mcp::geometry::Vec2;
 use embodied_nav_mcp::mcp::results::ExploreResult;
 use embodied_nav_mcp::nav::NoControl;
+use embodied_nav_mcp::sim::detector::PaletteDetectorParams;
 use embodied_nav_mcp::sim::import::{Imported, SpawnChoice, SpawnReport, apply_spawn, import_text};
 use embodied_nav_mcp::sim::traversable::points_xy;
 
@@ -185,17 +186,23 @@ fn the_graph_on_a_tour_of_each_layout() {
     for file in LAYOUTS {
         let (i, _) = import_layout(&dir, file);
         let scene = i.scene;
-        let (mut s, seen) = perception_session(&scene, Config::default(), 7);
+        let (mut s, seen) = perception_session(
+            &scene,
+            Config::default(),
+            PaletteDetectorParams::default(),
+            7,
+        );
         let stops = tour(&scene, TOUR_RADIUS_M, TOUR_STOPS);
         drive(&mut s, &stops);
         let seen = seen.lock().unwrap_or_else(|p| p.into_inner());
         let sc = score(&s, &scene, &seen);
         eprintln!(
-            "{file}: tour of {} stops: eligible {}, exactly one {} ({:.1}%), records {}, duplicates {} ({:.1}%), outside vocabulary {}, unassigned records {}",
+            "{file}: tour of {} stops: eligible {}, exactly one {} ({:.1}%), merged {}, records {}, duplicates {} ({:.1}%), outside vocabulary {}, unassigned records {}",
             stops.len(),
             sc.eligible,
             sc.exactly_one,
             100.0 * sc.exactly_one_rate(),
+            sc.merged,
             sc.records,
             sc.duplicates,
             100.0 * sc.duplicate_rate(),
