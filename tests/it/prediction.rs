@@ -297,10 +297,12 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
 
 /// The issue's target: within 0.3 m in 90% of waypoints (asserted on the full draw).
 const TARGET: f64 = 0.9;
-/// The CI-sized draw's regression floor. The default model reaches 19 of 21 (90.5%) there and
-/// 91.42% (639 of 699) on the full draw; without `rollout_turn_from_rest` (`PREDICTION_TURN=0`)
-/// 18 of 21 and 89.99% (629), so a model that loses the turn from rest fails here.
-const CI_FLOOR: f64 = 0.88;
+/// The CI-sized draw's regression floor. With the eight fixtures (issue #17 added two_level, whose
+/// third waypoint, inside the dining table, rests 0.70 m from the prediction) the default model
+/// reaches 21 of 24 (87.5%), and without `rollout_turn_from_rest` (`PREDICTION_TURN=0`) 20 of 24
+/// (83.3%), so a model that loses the turn from rest fails here. (The seven before it: 19 of 21
+/// and 18 of 21; the full draw 91.42% and 89.99% of 699.)
+const CI_FLOOR: f64 = 0.85;
 
 fn per_scene(default: usize) -> usize {
     std::env::var("PREDICTION_PER_SCENE")
