@@ -16,7 +16,8 @@
 //!   every drive avoiding the keep-outs; a drive that reports `moved` is continued.
 //! - Object reference: the referent is driven to (a closer look refines its box), then published.
 //!   Numerical: the phrase is grounded, the scene explored once more for instances out of view, the
-//!   relation applied, and the distinct handles published as a count.
+//!   anchor of an on / near / under / above relation orbited (instances round it are seen from
+//!   several sides), the relation applied, and the distinct handles published as a count.
 //!
 //! A question the grammar cannot parse is reported (`Ending::Unparsed`), never guessed; a phrase
 //! that never resolves ends the episode with `Ending::GaveUp`, after publishing what it has for an
@@ -57,6 +58,9 @@ pub struct ScriptedParams {
     pub approach_before_publish: bool,
     /// When a phrase with colour or size words grounds nothing, ground its bare class.
     pub drop_attributes_when_empty: bool,
+    /// Numerical with an on / near / under / above relation: `orbit` the anchor before counting,
+    /// so that instances round it are seen (and measured) from several sides.
+    pub orbit_anchor_before_count: bool,
 }
 
 impl Default for ScriptedParams {
@@ -71,6 +75,7 @@ impl Default for ScriptedParams {
             model_metric_cube_m: 0.5,
             approach_before_publish: true,
             drop_attributes_when_empty: true,
+            orbit_anchor_before_count: true,
         }
     }
 }
@@ -621,10 +626,33 @@ impl Scripted<'_> {
         };
         let mut seen = self.candidates(&bare, &[]).await?;
         if self.explore(&[]).await? {
-            for k in self.ground(&bare).await? {
-                if !seen.iter().any(|s| s.handle == k.handle) {
-                    seen.push(k);
-                }
+            let more = self.ground(&bare).await?;
+            add_new(&mut seen, more);
+        }
+        // Instances round an anchor ("chairs near the table", "pillows on the bed") are often not
+        // measurable from one place: too close, they lie below the lidar's field; from one side,
+        // the anchor hides some. Circle the anchor once and ground again.
+        let anchor = e
+            .relations
+            .iter()
+            .find(|r| {
+                matches!(
+                    r,
+                    Relation::On { .. }
+                        | Relation::Near { .. }
+                        | Relation::Under { .. }
+                        | Relation::Above { .. }
+                )
+            })
+            .and_then(|r| r.anchors().first().map(|a| (*a).clone()));
+        if let Some(anchor) = anchor.filter(|_| self.params.orbit_anchor_before_count)
+            && self.session.allows("orbit")
+            && let Ok(a) = Box::pin(self.resolve_one(&anchor, &[])).await
+        {
+            let r = self.call("orbit", json!({ "handle": a.handle })).await?;
+            if r.is_error != Some(true) {
+                let more = self.ground(&bare).await?;
+                add_new(&mut seen, more);
             }
         }
         let mut set = seen;
@@ -635,6 +663,7 @@ impl Scripted<'_> {
             set = self.relate(set, rel, &[]).await?;
         }
         // Between keeps the nearest to the segment first; a count keeps every one inside it.
+        let set = one_per_object(set);
         if set.is_empty() {
             return Err(Stop::GaveUp(format!("no {} to count", e.head)));
         }
@@ -644,6 +673,34 @@ impl Scripted<'_> {
             .await?;
         self.answer.count = v["count"].as_i64();
         Ok(())
+    }
+}
+
+/// A count's records, one per object: a record whose box centre lies inside a larger record's box
+/// (a chair's back fused apart from its seat, seen from another side) is that record's object, not
+/// a second one. Stacked things (books on books) keep their centres outside each other's boxes.
+fn one_per_object(set: Vec<Known>) -> Vec<Known> {
+    let inside_larger = |k: &Known| {
+        let Some(kb) = k.bbox else { return false };
+        set.iter().any(|o| {
+            o.handle != k.handle
+                && o.bbox
+                    .is_some_and(|ob| ob.volume() > kb.volume() && ob.contains(kb.centre))
+        })
+    };
+    let keep: Vec<bool> = set.iter().map(|k| !inside_larger(k)).collect();
+    set.into_iter()
+        .zip(keep)
+        .filter_map(|(k, keep)| keep.then_some(k))
+        .collect()
+}
+
+/// Append the records of `more` not already in `seen`.
+fn add_new(seen: &mut Vec<Known>, more: Vec<Known>) {
+    for k in more {
+        if !seen.iter().any(|s| s.handle == k.handle) {
+            seen.push(k);
+        }
     }
 }
 
@@ -707,6 +764,31 @@ mod tests {
 
     fn cube(x: f64, y: f64, z: f64, s: f64) -> OrientedBox {
         OrientedBox::new(Vec3::new(x, y, z), Vec3::new(s, s, s), 0.0)
+    }
+
+    #[test]
+    fn a_count_keeps_one_record_per_object() {
+        let known = |h: &str, b: OrientedBox| Known {
+            handle: h.into(),
+            label: "chair".into(),
+            bbox: Some(b),
+        };
+        let seat = OrientedBox::new(Vec3::new(0.0, 0.0, 0.48), Vec3::new(0.6, 0.56, 0.97), 0.0);
+        // The back fused apart: its centre inside the seat's box.
+        let back = OrientedBox::new(Vec3::new(0.08, 0.19, 0.83), Vec3::new(0.8, 0.4, 0.28), 0.0);
+        let beside = OrientedBox::new(Vec3::new(0.0, 0.8, 0.48), Vec3::new(0.6, 0.56, 0.97), 0.0);
+        // Stacked: the upper box's centre above the lower box.
+        let lower = cube(3.0, 0.0, 0.1, 0.2);
+        let upper = cube(3.0, 0.0, 0.3, 0.2);
+        let set = vec![
+            known("seat", seat),
+            known("back", back),
+            known("beside", beside),
+            known("lower", lower),
+            known("upper", upper),
+        ];
+        let kept: Vec<String> = one_per_object(set).into_iter().map(|k| k.handle).collect();
+        assert_eq!(kept, ["seat", "beside", "lower", "upper"]);
     }
 
     #[test]
