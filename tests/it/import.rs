@@ -17,6 +17,22 @@ use embodied_nav_mcp::sim::traversable::{
 
 const BIN: &str = env!("CARGO_BIN_EXE_embodied-nav-mcp");
 
+/// `sim import INPUT --out OUT EXTRA...` through the binary.
+fn sim_import(
+    input: impl AsRef<std::ffi::OsStr>,
+    out: impl AsRef<std::ffi::OsStr>,
+    extra: &[&str],
+) -> std::process::Output {
+    Command::new(BIN)
+        .args(["sim", "import"])
+        .arg(input)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("import-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -196,13 +212,7 @@ fn each_quirk_of_a_real_list_is_a_warning_naming_its_line() {
     let d = scratch("quirks");
     let list = d.join("object_list.txt");
     std::fs::write(&list, text).unwrap();
-    let run = Command::new(BIN)
-        .args(["sim", "import"])
-        .arg(&list)
-        .arg("--out")
-        .arg(d.join("quirks.json"))
-        .output()
-        .unwrap();
+    let run = sim_import(&list, d.join("quirks.json"), &[]);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
     for needle in [
@@ -295,14 +305,7 @@ fn a_vla3d_csv_imports_directly_with_an_automatic_spawn() {
     assert_eq!(loaded.objects.len(), 2);
     assert_eq!(loaded.name, "room_object_result");
     let out = d.join("room.json");
-    let run = Command::new(BIN)
-        .args(["sim", "import"])
-        .arg(&csv)
-        .arg("--out")
-        .arg(&out)
-        .args(["--spawn", "auto"])
-        .output()
-        .unwrap();
+    let run = sim_import(&csv, &out, &["--spawn", "auto"]);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
     assert!(
@@ -326,13 +329,7 @@ fn a_vla3d_csv_imports_directly_with_an_automatic_spawn() {
         scene.description
     );
     // The default keeps the challenge's origin, and says it is not on free floor.
-    let run = Command::new(BIN)
-        .args(["sim", "import"])
-        .arg(&csv)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let run = sim_import(&csv, &out, &[]);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
     assert!(
@@ -343,48 +340,21 @@ fn a_vla3d_csv_imports_directly_with_an_automatic_spawn() {
     );
     assert_eq!(load_scene(&out).unwrap().spawn.x, 0.0);
     // A given pose, and a bad one.
-    let run = Command::new(BIN)
-        .args(["sim", "import"])
-        .arg(&csv)
-        .arg("--out")
-        .arg(&out)
-        .args(["--spawn", "6.5,5.5,1.57"])
-        .output()
-        .unwrap();
+    let run = sim_import(&csv, &out, &["--spawn", "6.5,5.5,1.57"]);
     assert!(run.status.success());
     let s = load_scene(&out).unwrap().spawn;
     assert_eq!((s.x, s.y, s.yaw_rad), (6.5, 5.5, 1.57));
-    let run = Command::new(BIN)
-        .args(["sim", "import"])
-        .arg(&csv)
-        .arg("--out")
-        .arg(&out)
-        .args(["--spawn", "6.5"])
-        .output()
-        .unwrap();
+    let run = sim_import(&csv, &out, &["--spawn", "6.5"]);
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("X,Y[,YAW]"));
     // A pose on the table is refused, and says why.
-    let run = Command::new(BIN)
-        .args(["sim", "import"])
-        .arg(&csv)
-        .arg("--out")
-        .arg(&out)
-        .args(["--spawn", "4,5"])
-        .output()
-        .unwrap();
+    let run = sim_import(&csv, &out, &["--spawn", "4,5"]);
     assert!(!run.status.success());
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(stderr.contains("not a free point"), "{stderr}");
     // A bad number in the CSV names the file and the line.
     std::fs::write(&csv, CSV.replace("4,4.3,0.45", "4,four,0.45")).unwrap();
-    let run = Command::new(BIN)
-        .args(["sim", "import"])
-        .arg(&csv)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let run = sim_import(&csv, &out, &[]);
     assert!(!run.status.success());
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(

@@ -7,6 +7,8 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use std::fmt;
 
 use crate::geometry::Vec2;
+/// Lower case, `_` as a space, runs of white space as one space: "Door_Frame " -> "door frame".
+pub use crate::sim::levels::normalise_label as normalised;
 
 /// A zero size in a list (flat posters, decals, a degenerate scan box) becomes this, since scenes
 /// require positive sizes (ours: thinner than any obstacle test cares about, still drawable).
@@ -113,16 +115,6 @@ pub enum Role {
     /// An annotation artefact (`remove`, `delete`): dropped with a warning.
     Artefact,
     Object,
-}
-
-/// Lower case, `_` as a space, runs of white space as one space: "Door_Frame " -> "door frame".
-pub fn normalised(label: &str) -> String {
-    label
-        .replace('_', " ")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
-        .to_lowercase()
 }
 
 /// Labels that mark a box as an annotation artefact rather than a thing (VLA-3D and HM3D tools use
