@@ -4,9 +4,10 @@
 //! - Every referring expression goes to `ground` without its relations ("the blue chair" for "the
 //!   blue chair closest to the cup"). The measured handles whose label names the phrase's class are
 //!   its candidates: those in view, and, when the phrase has no colour or size words (which only the
-//!   VLM can judge), those seen earlier. A phrase whose colour or size words leave nothing is
-//!   grounded again as its bare class. When none is measured, the agent `explore`s (it stops when
-//!   the question's phrases have been seen) and grounds again, at most
+//!   VLM can judge), those seen earlier; a box the VLM drew that the server could not measure
+//!   names the measured record of the class in its bearing. A phrase whose colour or size words
+//!   leave nothing is grounded again as its bare class. When none is measured, the agent
+//!   `explore`s (it stops when the question's phrases have been seen) and grounds again, at most
 //!   [`ScriptedParams::explores_per_phrase`] times. An expression resolved once keeps its referent.
 //! - Relations are resolved in order: closest / farthest through the `nearest` / `farthest` tools
 //!   (geometry decides); on, under, above, near, between and "with X on it" over the boxes the
@@ -61,6 +62,11 @@ pub struct ScriptedParams {
     /// Numerical with an on / near / under / above relation: `orbit` the anchor before counting,
     /// so that instances round it are seen (and measured) from several sides.
     pub orbit_anchor_before_count: bool,
+    /// A box the VLM drew for the phrase but the server could not measure (a gate refused it)
+    /// names the measured record of the class whose bearing from the robot is within this of the
+    /// box's (degrees). It keeps the VLM's judgement of colour and size words ("the white bed")
+    /// when the lift cannot range the box from here. 8: ours, about a face's box half-width at 3 m.
+    pub bearing_match_deg: f64,
 }
 
 impl Default for ScriptedParams {
@@ -76,6 +82,7 @@ impl Default for ScriptedParams {
             approach_before_publish: true,
             drop_attributes_when_empty: true,
             orbit_anchor_before_count: true,
+            bearing_match_deg: 8.0,
         }
     }
 }
@@ -106,6 +113,7 @@ pub async fn run_plan(
         known: BTreeMap::new(),
         approached: Default::default(),
         soft: false,
+        counting: false,
         resolved: BTreeMap::new(),
         answer: Answer::default(),
     };
@@ -151,6 +159,8 @@ struct Scripted<'s> {
     approached: std::collections::BTreeSet<String>,
     /// Rank by how nearly a spatial relation holds instead of filtering by it.
     soft: bool,
+    /// Counting: a singular anchor ("near the white bed") is one object, not every candidate.
+    counting: bool,
     /// Referents already resolved, by expression.
     resolved: BTreeMap<String, Known>,
     answer: Answer,
@@ -233,6 +243,11 @@ impl Scripted<'_> {
                 .collect()
         };
         let mut out = pick(&live, &self.known);
+        for k in self.by_bearing(&v, &live, &e.head) {
+            if !out.iter().any(|o| o.handle == k.handle) {
+                out.push(k);
+            }
+        }
         if e.attributes.is_empty() {
             for k in pick(&earlier, &self.known) {
                 if !out.iter().any(|o| o.handle == k.handle) {
@@ -249,6 +264,52 @@ impl Scripted<'_> {
             out.retain(|k| names(&k.label, &e.head));
         }
         Ok(out)
+    }
+
+    /// The measured records that the unmeasured boxes of a `ground` result (`v`, its `live`
+    /// candidates) point at: for each, the record naming `head` nearest in bearing from the robot,
+    /// within [`ScriptedParams::bearing_match_deg`].
+    fn by_bearing(&self, v: &Value, live: &[Value], head: &str) -> Vec<Known> {
+        let robot = &v["robot"];
+        let (Some(rx), Some(ry), Some(yaw)) = (
+            robot["x"].as_f64(),
+            robot["y"].as_f64(),
+            robot["yaw_deg"].as_f64(),
+        ) else {
+            return Vec::new();
+        };
+        // Most confident box first: a singular phrase takes the first.
+        let mut boxes: Vec<&Value> = live
+            .iter()
+            .filter(|c| c.get("measured").and_then(Value::as_bool) != Some(true))
+            .collect();
+        let confidence = |c: &Value| c.get("confidence").and_then(Value::as_f64).unwrap_or(0.0);
+        boxes.sort_by(|a, b| confidence(b).total_cmp(&confidence(a)));
+        let mut out: Vec<Known> = Vec::new();
+        for c in boxes {
+            let Some(bearing) = c.get("bearing_deg").and_then(Value::as_f64) else {
+                continue;
+            };
+            let off = |k: &Known| {
+                let b = k.bbox?;
+                let to = (b.centre.xy() - Vec2::new(rx, ry)).angle().to_degrees() - yaw;
+                let d = (to - bearing + 180.0).rem_euclid(360.0) - 180.0;
+                Some(d.abs())
+            };
+            let best = self
+                .known
+                .values()
+                .filter(|k| names(&k.label, head))
+                .filter_map(|k| Some((off(k)?, k)))
+                .filter(|(d, _)| *d <= self.params.bearing_match_deg)
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((_, k)) = best
+                && !out.iter().any(|o| o.handle == k.handle)
+            {
+                out.push(k.clone());
+            }
+        }
+        out
     }
 
     /// `explore` once, avoiding `avoid`; whether it could run.
@@ -410,7 +471,13 @@ impl Scripted<'_> {
             | Relation::Under { anchor }
             | Relation::Above { anchor }
             | Relation::Near { anchor } => {
-                let anchors = Box::pin(self.resolve_set(anchor, avoid)).await?;
+                let anchors = if self.counting && !anchor.plural {
+                    let a = Box::pin(self.resolve_one(anchor, avoid)).await?;
+                    // Its latest box (an orbit refits it).
+                    vec![self.known.get(&a.handle).cloned().unwrap_or(a)]
+                } else {
+                    Box::pin(self.resolve_set(anchor, avoid)).await?
+                };
                 let boxes: Vec<(String, OrientedBox)> = anchors
                     .iter()
                     .filter_map(|k| Some((k.handle.clone(), k.bbox?)))
@@ -651,17 +718,22 @@ impl Scripted<'_> {
         {
             let r = self.call("orbit", json!({ "handle": a.handle })).await?;
             if r.is_error != Some(true) {
+                if let Some(k) = self.known.get_mut(&a.handle) {
+                    k.bbox = content(&r).get("box_after").and_then(box_of).or(k.bbox);
+                }
                 let more = self.ground(&bare).await?;
                 add_new(&mut seen, more);
             }
         }
         let mut set = seen;
+        self.counting = true;
         for rel in &e.relations {
             if set.is_empty() {
                 break;
             }
             set = self.relate(set, rel, &[]).await?;
         }
+        self.counting = false;
         // Between keeps the nearest to the segment first; a count keeps every one inside it.
         let set = one_per_object(set);
         if set.is_empty() {
