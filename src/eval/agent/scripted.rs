@@ -249,8 +249,10 @@ impl Scripted<'_> {
             }
         }
         if e.attributes.is_empty() {
+            // Seen earlier is the detector's label alone (the VLM has not confirmed the phrase):
+            // only a label naming the class counts ("coffee table" is no "side table").
             for k in pick(&earlier, &self.known) {
-                if !out.iter().any(|o| o.handle == k.handle) {
+                if names(&k.label, &e.head) && !out.iter().any(|o| o.handle == k.handle) {
                     out.push(k);
                 }
             }
