@@ -243,19 +243,13 @@ impl Scripted<'_> {
                 .collect()
         };
         let mut out = pick(&live, &self.known);
-        for k in self.by_bearing(&v, &live, &e.head) {
-            if !out.iter().any(|o| o.handle == k.handle) {
-                out.push(k);
-            }
-        }
+        add_new(&mut out, self.by_bearing(&v, &live, &e.head));
         if e.attributes.is_empty() {
             // Seen earlier is the detector's label alone (the VLM has not confirmed the phrase):
             // only a label naming the class counts ("coffee table" is no "side table").
-            for k in pick(&earlier, &self.known) {
-                if names(&k.label, &e.head) && !out.iter().any(|o| o.handle == k.handle) {
-                    out.push(k);
-                }
-            }
+            let mut named = pick(&earlier, &self.known);
+            named.retain(|k| names(&k.label, &e.head));
+            add_new(&mut out, named);
         }
         // Prefer the records labelled as the class itself, then those a coarser or finer label
         // names; any other label only when nothing else is.
