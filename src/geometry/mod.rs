@@ -22,6 +22,7 @@ mod iou;
 pub mod metric;
 mod obb;
 mod vec;
+pub mod voxel;
 
 pub use camera::Bearing;
 pub use iou::{intersection_volume, iou_3d};

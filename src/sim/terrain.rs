@@ -27,8 +27,10 @@
 //! front of a surface, because the surface's own returns keep its cell. Leaving it out keeps low
 //! obstacles near the robot in the map where the platform would forget them.
 //!
-//! Cost: flat arrays and one hash map keyed by the packed integer voxel; the per-cell sample lists
-//! are reused between updates, so an update allocates nothing per point.
+//! Cost: flat arrays and one hash map keyed by the packed integer voxel (`geometry::voxel`), looked
+//! up once per run of returns in one voxel; each point's z is written once into its cell's run of a
+//! reused buffer and each cell gathers its neighbours' runs, so an update allocates nothing per
+//! point and reads its buffers in order.
 //!
 //! ```
 //! use embodied_nav_mcp::contract::{PointXyzi, RegisteredScan};
@@ -45,11 +47,9 @@
 //! assert!(map.points.iter().all(|p| p.intensity.abs() < 1e-6)); // flat floor: height 0
 //! ```
 
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
-
 use crate::contract::{PointXyzi, RegisteredScan, TerrainMap};
 use crate::geometry::Pose;
+use crate::geometry::voxel::{VoxelMap, floor_i64, pack_voxel_key};
 
 /// Parameters of terrain analysis; defaults are the challenge's `terrain_analysis.launch` values.
 #[derive(Debug, Clone, PartialEq)]
@@ -127,65 +127,40 @@ pub struct TerrainAnalysis {
     /// more than the live ones, so decay costs no hash-map work.
     points: Vec<VoxelPoint>,
     /// Packed voxel index -> position in `points` (tombstones included).
-    index: HashMap<u64, u32, BuildHasherDefault<VoxelKeyHasher>>,
+    index: VoxelMap<u32>,
     /// Tombstones in `points`.
     dead: usize,
     /// Per point of this update: its planar cell in the window, or [`NO_CELL`].
     point_cell: Vec<u32>,
-    /// Per planar cell: where its z samples start in `samples` (one entry more than cells).
-    cell_start: Vec<u32>,
-    /// Write cursor per planar cell while filling `samples`.
-    cell_fill: Vec<u32>,
-    /// The z samples of all cells, cell after cell.
-    samples: Vec<f32>,
+    /// Per cell of the window widened by one cell each side: where the z of the points lying in it
+    /// start in `own_samples` (one entry more than cells).
+    own_start: Vec<u32>,
+    /// Write cursor per widened cell while filling `own_samples`.
+    own_fill: Vec<u32>,
+    /// The z of the points in the output band, widened cell after widened cell.
+    own_samples: Vec<f32>,
+    /// One window cell's 3 x 3 neighbourhood of samples, gathered for the quantile.
+    gathered: Vec<f32>,
+    /// Per planar cell: how many z samples its 3 x 3 neighbourhood holds.
+    cell_count: Vec<u32>,
     /// Per planar cell: the ground estimate of this update.
     cell_ground: Vec<f32>,
-}
-
-/// Voxel indices are packed into 21 bits each: +-2^20 voxels (+-52 km at 0.05 m) per axis.
-const KEY_BITS: u32 = 21;
-const KEY_OFFSET: i64 = 1 << (KEY_BITS - 1);
-
-fn pack_key(i: i64, j: i64, k: i64) -> Option<u64> {
-    let range = 0..(1i64 << KEY_BITS);
-    let (a, b, c) = (i + KEY_OFFSET, j + KEY_OFFSET, k + KEY_OFFSET);
-    (range.contains(&a) && range.contains(&b) && range.contains(&c))
-        .then_some(((a as u64) << (2 * KEY_BITS)) | ((b as u64) << KEY_BITS) | c as u64)
-}
-
-/// A fast, fixed hash of the packed voxel key (the splitmix64 finaliser): deterministic and far
-/// cheaper than SipHash for integer keys that no adversary chooses.
-#[derive(Default)]
-struct VoxelKeyHasher(u64);
-
-impl Hasher for VoxelKeyHasher {
-    fn finish(&self) -> u64 {
-        let mut z = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0 << 8) | u64::from(b);
-        }
-    }
-    fn write_u64(&mut self, v: u64) {
-        self.0 = v;
-    }
 }
 
 impl TerrainAnalysis {
     pub fn new(params: TerrainParams) -> Self {
         let cells = params.planar_width() * params.planar_width();
+        let widened = (params.planar_width() + 2) * (params.planar_width() + 2);
         TerrainAnalysis {
             points: Vec::new(),
-            index: HashMap::default(),
+            index: VoxelMap::default(),
             dead: 0,
             point_cell: Vec::new(),
-            cell_start: vec![0; cells + 1],
-            cell_fill: vec![0; cells],
-            samples: Vec::new(),
+            own_start: vec![0; widened + 1],
+            own_fill: vec![0; widened],
+            own_samples: Vec::new(),
+            gathered: Vec::new(),
+            cell_count: vec![0; cells],
             cell_ground: vec![0.0; cells],
             params,
         }
@@ -223,6 +198,9 @@ impl TerrainAnalysis {
 
     fn accumulate(&mut self, scan: &RegisteredScan, pose: &Pose, stamp_ns: u64) {
         let inv_voxel = 1.0 / self.params.scan_voxel_size_m;
+        // The last voxel touched and its slot, live from then on: consecutive returns along a ring
+        // often share a voxel, and this skips their hash lookup (nothing decays within a scan).
+        let mut last: Option<(u64, u32)> = None;
         for q in &scan.points {
             if !(q.x.is_finite() && q.y.is_finite() && q.z.is_finite()) {
                 continue;
@@ -232,10 +210,10 @@ impl TerrainAnalysis {
             if !self.in_crop_band(z - pose.z, dx * dx + dy * dy) {
                 continue;
             }
-            let Some(key) = pack_key(
-                (x * inv_voxel).floor() as i64,
-                (y * inv_voxel).floor() as i64,
-                (z * inv_voxel).floor() as i64,
+            let Some(key) = pack_voxel_key(
+                floor_i64(x * inv_voxel),
+                floor_i64(y * inv_voxel),
+                floor_i64(z * inv_voxel),
             ) else {
                 continue;
             };
@@ -248,8 +226,12 @@ impl TerrainAnalysis {
                 last_seen_ns: stamp_ns,
                 alive: true,
             };
-            match self.index.get(&key) {
-                Some(&slot) => {
+            let slot = match last {
+                Some((k, slot)) if k == key => Some(slot),
+                _ => self.index.get(&key).copied(),
+            };
+            match slot {
+                Some(slot) => {
                     let v = &mut self.points[slot as usize];
                     if v.alive {
                         v.returns = v.returns.saturating_add(1);
@@ -263,10 +245,13 @@ impl TerrainAnalysis {
                         *v = fresh;
                         self.dead -= 1;
                     }
+                    last = Some((key, slot));
                 }
                 None => {
-                    self.index.insert(key, self.points.len() as u32);
+                    let slot = self.points.len() as u32;
+                    self.index.insert(key, slot);
                     self.points.push(fresh);
+                    last = Some((key, slot));
                 }
             }
         }
@@ -302,17 +287,21 @@ impl TerrainAnalysis {
     }
 
     /// Ground per planar cell: every live point in the output band adds its z to the 3 x 3 cells
-    /// around its own; the ground is the `quantileZ` quantile of a cell's samples. The samples sit
-    /// in one flat buffer, cell after cell (a counting sort), so nothing is allocated per cell.
+    /// around its own; the ground is the `quantileZ` quantile of a cell's samples. Each point's z
+    /// is written once, into its own cell's run of one flat buffer (a counting sort over the window
+    /// widened by a cell each side); a window cell then gathers its nine neighbours' runs, which
+    /// reads memory in order where writing nine copies would scatter. The gathered samples are the
+    /// same multiset as a per-cell list's, so the selected quantile is the same value.
     fn estimate_ground(&mut self, pose: &Pose) {
         let width = self.params.planar_width() as i64;
+        let wide = width + 2;
         let size = self.params.planar_voxel_size_m;
         let half = self.params.planar_voxel_half_width as i64;
         let (min_rel, max_rel) = (self.params.min_rel_z_m, self.params.max_rel_z_m);
-        let cells = (width * width) as usize;
-        // Pass 1: each point's cell (possibly just outside the window) and the sample counts.
+        let widened = (wide * wide) as usize;
+        // Pass 1: each point's cell (possibly just outside the window) and the counts per cell.
         self.point_cell.clear();
-        let counts = &mut self.cell_fill;
+        let counts = &mut self.own_fill;
         counts.iter_mut().for_each(|c| *c = 0);
         for v in &self.points {
             let rel = f64::from(v.z) - pose.z;
@@ -320,56 +309,60 @@ impl TerrainAnalysis {
                 self.point_cell.push(NO_CELL);
                 continue;
             }
-            let ix = ((f64::from(v.x) - pose.x + size / 2.0) / size).floor() as i64 + half;
-            let iy = ((f64::from(v.y) - pose.y + size / 2.0) / size).floor() as i64 + half;
+            let ix = floor_i64((f64::from(v.x) - pose.x + size / 2.0) / size) + half;
+            let iy = floor_i64((f64::from(v.y) - pose.y + size / 2.0) / size) + half;
             // Points up to one cell outside the window still feed the edge cells, as on the platform.
             if ix < -1 || iy < -1 || ix > width || iy > width {
                 self.point_cell.push(NO_CELL);
                 continue;
             }
             // Packed with an offset of 1 so the cells just outside stay representable.
-            self.point_cell
-                .push(((ix + 1) * (width + 2) + iy + 1) as u32);
-            for nx in (ix - 1).max(0)..=(ix + 1).min(width - 1) {
-                for ny in (iy - 1).max(0)..=(iy + 1).min(width - 1) {
-                    counts[(nx * width + ny) as usize] += 1;
-                }
-            }
+            let packed = ((ix + 1) * wide + iy + 1) as u32;
+            self.point_cell.push(packed);
+            counts[packed as usize] += 1;
         }
         let mut total = 0u32;
-        for (c, start) in self.cell_start.iter_mut().take(cells).enumerate() {
+        for (c, start) in self.own_start.iter_mut().take(widened).enumerate() {
             *start = total;
             total += counts[c];
             counts[c] = *start;
         }
-        self.cell_start[cells] = total;
-        // Pass 2: fill the samples; `cell_fill` now holds each cell's write cursor.
-        self.samples.clear();
-        self.samples.resize(total as usize, 0.0);
+        self.own_start[widened] = total;
+        // Pass 2: each point's z into its own cell's run; `own_fill` holds the write cursors.
+        self.own_samples.clear();
+        self.own_samples.resize(total as usize, 0.0);
         for (v, &packed) in self.points.iter().zip(&self.point_cell) {
             if packed == NO_CELL {
                 continue;
             }
-            let (ix, iy) = unpack_cell(packed, width);
-            for nx in (ix - 1).max(0)..=(ix + 1).min(width - 1) {
-                for ny in (iy - 1).max(0)..=(iy + 1).min(width - 1) {
-                    let cursor = &mut self.cell_fill[(nx * width + ny) as usize];
-                    self.samples[*cursor as usize] = v.z;
-                    *cursor += 1;
-                }
-            }
+            let cursor = &mut self.own_fill[packed as usize];
+            self.own_samples[*cursor as usize] = v.z;
+            *cursor += 1;
         }
+        // Pass 3: per window cell, its 3 x 3 neighbours' runs (widened cells ix .. ix + 2).
         let quantile = self.params.quantile_z;
-        for c in 0..cells {
-            let (a, b) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
-            if a == b {
-                continue;
+        for ix in 0..width {
+            for iy in 0..width {
+                let c = (ix * width + iy) as usize;
+                self.gathered.clear();
+                for nx in ix..ix + 3 {
+                    let row = (nx * wide) as usize;
+                    let (a, b) = (
+                        self.own_start[row + iy as usize] as usize,
+                        self.own_start[row + iy as usize + 3] as usize,
+                    );
+                    self.gathered.extend_from_slice(&self.own_samples[a..b]);
+                }
+                let n = self.gathered.len();
+                self.cell_count[c] = n as u32;
+                if n == 0 {
+                    continue;
+                }
+                // The platform sorts and takes element int(quantileZ * n); selection gives the same.
+                let at = ((quantile * n as f64) as usize).min(n - 1);
+                let (_, q, _) = self.gathered.select_nth_unstable_by(at, f32::total_cmp);
+                self.cell_ground[c] = *q;
             }
-            // The platform sorts and takes element int(quantileZ * n); selection gives the same one.
-            let n = b - a;
-            let at = ((quantile * n as f64) as usize).min(n - 1);
-            let (_, q, _) = self.samples[a..b].select_nth_unstable_by(at, f32::total_cmp);
-            self.cell_ground[c] = *q;
         }
     }
 
@@ -388,8 +381,7 @@ impl TerrainAnalysis {
                 continue;
             }
             let cell = (ix * width + iy) as usize;
-            let samples = self.cell_start[cell + 1] - self.cell_start[cell];
-            if (samples as usize) < self.params.min_block_point_num {
+            if (self.cell_count[cell] as usize) < self.params.min_block_point_num {
                 continue;
             }
             let height = v.z - self.cell_ground[cell];
@@ -421,6 +413,8 @@ impl TerrainParams {
 
 #[cfg(test)]
 mod tests {
+    use std::collections::HashMap;
+
     use super::*;
 
     const SENSOR: Pose = Pose::new(0.0, 0.0, 0.75, 0.0);
@@ -629,7 +623,7 @@ mod tests {
                 continue;
             }
             let v = 1.0 / p.scan_voxel_size_m;
-            let key = pack_key(
+            let key = pack_voxel_key(
                 (f64::from(q.x) * v).floor() as i64,
                 (f64::from(q.y) * v).floor() as i64,
                 (f64::from(q.z) * v).floor() as i64,

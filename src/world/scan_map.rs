@@ -21,9 +21,8 @@
 //! assert!((r.median_range_m().unwrap() - 4.0).abs() < 0.02);
 //! ```
 
-use std::collections::{HashMap, HashSet};
-
 use crate::geometry::Vec3;
+use crate::geometry::voxel::{VoxelMap, VoxelSet, floor_i64, pack_cell_key, pack_voxel_key};
 
 /// Parameters of the accumulated scan.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,18 +84,24 @@ type Cell = (i32, i32);
 #[derive(Debug, Clone)]
 pub struct ScanMap {
     params: ScanMapParams,
-    voxels: HashSet<(i32, i32, i32)>,
-    cells: HashMap<Cell, Vec<[f32; 3]>>,
+    /// Packed voxel keys of the points held.
+    voxels: VoxelSet,
+    /// Points by column cell ([`pack_cell_key`]).
+    cells: VoxelMap<Vec<[f32; 3]>>,
     len: usize,
+    /// The voxel of the last point offered (held from then on): consecutive returns along a lidar
+    /// ring often share one, and this skips their hash lookup.
+    last_voxel: Option<u64>,
 }
 
 impl ScanMap {
     pub fn new(params: ScanMapParams) -> Self {
         Self {
             params,
-            voxels: HashSet::new(),
-            cells: HashMap::new(),
+            voxels: VoxelSet::default(),
+            cells: VoxelMap::default(),
             len: 0,
+            last_voxel: None,
         }
     }
 
@@ -115,8 +120,8 @@ impl ScanMap {
 
     fn cell_of(&self, x: f64, y: f64) -> Cell {
         (
-            (x / self.params.cell_m).floor() as i32,
-            (y / self.params.cell_m).floor() as i32,
+            floor_i64(x / self.params.cell_m) as i32,
+            floor_i64(y / self.params.cell_m) as i32,
         )
     }
 
@@ -125,22 +130,30 @@ impl ScanMap {
         self.cells.values().flatten()
     }
 
-    /// Add one map-frame point; a point in an occupied voxel is dropped. Returns whether it was new.
+    /// Add one map-frame point; a point in an occupied voxel is dropped, as is a non-finite one or
+    /// one beyond the packed key's reach (2^20 voxels from the map origin: 52 km at 0.05 m).
+    /// Returns whether it was new.
     pub fn insert(&mut self, p: [f32; 3]) -> bool {
         if !p.iter().all(|v| v.is_finite()) {
             return false;
         }
         let v = self.params.voxel_m;
-        let key = (
-            (p[0] as f64 / v).floor() as i32,
-            (p[1] as f64 / v).floor() as i32,
-            (p[2] as f64 / v).floor() as i32,
-        );
+        let Some(key) = pack_voxel_key(
+            floor_i64(p[0] as f64 / v),
+            floor_i64(p[1] as f64 / v),
+            floor_i64(p[2] as f64 / v),
+        ) else {
+            return false;
+        };
+        if self.last_voxel == Some(key) {
+            return false;
+        }
+        self.last_voxel = Some(key);
         if !self.voxels.insert(key) {
             return false;
         }
-        let cell = self.cell_of(p[0] as f64, p[1] as f64);
-        self.cells.entry(cell).or_default().push(p);
+        let (i, j) = self.cell_of(p[0] as f64, p[1] as f64);
+        self.cells.entry(pack_cell_key(i, j)).or_default().push(p);
         self.len += 1;
         true
     }
@@ -156,7 +169,7 @@ impl ScanMap {
         let (lo, hi) = (self.cell_of(x0, y0), self.cell_of(x1, y1));
         (lo.0..=hi.0)
             .flat_map(move |i| (lo.1..=hi.1).map(move |j| (i, j)))
-            .filter_map(|c| self.cells.get(&c))
+            .filter_map(|(i, j)| self.cells.get(&pack_cell_key(i, j)))
             .flatten()
             .copied()
             .filter(move |p| {
@@ -176,7 +189,7 @@ impl ScanMap {
         let tan_half = q.half_angle_rad.tan().max(0.0);
         // Horizontal extent of the axis per unit range; a steep cone still covers its base.
         let step = self.params.cell_m * 0.5;
-        let mut visited: HashSet<Cell> = HashSet::new();
+        let mut visited = VoxelSet::default();
         let mut r = 0.0;
         while r <= q.max_range_m + step {
             let c = q.origin + axis * r;
@@ -187,10 +200,10 @@ impl ScanMap {
             );
             for i in lo.0..=hi.0 {
                 for j in lo.1..=hi.1 {
-                    if !visited.insert((i, j)) {
+                    if !visited.insert(pack_cell_key(i, j)) {
                         continue;
                     }
-                    let Some(points) = self.cells.get(&(i, j)) else {
+                    let Some(points) = self.cells.get(&pack_cell_key(i, j)) else {
                         continue;
                     };
                     for p in points {

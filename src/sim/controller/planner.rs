@@ -13,6 +13,7 @@
 use std::sync::Arc;
 
 use crate::contract::TerrainMap;
+use crate::geometry::voxel::floor_i64;
 use crate::geometry::{Pose, Vec2, Vec3, wrap_angle};
 
 use super::paths::PathLibrary;
@@ -129,7 +130,9 @@ impl LocalPlanner {
         let p = &self.params;
         let range2 = p.adjacent_range_m * p.adjacent_range_m;
         let voxel = p.terrain_voxel_m;
-        let mut keyed: Vec<((i64, i64, i64), Vec3)> = terrain
+        // Keyed by voxel and then by input order: the unstable sort groups a voxel's points in the
+        // order they came, as a stable sort would, so the centroid sums add in the same order.
+        let mut keyed: Vec<((i64, i64, i64), usize, Vec3)> = terrain
             .points
             .iter()
             .filter(|q| {
@@ -143,16 +146,17 @@ impl LocalPlanner {
                 let (dx, dy) = (m.x - pose.x, m.y - pose.y);
                 (dx * dx + dy * dy < range2).then_some(m)
             })
-            .map(|m| {
+            .enumerate()
+            .map(|(k, m)| {
                 let key = (
-                    (m.x / voxel).floor() as i64,
-                    (m.y / voxel).floor() as i64,
-                    (m.z / voxel).floor() as i64,
+                    floor_i64(m.x / voxel),
+                    floor_i64(m.y / voxel),
+                    floor_i64(m.z / voxel),
                 );
-                (key, m)
+                (key, k, m)
             })
             .collect();
-        keyed.sort_by_key(|(k, _)| *k);
+        keyed.sort_unstable_by_key(|(key, k, _)| (*key, *k));
         let mut out = Vec::new();
         let mut i = 0;
         while i < keyed.len() {
@@ -160,7 +164,7 @@ impl LocalPlanner {
             let mut sum = Vec3::default();
             let mut n = 0usize;
             while i < keyed.len() && keyed[i].0 == key {
-                sum = sum + keyed[i].1;
+                sum = sum + keyed[i].2;
                 n += 1;
                 i += 1;
             }

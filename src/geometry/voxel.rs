@@ -1,0 +1,134 @@
+//! Integer voxel keys for the point clouds the server and the simulator accumulate (the terrain
+//! analysis' down-sampled cloud, the server's scan map, the local planner's obstacle voxels): a
+//! floor that needs no libm call, a packed 64-bit key, and a fixed hasher for it.
+//!
+//! Why not `f64::floor` and SipHash: on the baseline x86-64 target `floor` is a library call, and a
+//! registered scan is ~28,000 points folded in at 5 Hz; the default hasher is built to resist keys
+//! an adversary chooses, and voxel indices are not chosen by anyone. Both were a fifth of an
+//! evaluation episode's time.
+//!
+//! ```
+//! use embodied_nav_mcp::geometry::voxel::{VoxelMap, floor_i64, pack_voxel_key};
+//! assert_eq!(floor_i64(-0.5), -1);
+//! assert_eq!(floor_i64(2.0), 2);
+//! let mut map: VoxelMap<u32> = VoxelMap::default();
+//! map.insert(pack_voxel_key(-3, 4, 0).unwrap(), 7);
+//! assert_eq!(map.get(&pack_voxel_key(-3, 4, 0).unwrap()), Some(&7));
+//! assert!(pack_voxel_key(1 << 21, 0, 0).is_none());
+//! ```
+
+use std::collections::{HashMap, HashSet};
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// `x.floor() as i64`, exactly (NaN gives 0, out-of-range values saturate), without the libm call
+/// `f64::floor` compiles to where SSE4.1 is not assumed.
+#[inline]
+pub fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// Bits per axis of a packed key: +-2^20 voxels per axis (+-52 km at 0.05 m).
+pub const KEY_BITS: u32 = 21;
+const KEY_OFFSET: i64 = 1 << (KEY_BITS - 1);
+
+/// Pack three voxel indices into one key, or `None` when an index is out of the packed range.
+#[inline]
+pub fn pack_voxel_key(i: i64, j: i64, k: i64) -> Option<u64> {
+    let range = 0..(1i64 << KEY_BITS);
+    let (a, b, c) = (i + KEY_OFFSET, j + KEY_OFFSET, k + KEY_OFFSET);
+    (range.contains(&a) && range.contains(&b) && range.contains(&c))
+        .then_some(((a as u64) << (2 * KEY_BITS)) | ((b as u64) << KEY_BITS) | c as u64)
+}
+
+/// Pack two column indices into one key (`i32` each, so every pair is representable).
+#[inline]
+pub fn pack_cell_key(i: i32, j: i32) -> u64 {
+    (u64::from(i as u32) << 32) | u64::from(j as u32)
+}
+
+/// A fast, fixed hash of a packed key (the splitmix64 finaliser): deterministic, so iteration order
+/// does not change from run to run, and far cheaper than SipHash.
+#[derive(Default, Clone, Copy)]
+pub struct VoxelKeyHasher(u64);
+
+impl Hasher for VoxelKeyHasher {
+    fn finish(&self) -> u64 {
+        let mut z = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        // Only `u64` keys are hashed here; other writes still mix every byte in.
+        for &b in bytes {
+            self.0 = self.0.rotate_left(8) ^ u64::from(b);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = v;
+    }
+}
+
+/// A hash map keyed by a packed voxel or cell key.
+pub type VoxelMap<V> = HashMap<u64, V, BuildHasherDefault<VoxelKeyHasher>>;
+/// A hash set of packed voxel or cell keys.
+pub type VoxelSet = HashSet<u64, BuildHasherDefault<VoxelKeyHasher>>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floor_matches_the_library_floor() {
+        let xs = [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            -1.0 - 1e-12,
+            123.999_999,
+            -123.000_001,
+            4.5e15,
+            -4.5e15,
+            1e30,
+            -1e30,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ];
+        for x in xs {
+            assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+        }
+        for k in -20_000..20_000 {
+            let x = k as f64 * 0.013_7 / 0.05;
+            assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+        }
+    }
+
+    #[test]
+    fn packed_keys_are_distinct_and_bounded() {
+        let mut seen = VoxelSet::default();
+        for i in -3..=3 {
+            for j in -3..=3 {
+                for k in -3..=3 {
+                    assert!(seen.insert(pack_voxel_key(i, j, k).unwrap()));
+                }
+            }
+        }
+        let lim = 1i64 << (KEY_BITS - 1);
+        assert!(pack_voxel_key(lim - 1, -lim, 0).is_some());
+        assert!(pack_voxel_key(lim, 0, 0).is_none());
+        assert!(pack_voxel_key(0, -lim - 1, 0).is_none());
+        assert_ne!(pack_cell_key(-1, 0), pack_cell_key(0, -1));
+        assert_ne!(pack_cell_key(i32::MIN, 1), pack_cell_key(1, i32::MIN));
+    }
+}
