@@ -74,6 +74,58 @@ impl Hasher for VoxelKeyHasher {
     }
 }
 
+/// A small direct-mapped cache in front of a [`VoxelMap`]: the slot of each recently looked-up key,
+/// one entry per hashed index (a newer key evicts an older one). A robot's consecutive sweeps hit
+/// mostly the same voxels, and this table fits in cache where the map does not, so most lookups
+/// never touch the map. It holds only what the owner put there: the owner must [`RecentSlots::clear`]
+/// it whenever a key's value in the map changes.
+#[derive(Debug, Clone)]
+pub struct RecentSlots {
+    keys: Vec<u64>,
+    slots: Vec<u32>,
+    mask: usize,
+}
+
+/// No packed key is `u64::MAX` (a packed voxel key has 63 bits), so it marks an empty entry.
+const EMPTY: u64 = u64::MAX;
+
+impl RecentSlots {
+    /// A cache of `2^bits` entries.
+    pub fn new(bits: u32) -> Self {
+        let n = 1usize << bits;
+        RecentSlots {
+            keys: vec![EMPTY; n],
+            slots: vec![0; n],
+            mask: n - 1,
+        }
+    }
+
+    #[inline]
+    fn index(&self, key: u64) -> usize {
+        let mut h = VoxelKeyHasher::default();
+        h.write_u64(key);
+        h.finish() as usize & self.mask
+    }
+
+    /// The slot last put for `key`, if it is still held.
+    #[inline]
+    pub fn get(&self, key: u64) -> Option<u32> {
+        let i = self.index(key);
+        (key != EMPTY && self.keys[i] == key).then(|| self.slots[i])
+    }
+
+    #[inline]
+    pub fn put(&mut self, key: u64, slot: u32) {
+        let i = self.index(key);
+        self.keys[i] = key;
+        self.slots[i] = slot;
+    }
+
+    pub fn clear(&mut self) {
+        self.keys.iter_mut().for_each(|k| *k = EMPTY);
+    }
+}
+
 /// A hash map keyed by a packed voxel or cell key.
 pub type VoxelMap<V> = HashMap<u64, V, BuildHasherDefault<VoxelKeyHasher>>;
 /// A hash set of packed voxel or cell keys.
@@ -130,5 +182,24 @@ mod tests {
         assert!(pack_voxel_key(0, -lim - 1, 0).is_none());
         assert_ne!(pack_cell_key(-1, 0), pack_cell_key(0, -1));
         assert_ne!(pack_cell_key(i32::MIN, 1), pack_cell_key(1, i32::MIN));
+    }
+
+    #[test]
+    fn recent_slots_hold_the_newest_key_per_entry() {
+        let mut recent = RecentSlots::new(4);
+        let keys: Vec<u64> = (0..64)
+            .map(|i| pack_voxel_key(i, -i, 2 * i).unwrap())
+            .collect();
+        for (slot, &k) in keys.iter().enumerate() {
+            recent.put(k, slot as u32);
+            assert_eq!(recent.get(k), Some(slot as u32));
+        }
+        // Whatever is still held maps to its own slot; 64 keys in 16 entries evict most.
+        let held: Vec<usize> = (0..64).filter(|&s| recent.get(keys[s]).is_some()).collect();
+        assert!(!held.is_empty() && held.len() <= 16);
+        assert!(held.iter().all(|&s| recent.get(keys[s]) == Some(s as u32)));
+        recent.clear();
+        assert!(keys.iter().all(|&k| recent.get(k).is_none()));
+        assert_eq!(recent.get(u64::MAX), None);
     }
 }

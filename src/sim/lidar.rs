@@ -19,7 +19,7 @@ use rand_distr::{Distribution, Normal};
 use crate::contract::{PointXyzi, RegisteredScan};
 use crate::geometry::Pose;
 
-use super::raycast::{AngularRaster, RasterError, RayOrigin, Surface, cast};
+use super::raycast::{AngularRaster, RasterError, RayHit, RayOrigin, Surface, cast};
 use super::scene::Scene;
 
 /// Height of the sensor above the floor on the platform (`vehicleHeight 0.75`).
@@ -146,14 +146,29 @@ impl Lidar {
     }
     /// One sweep from sensor pose `pose`; `sweep_index` seeds the noise so runs are reproducible.
     pub fn sweep(&self, scene: &Scene, pose: &Pose, sweep_index: u64) -> RegisteredScan {
+        self.returns(&self.cast(scene, pose), pose, sweep_index)
+    }
+
+    /// The noiseless part of a sweep: the nearest hit of every ray from `pose`, row-major (empty for
+    /// a lidar without a raster). A pure function of the scene and the pose, so a caller that
+    /// sweeps again from the same pose may keep it and pass it to [`Lidar::returns`].
+    pub fn cast(&self, scene: &Scene, pose: &Pose) -> Vec<RayHit> {
         let Some(raster) = &self.raster else {
-            return RegisteredScan::default();
+            return Vec::new();
         };
         let origin = RayOrigin {
             position: pose.position(),
             yaw_rad: pose.yaw_rad,
         };
-        let hits = cast(scene, raster, &origin);
+        cast(scene, raster, &origin)
+    }
+
+    /// The sweep from the hits [`Lidar::cast`] gave at `pose`: dropout and range noise drawn from
+    /// `sweep_index`'s stream, then each return in the map frame.
+    pub fn returns(&self, hits: &[RayHit], pose: &Pose, sweep_index: u64) -> RegisteredScan {
+        let Some(raster) = &self.raster else {
+            return RegisteredScan::default();
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         rng.set_stream(sweep_index);
         let sigma = self.params.range_noise_sigma_m;

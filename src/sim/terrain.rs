@@ -49,7 +49,7 @@
 
 use crate::contract::{PointXyzi, RegisteredScan, TerrainMap};
 use crate::geometry::Pose;
-use crate::geometry::voxel::{VoxelMap, floor_i64, pack_voxel_key};
+use crate::geometry::voxel::{RecentSlots, VoxelMap, floor_i64, pack_voxel_key};
 
 /// Parameters of terrain analysis; defaults are the challenge's `terrain_analysis.launch` values.
 #[derive(Debug, Clone, PartialEq)]
@@ -115,6 +115,9 @@ struct VoxelPoint {
     alive: bool,
 }
 
+/// Entries of the voxel lookup cache (2^15: 512 KiB), about the voxels one sweep touches.
+const RECENT_BITS: u32 = 15;
+
 /// Marks a point outside the output band or the planar window in the per-update cell list.
 const NO_CELL: u32 = u32::MAX;
 
@@ -130,6 +133,9 @@ pub struct TerrainAnalysis {
     index: VoxelMap<u32>,
     /// Tombstones in `points`.
     dead: usize,
+    /// Slots of recently looked-up voxels, in cache where `index` is not; cleared when compaction
+    /// moves the slots.
+    recent: RecentSlots,
     /// Per point of this update: its planar cell in the window, or [`NO_CELL`].
     point_cell: Vec<u32>,
     /// Per cell of the window widened by one cell each side: where the z of the points lying in it
@@ -139,8 +145,9 @@ pub struct TerrainAnalysis {
     own_fill: Vec<u32>,
     /// The z of the points in the output band, widened cell after widened cell.
     own_samples: Vec<f32>,
-    /// One window cell's 3 x 3 neighbourhood of samples, gathered for the quantile.
-    gathered: Vec<f32>,
+    /// One window cell's 3 x 3 neighbourhood of samples as [`total_order_key`]s, gathered for the
+    /// quantile.
+    gathered: Vec<i32>,
     /// Per planar cell: how many z samples its 3 x 3 neighbourhood holds.
     cell_count: Vec<u32>,
     /// Per planar cell: the ground estimate of this update.
@@ -155,6 +162,7 @@ impl TerrainAnalysis {
             points: Vec::new(),
             index: VoxelMap::default(),
             dead: 0,
+            recent: RecentSlots::new(RECENT_BITS),
             point_cell: Vec::new(),
             own_start: vec![0; widened + 1],
             own_fill: vec![0; widened],
@@ -228,7 +236,10 @@ impl TerrainAnalysis {
             };
             let slot = match last {
                 Some((k, slot)) if k == key => Some(slot),
-                _ => self.index.get(&key).copied(),
+                _ => self
+                    .recent
+                    .get(key)
+                    .or_else(|| self.index.get(&key).copied()),
             };
             match slot {
                 Some(slot) => {
@@ -246,12 +257,14 @@ impl TerrainAnalysis {
                         self.dead -= 1;
                     }
                     last = Some((key, slot));
+                    self.recent.put(key, slot);
                 }
                 None => {
                     let slot = self.points.len() as u32;
                     self.index.insert(key, slot);
                     self.points.push(fresh);
                     last = Some((key, slot));
+                    self.recent.put(key, slot);
                 }
             }
         }
@@ -280,6 +293,7 @@ impl TerrainAnalysis {
             self.points.retain(|v| v.alive);
             self.dead = 0;
             self.index.clear();
+            self.recent.clear();
             for (slot, v) in self.points.iter().enumerate() {
                 self.index.insert(v.key, slot as u32);
             }
@@ -351,7 +365,8 @@ impl TerrainAnalysis {
                         self.own_start[row + iy as usize] as usize,
                         self.own_start[row + iy as usize + 3] as usize,
                     );
-                    self.gathered.extend_from_slice(&self.own_samples[a..b]);
+                    self.gathered
+                        .extend(self.own_samples[a..b].iter().map(|&z| total_order_key(z)));
                 }
                 let n = self.gathered.len();
                 self.cell_count[c] = n as u32;
@@ -360,8 +375,8 @@ impl TerrainAnalysis {
                 }
                 // The platform sorts and takes element int(quantileZ * n); selection gives the same.
                 let at = ((quantile * n as f64) as usize).min(n - 1);
-                let (_, q, _) = self.gathered.select_nth_unstable_by(at, f32::total_cmp);
-                self.cell_ground[c] = *q;
+                let (_, q, _) = self.gathered.select_nth_unstable(at);
+                self.cell_ground[c] = from_total_order_key(*q);
             }
         }
     }
@@ -396,6 +411,18 @@ impl TerrainAnalysis {
         }
         TerrainMap { points }
     }
+}
+
+/// `z` as an integer whose order is `f32::total_cmp`'s: selecting on these picks the same element
+/// as selecting on the floats with `total_cmp`, on plain integer comparisons.
+fn total_order_key(z: f32) -> i32 {
+    let b = z.to_bits() as i32;
+    b ^ (((b >> 31) as u32) >> 1) as i32
+}
+
+/// The inverse of [`total_order_key`].
+fn from_total_order_key(k: i32) -> f32 {
+    f32::from_bits((k ^ (((k >> 31) as u32) >> 1) as i32) as u32)
 }
 
 /// The planar cell (column, row) packed by `estimate_ground`, which may lie one cell outside.
@@ -584,6 +611,35 @@ mod tests {
         // 12 m away the patch is beyond the rolling grid's reach.
         t.update(&scan(vec![]), &Pose::new(12.0, 0.0, 0.75, 0.0), S / 5);
         assert_eq!(t.accumulated_len(), 0);
+    }
+
+    #[test]
+    fn total_order_keys_order_as_total_cmp_and_invert() {
+        let zs = [
+            -2.5f32,
+            -0.0,
+            0.0,
+            1e-30,
+            -1e-30,
+            0.75,
+            3.0,
+            f32::MAX,
+            f32::MIN,
+            -1.5,
+        ];
+        for &a in &zs {
+            assert_eq!(
+                from_total_order_key(total_order_key(a)).to_bits(),
+                a.to_bits()
+            );
+            for &b in &zs {
+                assert_eq!(
+                    total_order_key(a).cmp(&total_order_key(b)),
+                    a.total_cmp(&b),
+                    "{a} {b}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -45,16 +45,19 @@
 
 use std::collections::VecDeque;
 use std::fmt;
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use crate::contract::{
-    Odometry, Pose2D, RegisteredScan, SensorFrame, SensorPayload, TerrainMap, TraversableArea,
+    Image, Odometry, Pose2D, RegisteredScan, SensorFrame, SensorPayload, TerrainMap,
+    TraversableArea,
 };
 use crate::geometry::{Pose, Vec2, wrap_angle};
 
 use super::controller::{Command, Controller};
 use super::lidar::{Lidar, LidarParams};
 use super::palette::Palette;
+use super::raycast::RayHit;
 use super::render::render_panorama;
 use super::scene::{Scene, StructureKind};
 use super::terrain::{TerrainAnalysis, TerrainParams};
@@ -212,6 +215,13 @@ pub struct SimWorld {
     pending: VecDeque<SensorFrame>,
     dropped_frames: u64,
     trajectory: Vec<TrajectorySample>,
+    /// The lidar's ray hits and the pose they were cast from. The scene never changes, so a sweep
+    /// from the same pose (a robot at rest: think time, settling) reuses them and draws only its
+    /// own noise; the sweep is the same as a fresh cast's.
+    last_cast: Option<(Pose, Vec<RayHit>)>,
+    /// The last panorama and the pose it was rendered from, for the same reason: rendering is a
+    /// pure function of the scene and the pose.
+    last_render: Mutex<Option<(Pose, Image)>>,
 }
 
 impl fmt::Debug for SimWorld {
@@ -293,6 +303,8 @@ impl SimWorld {
             pending: VecDeque::new(),
             dropped_frames: 0,
             trajectory: Vec::new(),
+            last_cast: None,
+            last_render: Mutex::new(None),
             scene,
             params,
         };
@@ -417,7 +429,20 @@ impl SimWorld {
     /// Render the 360 camera now: the image of the current pose, stamped with the odometry stamp of
     /// that pose (the platform's `|odomTime - imageTime| <= 1 ms` pairing holds exactly).
     pub fn render_camera(&self) -> SensorFrame {
-        let image = render_panorama(&self.scene, &self.palette, &self.odometry.pose);
+        let pose = self.odometry.pose;
+        let mut last = self
+            .last_render
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let image = match last.as_ref() {
+            Some((at, image)) if *at == pose => image.clone(),
+            _ => {
+                let image = render_panorama(&self.scene, &self.palette, &pose);
+                *last = Some((pose, image.clone()));
+                image
+            }
+        };
+        drop(last);
         SensorFrame {
             stamp_ns: self.odometry.stamp_ns,
             pose: self.odometry.pose,
@@ -508,7 +533,13 @@ impl SimWorld {
 
     /// Lidar sweep, terrain update, and the local planner's re-plan on the new terrain map.
     fn sense(&mut self) {
-        let scan = self.lidar.sweep(&self.scene, &self.pose, self.sweep_index);
+        let pose = self.pose;
+        let hits = match self.last_cast.take() {
+            Some((at, hits)) if at == pose => hits,
+            _ => self.lidar.cast(&self.scene, &pose),
+        };
+        let scan = self.lidar.returns(&hits, &pose, self.sweep_index);
+        self.last_cast = Some((pose, hits));
         self.sweep_index += 1;
         let terrain = self.terrain.update(&scan, &self.pose, self.now_ns);
         self.controller

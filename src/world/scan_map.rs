@@ -22,7 +22,9 @@
 //! ```
 
 use crate::geometry::Vec3;
-use crate::geometry::voxel::{VoxelMap, VoxelSet, floor_i64, pack_cell_key, pack_voxel_key};
+use crate::geometry::voxel::{
+    RecentSlots, VoxelMap, VoxelSet, floor_i64, pack_cell_key, pack_voxel_key,
+};
 
 /// Parameters of the accumulated scan.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,7 +94,13 @@ pub struct ScanMap {
     /// The voxel of the last point offered (held from then on): consecutive returns along a lidar
     /// ring often share one, and this skips their hash lookup.
     last_voxel: Option<u64>,
+    /// Voxels recently found or put in `voxels` (which only grows, so an entry never goes stale):
+    /// the next sweep from about the same place hits these, in cache.
+    recent: RecentSlots,
 }
+
+/// Entries of the scan map's recent-voxel cache (2^15: 512 KiB of keys and slots).
+const RECENT_BITS: u32 = 15;
 
 impl ScanMap {
     pub fn new(params: ScanMapParams) -> Self {
@@ -102,6 +110,7 @@ impl ScanMap {
             cells: VoxelMap::default(),
             len: 0,
             last_voxel: None,
+            recent: RecentSlots::new(RECENT_BITS),
         }
     }
 
@@ -149,6 +158,10 @@ impl ScanMap {
             return false;
         }
         self.last_voxel = Some(key);
+        if self.recent.get(key).is_some() {
+            return false;
+        }
+        self.recent.put(key, 0);
         if !self.voxels.insert(key) {
             return false;
         }

@@ -13,7 +13,7 @@
 use std::sync::Arc;
 
 use crate::contract::TerrainMap;
-use crate::geometry::voxel::floor_i64;
+use crate::geometry::voxel::{floor_i64, pack_voxel_key};
 use crate::geometry::{Pose, Vec2, Vec3, wrap_angle};
 
 use super::paths::PathLibrary;
@@ -130,9 +130,7 @@ impl LocalPlanner {
         let p = &self.params;
         let range2 = p.adjacent_range_m * p.adjacent_range_m;
         let voxel = p.terrain_voxel_m;
-        // Keyed by voxel and then by input order: the unstable sort groups a voxel's points in the
-        // order they came, as a stable sort would, so the centroid sums add in the same order.
-        let mut keyed: Vec<((i64, i64, i64), usize, Vec3)> = terrain
+        let points: Vec<Vec3> = terrain
             .points
             .iter()
             .filter(|q| {
@@ -146,32 +144,43 @@ impl LocalPlanner {
                 let (dx, dy) = (m.x - pose.x, m.y - pose.y);
                 (dx * dx + dy * dy < range2).then_some(m)
             })
+            .collect();
+        // Sorted by voxel and then by input order (the packed key orders as the index triple), so a
+        // voxel's points add up in the order they came, as a stable sort by voxel would give.
+        let voxel_of = |m: &Vec3| {
+            (
+                floor_i64(m.x / voxel),
+                floor_i64(m.y / voxel),
+                floor_i64(m.z / voxel),
+            )
+        };
+        let packed: Option<Vec<u128>> = points
+            .iter()
             .enumerate()
             .map(|(k, m)| {
-                let key = (
-                    floor_i64(m.x / voxel),
-                    floor_i64(m.y / voxel),
-                    floor_i64(m.z / voxel),
-                );
-                (key, k, m)
+                let (i, j, l) = voxel_of(m);
+                pack_voxel_key(i, j, l).map(|key| (u128::from(key) << 64) | k as u128)
             })
             .collect();
-        keyed.sort_unstable_by_key(|(key, k, _)| (*key, *k));
-        let mut out = Vec::new();
-        let mut i = 0;
-        while i < keyed.len() {
-            let key = keyed[i].0;
-            let mut sum = Vec3::default();
-            let mut n = 0usize;
-            while i < keyed.len() && keyed[i].0 == key {
-                sum = sum + keyed[i].2;
-                n += 1;
-                i += 1;
+        match packed {
+            Some(mut keyed) => {
+                keyed.sort_unstable();
+                let order = keyed
+                    .iter()
+                    .map(|&e| (e >> 64, (e & u128::from(u64::MAX)) as usize));
+                voxel_centroids(order, &points, pose)
             }
-            let centroid = sum * (1.0 / n as f64);
-            out.push(pose.to_local(centroid).xy());
+            None => {
+                // A point beyond the packed key's reach (200 km from the origin): the plain sort.
+                let mut keyed: Vec<((i64, i64, i64), usize)> = points
+                    .iter()
+                    .enumerate()
+                    .map(|(k, m)| (voxel_of(m), k))
+                    .collect();
+                keyed.sort_unstable();
+                voxel_centroids(keyed.into_iter(), &points, pose)
+            }
         }
-        out
     }
 
     /// Plan towards `goal` (map frame, the converter's current target) with `/speed` `speed`.
@@ -351,6 +360,35 @@ impl LocalPlanner {
             obstacle_count,
         }
     }
+}
+
+/// The centroid of each run of equal keys in `order` (key, index into `points`), in the vehicle
+/// frame of `pose`.
+fn voxel_centroids<K: PartialEq>(
+    order: impl Iterator<Item = (K, usize)>,
+    points: &[Vec3],
+    pose: &Pose,
+) -> Vec<Vec2> {
+    let mut out = Vec::new();
+    let mut run: Option<(K, Vec3, usize)> = None;
+    for (key, k) in order {
+        match run.as_mut() {
+            Some((current, sum, n)) if *current == key => {
+                *sum = *sum + points[k];
+                *n += 1;
+            }
+            _ => {
+                if let Some((_, sum, n)) = run.take() {
+                    out.push(pose.to_local(sum * (1.0 / n as f64)).xy());
+                }
+                run = Some((key, Vec3::default() + points[k], 1));
+            }
+        }
+    }
+    if let Some((_, sum, n)) = run {
+        out.push(pose.to_local(sum * (1.0 / n as f64)).xy());
+    }
+    out
 }
 
 #[cfg(test)]
