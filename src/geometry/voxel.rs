@@ -81,8 +81,8 @@ impl Hasher for VoxelKeyHasher {
 /// it whenever a key's value in the map changes.
 #[derive(Debug, Clone)]
 pub struct RecentSlots {
-    keys: Vec<u64>,
-    slots: Vec<u32>,
+    /// (key, slot) side by side: a hit reads one cache line.
+    entries: Vec<(u64, u32)>,
     mask: usize,
 }
 
@@ -94,8 +94,7 @@ impl RecentSlots {
     pub fn new(bits: u32) -> Self {
         let n = 1usize << bits;
         RecentSlots {
-            keys: vec![EMPTY; n],
-            slots: vec![0; n],
+            entries: vec![(EMPTY, 0); n],
             mask: n - 1,
         }
     }
@@ -110,19 +109,18 @@ impl RecentSlots {
     /// The slot last put for `key`, if it is still held.
     #[inline]
     pub fn get(&self, key: u64) -> Option<u32> {
-        let i = self.index(key);
-        (key != EMPTY && self.keys[i] == key).then(|| self.slots[i])
+        let (k, slot) = self.entries[self.index(key)];
+        (key != EMPTY && k == key).then_some(slot)
     }
 
     #[inline]
     pub fn put(&mut self, key: u64, slot: u32) {
         let i = self.index(key);
-        self.keys[i] = key;
-        self.slots[i] = slot;
+        self.entries[i] = (key, slot);
     }
 
     pub fn clear(&mut self) {
-        self.keys.iter_mut().for_each(|k| *k = EMPTY);
+        self.entries.iter_mut().for_each(|e| e.0 = EMPTY);
     }
 }
 
