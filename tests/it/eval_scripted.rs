@@ -116,6 +116,42 @@ fn chairs_near_the_dining_table_are_counted() {
     });
 }
 
+/// "Avoid the unicorn and stop at the coffee table": the object to avoid is in no scene. The
+/// agent grounds it from where it stands, but spends no explore on it: the question's budget goes
+/// to the destination (in view from the spawn), which it drives to.
+#[test]
+fn an_object_only_to_avoid_costs_no_explore() {
+    let rt = runtime();
+    rt.block_on(async {
+        let server = serve_sim("flat.json", &["--think-time", "30"]).await;
+        let mut s = AgentSession::new(server, AgentOptions::default());
+        let plan = Plan {
+            kind: QuestionKind::InstructionFollowing,
+            clauses: vec![
+                Clause {
+                    action: Action::AvoidNear,
+                    objects: vec![np("unicorn", "unicorn")],
+                },
+                Clause {
+                    action: Action::StopAt,
+                    objects: vec![np("coffee table", "coffee table")],
+                },
+            ],
+        };
+        let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
+        assert_eq!(out.ending, Ending::Agent, "calls {:?}", s.calls);
+        let unicorn_grounds = s
+            .calls
+            .iter()
+            .filter(|c| c.tool == "ground" && c.arguments["phrase"] == "unicorn")
+            .count();
+        assert!(unicorn_grounds >= 1, "calls {:?}", s.calls);
+        assert!(!tools(&s).contains(&"explore"), "calls {:?}", s.calls);
+        assert_eq!(tools(&s).last(), Some(&"drive_to"), "calls {:?}", s.calls);
+        s.server.shutdown().await.unwrap();
+    });
+}
+
 #[test]
 fn no_tools_never_sends_a_search_tool() {
     let rt = runtime();

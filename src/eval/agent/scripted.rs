@@ -13,8 +13,10 @@
 //!   (geometry decides); on, under, above, near, between and "with X on it" over the boxes the
 //!   results carry, with the thresholds of [`ScriptedParams`].
 //! - Instruction following: keep-outs first (`between` gives a passage handle for "the path
-//!   between"), then each clause in order: `drive_to` the object, or the passage of "pass between",
-//!   every drive avoiding the keep-outs; a drive that reports `moved` is continued.
+//!   between"), grounded from where the robot stands without exploring, and again before a drive
+//!   once the robot has explored since; then each clause in order: `drive_to` the object, or the
+//!   passage of "pass between", every drive avoiding the keep-outs known by then; a drive that
+//!   reports `moved` is continued.
 //! - Object reference: the referent is driven to (a closer look refines its box), then published.
 //!   Numerical: the phrase is grounded, the scene explored once more for instances out of view, the
 //!   anchor of an on / near / under / above relation orbited (instances round it are seen from
@@ -67,6 +69,12 @@ pub struct ScriptedParams {
     /// box's (degrees). It keeps the VLM's judgement of colour and size words ("the white bed")
     /// when the lift cannot range the box from here. 8: ours, about a face's box half-width at 3 m.
     pub bearing_match_deg: f64,
+    /// Instruction following: explore for an object the route is only to keep away from
+    /// ("avoid the X", "avoiding the path between X and Y"). Off: a keep-out is grounded from
+    /// where the robot stands, and again before each drive (the robot sees more as it goes), but
+    /// the explores are spent on the destinations; an object never seen is not a keep-out the
+    /// agent can honour anyway, and exploring for it cost whole questions their budget.
+    pub explore_for_keep_outs: bool,
 }
 
 impl Default for ScriptedParams {
@@ -81,6 +89,7 @@ impl Default for ScriptedParams {
             model_metric_cube_m: 0.5,
             approach_before_publish: true,
             drop_attributes_when_empty: true,
+            explore_for_keep_outs: false,
             orbit_anchor_before_count: true,
             bearing_match_deg: 8.0,
         }
@@ -115,6 +124,8 @@ pub async fn run_plan(
         soft: false,
         counting: false,
         resolved: BTreeMap::new(),
+        keep_out_pass: false,
+        explored: 0,
         answer: Answer::default(),
     };
     let result = match plan.kind {
@@ -163,7 +174,20 @@ struct Scripted<'s> {
     counting: bool,
     /// Referents already resolved, by expression.
     resolved: BTreeMap<String, Known>,
+    /// Resolving keep-outs: no explores (unless [`ScriptedParams::explore_for_keep_outs`]).
+    keep_out_pass: bool,
+    /// `explore` calls made so far.
+    explored: u32,
     answer: Answer,
+}
+
+/// A referent that did not resolve is `None`; a spent budget still stops the episode.
+fn unresolved_is_none(r: Result<Known, Stop>) -> Result<Option<Known>, Stop> {
+    match r {
+        Ok(k) => Ok(Some(k)),
+        Err(Stop::Budget) => Err(Stop::Budget),
+        Err(Stop::GaveUp(_)) => Ok(None),
+    }
 }
 
 /// A result's structured content (refusals included).
@@ -313,6 +337,7 @@ impl Scripted<'_> {
         if !self.session.allows("explore") {
             return Ok(false);
         }
+        self.explored += 1;
         let r = self.call("explore", json!({ "avoid": avoid })).await?;
         if r.is_error == Some(true) {
             return Ok(false);
@@ -330,7 +355,12 @@ impl Scripted<'_> {
     async fn candidates(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Vec<Known>, Stop> {
         let mut found = self.ground_or_class(e).await?;
         let mut explores = 0;
-        while found.is_empty() && explores < self.params.explores_per_phrase {
+        let allowed = if self.keep_out_pass && !self.params.explore_for_keep_outs {
+            0
+        } else {
+            self.params.explores_per_phrase
+        };
+        while found.is_empty() && explores < allowed {
             explores += 1;
             if !self.explore(avoid).await? {
                 break;
@@ -537,40 +567,21 @@ impl Scripted<'_> {
         Ok(())
     }
 
-    /// Instruction following: keep-outs, then each clause in order.
+    /// Instruction following: keep-outs, then each clause in order; keep-outs not resolved at the
+    /// start are tried again before each drive.
     async fn instruct(&mut self, clauses: &[Clause]) -> Result<(), Stop> {
         let mut avoid: Vec<String> = Vec::new();
-        for c in clauses.iter().filter(|c| c.action.is_keep_out()) {
-            match (c.action, c.objects.as_slice()) {
-                (Action::AvoidBetween, [a, b]) => {
-                    let (Ok(a), Ok(b)) = (
-                        self.resolve_one(a, &avoid).await,
-                        self.resolve_one(b, &avoid).await,
-                    ) else {
-                        continue;
-                    };
-                    let r = self
-                        .call("between", json!({ "a": a.handle, "b": b.handle }))
-                        .await?;
-                    if let Some(p) = content(&r)["passage"].as_str()
-                        && r.is_error != Some(true)
-                    {
-                        avoid.push(p.to_string());
-                    }
-                }
-                (Action::AvoidNear, [x]) => {
-                    if let Ok(x) = self.resolve_one(x, &avoid).await {
-                        avoid.push(x.handle);
-                    }
-                }
-                _ => {}
-            }
-        }
+        let mut pending: Vec<&Clause> = clauses.iter().filter(|c| c.action.is_keep_out()).collect();
+        let mut tried = None;
+        self.resolve_keep_outs(&mut pending, &mut avoid, &mut tried)
+            .await?;
         for c in clauses.iter().filter(|c| !c.action.is_keep_out()) {
             match (c.action, c.objects.as_slice()) {
                 (Action::PassBetween, [a, b]) => {
                     let a = self.resolve_one(a, &avoid).await?;
                     let b = self.resolve_one(b, &avoid).await?;
+                    self.resolve_keep_outs(&mut pending, &mut avoid, &mut tried)
+                        .await?;
                     let r = self
                         .call("between", json!({ "a": a.handle, "b": b.handle }))
                         .await?;
@@ -589,6 +600,8 @@ impl Scripted<'_> {
                 }
                 (_, [x]) => {
                     let x = self.resolve_one(x, &avoid).await?;
+                    self.resolve_keep_outs(&mut pending, &mut avoid, &mut tried)
+                        .await?;
                     self.drive(&x.handle, &avoid).await?;
                 }
                 (action, objects) => {
@@ -600,6 +613,76 @@ impl Scripted<'_> {
             }
         }
         Ok(())
+    }
+
+    /// Resolve the keep-out clauses in `pending` into `avoid` (a passage handle or an object
+    /// handle), dropping each that resolves; without exploring unless
+    /// [`ScriptedParams::explore_for_keep_outs`]. `tried` holds the explore count at the last
+    /// attempt: nothing is grounded again until the robot has explored since.
+    async fn resolve_keep_outs(
+        &mut self,
+        pending: &mut Vec<&Clause>,
+        avoid: &mut Vec<String>,
+        tried: &mut Option<u32>,
+    ) -> Result<(), Stop> {
+        if pending.is_empty() || *tried == Some(self.explored) {
+            return Ok(());
+        }
+        self.keep_out_pass = true;
+        let mut left = Vec::new();
+        let mut outcome = Ok(());
+        for c in pending.drain(..) {
+            match self.resolve_keep_out(c, avoid).await {
+                Ok(true) => {}
+                Ok(false) => left.push(c),
+                Err(stop) => {
+                    outcome = Err(stop);
+                    break;
+                }
+            }
+        }
+        self.keep_out_pass = false;
+        *tried = Some(self.explored);
+        *pending = left;
+        outcome
+    }
+
+    /// One keep-out clause into `avoid`; whether it resolved.
+    async fn resolve_keep_out(
+        &mut self,
+        c: &Clause,
+        avoid: &mut Vec<String>,
+    ) -> Result<bool, Stop> {
+        match (c.action, c.objects.as_slice()) {
+            (Action::AvoidBetween, [a, b]) => {
+                let (Some(a), Some(b)) = (
+                    unresolved_is_none(self.resolve_one(a, avoid).await)?,
+                    unresolved_is_none(self.resolve_one(b, avoid).await)?,
+                ) else {
+                    return Ok(false);
+                };
+                let r = self
+                    .call("between", json!({ "a": a.handle, "b": b.handle }))
+                    .await?;
+                match content(&r)["passage"].as_str() {
+                    Some(p) if r.is_error != Some(true) => {
+                        avoid.push(p.to_string());
+                        Ok(true)
+                    }
+                    _ => Ok(false),
+                }
+            }
+            (Action::AvoidNear, [x]) => match unresolved_is_none(self.resolve_one(x, avoid).await)?
+            {
+                Some(x) => {
+                    avoid.push(x.handle);
+                    Ok(true)
+                }
+                None => Ok(false),
+            },
+            // Not a keep-out this agent knows how to honour: nothing to retry.
+            _ => Ok(true),
+        }
     }
 
     /// `publish`, served even after the budget is spent (so not through [`Self::call`]): the
