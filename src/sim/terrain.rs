@@ -27,8 +27,8 @@
 //! front of a surface, because the surface's own returns keep its cell. Leaving it out keeps low
 //! obstacles near the robot in the map where the platform would forget them.
 //!
-//! Cost: flat arrays and one hash map keyed by the packed integer voxel (`geometry::voxel`), looked
-//! up once per run of returns in one voxel; each point's z is written once into its cell's run of a
+//! Cost: flat arrays and one hash map keyed by the packed integer voxel (`geometry::voxel`), with a
+//! small cache of recently touched voxels in front of it; each point's z is written once into its cell's run of a
 //! reused buffer and each cell gathers its neighbours' runs, so an update allocates nothing per
 //! point and reads its buffers in order.
 //!
@@ -206,9 +206,6 @@ impl TerrainAnalysis {
 
     fn accumulate(&mut self, scan: &RegisteredScan, pose: &Pose, stamp_ns: u64) {
         let inv_voxel = 1.0 / self.params.scan_voxel_size_m;
-        // The last voxel touched and its slot, live from then on: consecutive returns along a ring
-        // often share a voxel, and this skips their hash lookup (nothing decays within a scan).
-        let mut last: Option<(u64, u32)> = None;
         for q in &scan.points {
             if !(q.x.is_finite() && q.y.is_finite() && q.z.is_finite()) {
                 continue;
@@ -234,13 +231,12 @@ impl TerrainAnalysis {
                 last_seen_ns: stamp_ns,
                 alive: true,
             };
-            let slot = match last {
-                Some((k, slot)) if k == key => Some(slot),
-                _ => self
-                    .recent
-                    .get(key)
-                    .or_else(|| self.index.get(&key).copied()),
-            };
+            // Consecutive returns along a ring often share a voxel, and a sweep from about the
+            // same place hits the last one's: the recent slots answer those without the map.
+            let slot = self
+                .recent
+                .get(key)
+                .or_else(|| self.index.get(&key).copied());
             match slot {
                 Some(slot) => {
                     let v = &mut self.points[slot as usize];
@@ -256,14 +252,12 @@ impl TerrainAnalysis {
                         *v = fresh;
                         self.dead -= 1;
                     }
-                    last = Some((key, slot));
                     self.recent.put(key, slot);
                 }
                 None => {
                     let slot = self.points.len() as u32;
                     self.index.insert(key, slot);
                     self.points.push(fresh);
-                    last = Some((key, slot));
                     self.recent.put(key, slot);
                 }
             }

@@ -82,6 +82,11 @@ impl ConeReturns {
 
 type Cell = (i32, i32);
 
+/// Saturating, as `f64 as i32` is.
+fn to_i32(v: i64) -> i32 {
+    v.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
+}
+
 /// The accumulated scan.
 #[derive(Debug, Clone)]
 pub struct ScanMap {
@@ -91,9 +96,6 @@ pub struct ScanMap {
     /// Points by column cell ([`pack_cell_key`]).
     cells: VoxelMap<Vec<[f32; 3]>>,
     len: usize,
-    /// The voxel of the last point offered (held from then on): consecutive returns along a lidar
-    /// ring often share one, and this skips their hash lookup.
-    last_voxel: Option<u64>,
     /// Voxels recently found or put in `voxels` (which only grows, so an entry never goes stale):
     /// the next sweep from about the same place hits these, in cache.
     recent: RecentSlots,
@@ -109,7 +111,6 @@ impl ScanMap {
             voxels: VoxelSet::default(),
             cells: VoxelMap::default(),
             len: 0,
-            last_voxel: None,
             recent: RecentSlots::new(RECENT_BITS),
         }
     }
@@ -129,8 +130,8 @@ impl ScanMap {
 
     fn cell_of(&self, x: f64, y: f64) -> Cell {
         (
-            floor_i64(x / self.params.cell_m) as i32,
-            floor_i64(y / self.params.cell_m) as i32,
+            to_i32(floor_i64(x / self.params.cell_m)),
+            to_i32(floor_i64(y / self.params.cell_m)),
         )
     }
 
@@ -154,10 +155,6 @@ impl ScanMap {
         ) else {
             return false;
         };
-        if self.last_voxel == Some(key) {
-            return false;
-        }
-        self.last_voxel = Some(key);
         if self.recent.get(key).is_some() {
             return false;
         }
