@@ -17,7 +17,9 @@ use embodied_nav_mcp::eval::corpus::relations::resolve;
 use embodied_nav_mcp::eval::corpus::{
     Constraint, CorpusScene, LoadedScene, QuestionKind, Truth, load_corpus,
 };
-use embodied_nav_mcp::geometry::{KeepOut, Segment2, Vec2, footprint_distance, passage_segment};
+use embodied_nav_mcp::geometry::{
+    KeepOut, Segment2, Vec2, footprint_distance, footprint_gap_m, passage_segment,
+};
 use embodied_nav_mcp::sim::scene::Scene;
 
 const TOLERANCE_M: f64 = 1.25;
@@ -304,6 +306,29 @@ fn check_scene(l: &LoadedScene) -> Vec<String> {
                 for id in constraints.iter().flat_map(Constraint::objects) {
                     if !q.text.contains(&label(id)) {
                         bad.push(format!("{}: {:?} not named in the text", q.id, label(id)));
+                    }
+                }
+                // "Avoid the X and stop at the Y": Y's footprint lies outside X's keep-out (a
+                // destination near the object to avoid contradicts the instruction).
+                for c in constraints {
+                    let Constraint::AvoidNear { object } = *c else {
+                        continue;
+                    };
+                    for dest in constraints.iter().filter(|d| !d.is_keep_out()) {
+                        for id in dest.objects() {
+                            let gap = footprint_gap_m(
+                                &object_box(&scene, object),
+                                &object_box(&scene, id),
+                            );
+                            if gap <= NEAR_MARGIN_M {
+                                bad.push(format!(
+                                    "{}: {:?} is {gap:.2} m from the keep-out's {:?}",
+                                    q.id,
+                                    label(id),
+                                    label(object)
+                                ));
+                            }
+                        }
                     }
                 }
             }

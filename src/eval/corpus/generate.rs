@@ -742,7 +742,16 @@ impl<'a> Ctx<'a> {
                 let mut combos: Vec<(bool, u32, u32)> = Vec::new();
                 for &y in &dests {
                     for &x in &dests {
-                        if x != y {
+                        // A destination near the object to avoid contradicts the instruction
+                        // ("avoid the TV and stop at the TV cabinet" with the TV on it): its
+                        // footprint must lie outside the keep-out.
+                        let apart = match (self.bbox(x), self.bbox(y)) {
+                            (Some(a), Some(b)) => {
+                                footprint_gap_m(&a, &b) > self.p.paths.near_margin_m
+                            }
+                            _ => false,
+                        };
+                        if x != y && apart {
                             let k = Constraint::AvoidNear { object: x };
                             combos.push((!self.free_path_enters(y, &k), x, y));
                         }
