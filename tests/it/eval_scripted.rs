@@ -31,6 +31,27 @@ fn tools(s: &AgentSession) -> Vec<&str> {
     s.calls.iter().map(|c| c.tool.as_str()).collect()
 }
 
+/// The same phrase is never grounded twice without a motion call between (the answer from the
+/// same image is the one already had).
+fn no_ground_repeated_at_rest(s: &AgentSession) {
+    let mut since_motion: Vec<&str> = Vec::new();
+    for c in &s.calls {
+        match c.tool.as_str() {
+            "drive_to" | "explore" | "orbit" => since_motion.clear(),
+            "ground" => {
+                let phrase = c.arguments["phrase"].as_str().unwrap_or_default();
+                assert!(
+                    !since_motion.contains(&phrase),
+                    "{phrase:?} grounded twice at rest: {:?}",
+                    tools(s)
+                );
+                since_motion.push(phrase);
+            }
+            _ => {}
+        }
+    }
+}
+
 fn find(target: RefExpr) -> Plan {
     Plan {
         kind: QuestionKind::ObjectReference,
@@ -55,6 +76,7 @@ fn the_painting_closest_to_the_white_cup_is_found_and_published() {
             Relation::Closest { anchor: cup },
         ));
         let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
+        no_ground_repeated_at_rest(&s);
         assert_eq!(out.ending, Ending::Agent, "calls {:?}", tools(&s));
         // Object 36 is the painting over the sofa, nearest the white cup (19) on the coffee table.
         let score = reference::score(36, &scene, out.answer.marker, &ScoreParams::default());
@@ -80,6 +102,7 @@ fn a_relation_no_box_meets_still_ends_with_an_answer() {
             },
         ));
         let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
+        no_ground_repeated_at_rest(&s);
         assert_eq!(out.ending, Ending::Agent, "calls {:?}", tools(&s));
         assert!(out.answer.marker.is_some(), "calls {:?}", tools(&s));
         assert!(tools(&s).contains(&"drive_to"), "{:?}", tools(&s));
@@ -109,6 +132,7 @@ fn chairs_near_the_dining_table_are_counted() {
             }],
         };
         let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
+        no_ground_repeated_at_rest(&s);
         assert_eq!(out.ending, Ending::Agent, "calls {:?}", tools(&s));
         // Chairs 30 to 33 stand round the dining table; 51 (the red one) is 2 m away by the bed.
         assert_eq!(out.answer.count, Some(4), "calls {:?}", s.calls);
@@ -150,6 +174,134 @@ fn an_object_only_to_avoid_costs_no_explore() {
         assert_eq!(tools(&s).last(), Some(&"drive_to"), "calls {:?}", s.calls);
         s.server.shutdown().await.unwrap();
     });
+}
+
+/// "Find the unicorn": nothing grounds it, so before the first explore the agent passes its
+/// class to `verify_present` (which places it in the detector's vocabulary, so that exploring can
+/// record it), once for the episode however many explores follow; then it gives up.
+#[test]
+fn a_phrase_that_grounds_nothing_is_verified_once_before_exploring() {
+    let rt = runtime();
+    rt.block_on(async {
+        let server = serve_sim("flat.json", &["--think-time", "30"]).await;
+        let mut s = AgentSession::new(server, AgentOptions::default());
+        let out = run_plan(
+            &mut s,
+            &find(np("unicorn", "unicorn")),
+            &ScriptedParams::default(),
+        )
+        .await;
+        no_ground_repeated_at_rest(&s);
+        assert!(
+            matches!(out.ending, Ending::GaveUp { .. }),
+            "{:?}",
+            out.ending
+        );
+        let t = tools(&s);
+        assert_eq!(&t[..3], ["ground", "verify_present", "explore"], "{t:?}");
+        assert_eq!(
+            t.iter().filter(|t| **t == "verify_present").count(),
+            1,
+            "{t:?}"
+        );
+        assert_eq!(s.calls[1].arguments["phrase"], "unicorn");
+        assert!(t.iter().filter(|t| **t == "explore").count() >= 2, "{t:?}");
+        s.server.shutdown().await.unwrap();
+    });
+}
+
+/// "Avoid the chair and stop at the coffee table": several chairs are in view from the spawn and
+/// the phrase does not say which; the drive keeps away from every one the phrase grounded to.
+#[test]
+fn an_ambiguous_keep_out_avoids_every_candidate() {
+    let rt = runtime();
+    rt.block_on(async {
+        let server = serve_sim("flat.json", &["--think-time", "30"]).await;
+        let mut s = AgentSession::new(server, AgentOptions::default());
+        let plan = Plan {
+            kind: QuestionKind::InstructionFollowing,
+            clauses: vec![
+                Clause {
+                    action: Action::AvoidNear,
+                    objects: vec![np("chair", "chair")],
+                },
+                Clause {
+                    action: Action::StopAt,
+                    objects: vec![np("coffee table", "coffee table")],
+                },
+            ],
+        };
+        let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
+        no_ground_repeated_at_rest(&s);
+        assert_eq!(out.ending, Ending::Agent, "calls {:?}", s.calls);
+        let drive = s.calls.iter().find(|c| c.tool == "drive_to").unwrap();
+        let avoided = drive.arguments["avoid"].as_array().unwrap().len();
+        assert!(
+            avoided >= 2,
+            "avoid {:?}; calls {:?}",
+            drive.arguments,
+            s.calls
+        );
+        // Each chair once, and the destination never among them.
+        let mut handles: Vec<&str> = drive.arguments["avoid"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|h| h.as_str().unwrap())
+            .collect();
+        assert!(!handles.contains(&drive.arguments["handle"].as_str().unwrap()));
+        handles.sort_unstable();
+        handles.dedup();
+        assert_eq!(handles.len(), avoided);
+        let chair_grounds = s
+            .calls
+            .iter()
+            .filter(|c| c.tool == "ground" && c.arguments["phrase"] == "chair")
+            .count();
+        assert_eq!(chair_grounds, 1, "calls {:?}", s.calls);
+        s.server.shutdown().await.unwrap();
+    });
+}
+
+/// "The bed closest to the sofa": the flat has one bed. A comparative presupposes several of its
+/// class, so with one candidate the agent explores once more and grounds again before ranking
+/// (`explore_for_comparatives`): one explore more than without, and the answer is still the bed.
+#[test]
+fn a_comparative_with_one_candidate_looks_for_more() {
+    let rt = runtime();
+    let scene = load_scene(std::path::Path::new(&fixture("flat.json"))).unwrap();
+    let bed = scene
+        .objects
+        .iter()
+        .find(|o| o.label == "bed")
+        .map(|o| o.id)
+        .unwrap();
+    let plan = find(with(
+        np("bed", "bed"),
+        Relation::Closest {
+            anchor: np("sofa", "sofa"),
+        },
+    ));
+    let explores = |widen: bool| {
+        rt.block_on(async {
+            let server = serve_sim("flat.json", &["--think-time", "30"]).await;
+            let mut s = AgentSession::new(server, AgentOptions::default());
+            let params = ScriptedParams {
+                explore_for_comparatives: widen,
+                ..ScriptedParams::default()
+            };
+            let out = run_plan(&mut s, &plan, &params).await;
+            no_ground_repeated_at_rest(&s);
+            assert_eq!(out.ending, Ending::Agent, "calls {:?}", tools(&s));
+            let score = reference::score(bed, &scene, out.answer.marker, &ScoreParams::default());
+            assert!(score.hit, "{score:?} calls {:?}", tools(&s));
+            let n = tools(&s).iter().filter(|t| **t == "explore").count();
+            s.server.shutdown().await.unwrap();
+            n
+        })
+    };
+    let (with_widen, without) = (explores(true), explores(false));
+    assert_eq!(with_widen, without + 1);
 }
 
 #[test]

@@ -615,6 +615,27 @@ const SIZES: &[&str] = &[
     "large", "larger", "largest", "big", "bigger", "biggest", "small", "smaller", "smallest",
     "little", "tall", "taller", "tallest", "short", "shorter", "shortest", "huge", "tiny",
 ];
+/// What a size word asks of a class's instances: the largest or the smallest, by volume or by
+/// height.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SizeSense {
+    pub largest: bool,
+    pub by_height: bool,
+}
+
+/// The sense of a size word ("large", "tallest", "tiny"), `None` for any other word.
+pub fn size_sense(word: &str) -> Option<SizeSense> {
+    let w = word.trim().to_lowercase();
+    if !SIZES.contains(&w.as_str()) {
+        return None;
+    }
+    let starts = |p: &str| w.starts_with(p);
+    Some(SizeSense {
+        largest: !(starts("small") || starts("short") || w == "little" || w == "tiny"),
+        by_height: starts("tall") || starts("short"),
+    })
+}
+
 /// Object names that begin with an ordinal word ("first aid kit"): nouns, not ordinals.
 const ORDINAL_COMPOUNDS: &[&str] = &["first aid"];
 const SHADES: &[&str] = &["light", "dark", "pale", "bright"];

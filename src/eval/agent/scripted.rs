@@ -6,15 +6,23 @@
 //!   its candidates: those in view, and, when the phrase has no colour or size words (which only the
 //!   VLM can judge), those seen earlier; a box the VLM drew that the server could not measure
 //!   names the measured record of the class in its bearing. A phrase whose colour or size words
-//!   leave nothing is grounded again as its bare class. When none is measured, the agent
-//!   `explore`s (it stops when the question's phrases have been seen) and grounds again, at most
-//!   [`ScriptedParams::explores_per_phrase`] times. An expression resolved once keeps its referent.
+//!   leave nothing is grounded again as its bare class. When none is measured, the agent first
+//!   `verify_present`s the class (once an episode: it enters the detector's vocabulary, so that
+//!   exploring records it), then `explore`s (it stops when the question's phrases have been seen)
+//!   and grounds again, at most [`ScriptedParams::explores_per_phrase`] times. Records seen earlier
+//!   only under a coarser or finer label are a guess, taken when that search finds nothing. A
+//!   phrase is not grounded twice from the same pose (the answer had is reused). An expression
+//!   resolved once keeps its referent.
+//! - A comparative or a size word presupposes several instances: with fewer than two candidates
+//!   the agent explores once more and grounds again before ranking (size words rank by the
+//!   measured boxes' volume or height).
 //! - Relations are resolved in order: closest / farthest through the `nearest` / `farthest` tools
 //!   (geometry decides); on, under, above, near, between and "with X on it" over the boxes the
 //!   results carry, with the thresholds of [`ScriptedParams`].
 //! - Instruction following: keep-outs first (`between` gives a passage handle for "the path
 //!   between"), grounded from where the robot stands without exploring, and again before a drive
-//!   once the robot has explored since; then each clause in order: `drive_to` the object, or the
+//!   once the robot has explored since ("avoid the X" keeps away from every candidate of the
+//!   phrase); then each clause in order: `drive_to` the object, or the
 //!   passage of "pass between", every drive avoiding the keep-outs known by then; a drive that
 //!   reports `moved` is continued.
 //! - Object reference: the referent is driven to (a closer look refines its box), then published.
@@ -32,6 +40,7 @@ use rmcp::model::CallToolResult;
 use serde_json::{Value, json};
 
 use super::outcome::AgentOutcome;
+use super::parse::{SizeSense, size_sense};
 use super::plan::{Action, Clause, Plan, RefExpr, Relation};
 use super::session::{AgentSession, refusal_code};
 use crate::eval::corpus::QuestionKind;
@@ -75,6 +84,31 @@ pub struct ScriptedParams {
     /// the explores are spent on the destinations; an object never seen is not a keep-out the
     /// agent can honour anyway, and exploring for it cost whole questions their budget.
     pub explore_for_keep_outs: bool,
+    /// Before the first `explore` for a phrase that grounds nothing, `verify_present` its class
+    /// once: it places the class in the detector's vocabulary (the server's instructions: "expand_vocab
+    /// for each object class in the question"; a class outside the prior of 100 is otherwise
+    /// never recorded while exploring, and explore cannot stop on it), lowers its admission
+    /// threshold (small objects) and re-checks the recent frames. On: one call (30 s of think
+    /// time) that makes the explores after it able to find the object.
+    pub verify_before_explore: bool,
+    /// `ground` the same phrase again from the same pose (within 1 cm and 1 degree) only by
+    /// reusing the answer already had: the same image and phrase get the same boxes, and a call
+    /// costs 30 s of think time. On.
+    pub reuse_ground_at_rest: bool,
+    /// A phrase that presupposes several instances of its class ("the chair closest to the
+    /// door", "the large lamp") with fewer than two candidates gets one explore (an episode) and
+    /// a second `ground` before it is ranked; so does a comparative whose anchor took explores to
+    /// find (a `ground` from where the robot then is). On: ranking one candidate ranks nothing.
+    pub explore_for_comparatives: bool,
+    /// "Avoid the X": keep away from every candidate the phrase grounded to, not only the first
+    /// (the VLM may box two "beige armchairs", or the colour may go unconfirmed and leave the
+    /// class); a destination among them is not avoided on the way to it. On: a keep-out wrongly
+    /// honoured costs a detour, one wrongly missed costs a constraint.
+    pub avoid_every_candidate: bool,
+    /// When a phrase's only candidates are records seen earlier under a coarser or finer label
+    /// (the detector's "cabinet" for "the vanity cabinet", not confirmed by the VLM in view),
+    /// `verify_present` the phrase and explore once before settling for them. On.
+    pub look_past_guesses: bool,
 }
 
 impl Default for ScriptedParams {
@@ -92,6 +126,11 @@ impl Default for ScriptedParams {
             explore_for_keep_outs: false,
             orbit_anchor_before_count: true,
             bearing_match_deg: 8.0,
+            verify_before_explore: true,
+            reuse_ground_at_rest: true,
+            explore_for_comparatives: true,
+            avoid_every_candidate: true,
+            look_past_guesses: true,
         }
     }
 }
@@ -126,6 +165,11 @@ pub async fn run_plan(
         resolved: BTreeMap::new(),
         keep_out_pass: false,
         explored: 0,
+        verified: Default::default(),
+        widened: Default::default(),
+        only_guesses: false,
+        pose: None,
+        grounded: BTreeMap::new(),
         answer: Answer::default(),
     };
     let result = match plan.kind {
@@ -178,7 +222,36 @@ struct Scripted<'s> {
     keep_out_pass: bool,
     /// `explore` calls made so far.
     explored: u32,
+    /// Phrases already widened by an explore ([`ScriptedParams::explore_for_comparatives`]).
+    widened: std::collections::BTreeSet<String>,
+    /// Whether the latest `ground` gave only guesses: records seen earlier whose label is a
+    /// coarser or finer class than the phrase's head.
+    only_guesses: bool,
+    /// Classes already passed to `verify_present`.
+    verified: std::collections::BTreeSet<String>,
+    /// The robot's pose in the latest result that gave one (x, y m; yaw deg); `None` after a
+    /// motion call whose result gave none.
+    pose: Option<[f64; 3]>,
+    /// The latest `ground` answer per phrase, with the pose it was taken from.
+    grounded: BTreeMap<String, ([f64; 3], CallToolResult)>,
     answer: Answer,
+}
+
+/// [`unresolved_is_none`] for a set: nothing when nothing resolved.
+fn unresolved_is_none_set(r: Result<Vec<Known>, Stop>) -> Result<Vec<Known>, Stop> {
+    match r {
+        Ok(v) => Ok(v),
+        Err(Stop::Budget) => Err(Stop::Budget),
+        Err(Stop::GaveUp(_)) => Ok(Vec::new()),
+    }
+}
+
+/// The tools that move the robot.
+const MOTION_TOOLS: &[&str] = &["drive_to", "explore", "orbit"];
+
+/// A result's pose object (`{"x", "y", "yaw_deg"}`) as [x, y, yaw].
+fn pose_of(v: &Value) -> Option<[f64; 3]> {
+    Some([v["x"].as_f64()?, v["y"].as_f64()?, v["yaw_deg"].as_f64()?])
 }
 
 /// A referent that did not resolve is `None`; a spent budget still stops the episode.
@@ -224,6 +297,11 @@ impl Scripted<'_> {
         if r.is_error == Some(true) && refusal_code(&r) == "question_budget_spent" {
             return Err(Stop::Budget);
         }
+        let v = content(&r);
+        let reported = pose_of(&v["pose"]).or_else(|| pose_of(&v["robot"]));
+        if reported.is_some() || MOTION_TOOLS.contains(&tool) {
+            self.pose = reported;
+        }
         Ok(r)
     }
 
@@ -250,7 +328,36 @@ impl Scripted<'_> {
     /// `ground` the expression's phrase: the measured candidates naming its class (in view first,
     /// then, without colour or size words, those seen earlier).
     async fn ground(&mut self, e: &RefExpr) -> Result<Vec<Known>, Stop> {
-        let r = self.call("ground", json!({ "phrase": e.phrase })).await?;
+        let same_place = |a: &[f64; 3], b: &[f64; 3]| {
+            (a[0] - b[0]).hypot(a[1] - b[1]) <= 0.01
+                && ((a[2] - b[2] + 180.0).rem_euclid(360.0) - 180.0).abs() <= 1.0
+        };
+        let again = match (self.pose, self.grounded.get(&e.phrase)) {
+            (Some(now), Some((at, r)))
+                if self.params.reuse_ground_at_rest && same_place(&now, at) =>
+            {
+                Some(r.clone())
+            }
+            _ => None,
+        };
+        let r = match again {
+            Some(r) => r,
+            None => {
+                // `ground` does not move the robot: a refusal (nothing in view) was had from
+                // where it stood before the call.
+                let before = self.pose;
+                let r = self.call("ground", json!({ "phrase": e.phrase })).await?;
+                // An answer, or "nothing matches"; never a transient refusal (no camera frame).
+                let lasting = r.is_error != Some(true) || refusal_code(&r) == "nothing_found";
+                if let Some(at) = pose_of(&content(&r)["robot"])
+                    .or(before)
+                    .filter(|_| lasting)
+                {
+                    self.grounded.insert(e.phrase.clone(), (at, r.clone()));
+                }
+                r
+            }
+        };
         if r.is_error == Some(true) {
             return Ok(Vec::new());
         }
@@ -268,6 +375,7 @@ impl Scripted<'_> {
         };
         let mut out = pick(&live, &self.known);
         add_new(&mut out, self.by_bearing(&v, &live, &e.head));
+        let in_view: Vec<String> = out.iter().map(|k| k.handle.clone()).collect();
         if e.attributes.is_empty() {
             // Seen earlier is the detector's label alone (the VLM has not confirmed the phrase):
             // only a label naming the class counts ("coffee table" is no "side table").
@@ -283,6 +391,10 @@ impl Scripted<'_> {
         } else if out.iter().any(|k| names(&k.label, &e.head)) {
             out.retain(|k| names(&k.label, &e.head));
         }
+        self.only_guesses = !out.is_empty()
+            && out
+                .iter()
+                .all(|k| !exact(k) && !in_view.contains(&k.handle));
         Ok(out)
     }
 
@@ -351,14 +463,71 @@ impl Scripted<'_> {
         Ok(v["stopped"] != "navigation_cutoff")
     }
 
-    /// The candidates of an expression's phrase, exploring while there are none.
+    /// `verify_present` the expression's class, once an episode (see
+    /// [`ScriptedParams::verify_before_explore`]): the measured record it found, when its label
+    /// names the class.
+    async fn verify(&mut self, e: &RefExpr) -> Result<Vec<Known>, Stop> {
+        let class = e.head.trim().to_lowercase();
+        if !self.params.verify_before_explore
+            || !self.session.allows("verify_present")
+            || !self.verified.insert(class.clone())
+        {
+            return Ok(Vec::new());
+        }
+        let r = self
+            .call("verify_present", json!({ "phrase": class }))
+            .await?;
+        if r.is_error == Some(true) {
+            return Ok(Vec::new());
+        }
+        let v = content(&r);
+        if v["found"] != true || v["measured"] != true {
+            return Ok(Vec::new());
+        }
+        let (Some(handle), Some(label)) = (v["handle"].as_str(), v["label"].as_str()) else {
+            return Ok(Vec::new());
+        };
+        // The server's matcher placed the phrase on a class ("mini fridge" on "refrigerator"): a
+        // record of that class is the phrase's, as is one whose label names the head.
+        let class_of_phrase = v["class"]
+            .as_str()
+            .is_some_and(|c| c.eq_ignore_ascii_case(label));
+        if !(names(label, &e.head) || class_of_phrase) {
+            return Ok(Vec::new());
+        }
+        let k = Known {
+            handle: handle.to_string(),
+            label: label.to_string(),
+            bbox: box_of(&v["bbox"]).or_else(|| box_of(&v["box"])),
+        };
+        if k.bbox.is_none() {
+            return Ok(Vec::new());
+        }
+        self.known.insert(k.handle.clone(), k.clone());
+        Ok(vec![k])
+    }
+
+    /// The candidates of an expression's phrase, exploring while there are none (after one
+    /// `verify_present` of its class).
     async fn candidates(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Vec<Known>, Stop> {
         let mut found = self.ground_or_class(e).await?;
+        // Only records seen earlier under a coarser or finer label ("cabinet" for "vanity
+        // cabinet"): a guess, kept for when a look for the phrase itself finds nothing.
+        let mut guesses = Vec::new();
+        if self.only_guesses && self.params.look_past_guesses {
+            guesses = std::mem::take(&mut found);
+        }
+        if found.is_empty() {
+            found = self.verify(e).await?;
+            found.retain(|k| !guesses.iter().any(|g| g.handle == k.handle));
+        }
         let mut explores = 0;
         let allowed = if self.keep_out_pass && !self.params.explore_for_keep_outs {
             0
-        } else {
+        } else if guesses.is_empty() {
             self.params.explores_per_phrase
+        } else {
+            self.params.explores_per_phrase.min(1)
         };
         while found.is_empty() && explores < allowed {
             explores += 1;
@@ -366,6 +535,12 @@ impl Scripted<'_> {
                 break;
             }
             found = self.ground_or_class(e).await?;
+            if !guesses.is_empty() && self.only_guesses {
+                add_new(&mut guesses, std::mem::take(&mut found));
+            }
+        }
+        if found.is_empty() {
+            found = guesses;
         }
         Ok(found)
     }
@@ -406,7 +581,20 @@ impl Scripted<'_> {
     }
 
     async fn narrowed(&mut self, e: &RefExpr, avoid: &[String]) -> Result<Vec<Known>, Stop> {
+        let formed = self.explored;
         let mut set = self.candidates(e, avoid).await?;
+        if let Some(size) = e.attributes.iter().find_map(|a| size_sense(a))
+            && !set.is_empty()
+        {
+            self.widen(e, &mut set, "", avoid).await?;
+            rank_by_size(&mut set, size);
+        }
+        if let Some(Relation::Closest { anchor } | Relation::Farthest { anchor }) =
+            e.relations.first()
+            && !set.is_empty()
+        {
+            set = self.gathered(e, anchor, set, formed, avoid).await?;
+        }
         for rel in &e.relations {
             if set.is_empty() {
                 break;
@@ -414,6 +602,51 @@ impl Scripted<'_> {
             set = Box::pin(self.relate(set, rel, avoid)).await?;
         }
         Ok(set)
+    }
+
+    /// A comparative ranks the referent among the instances of its class, so the set it ranks
+    /// should hold them (see [`ScriptedParams::explore_for_comparatives`]): when resolving the
+    /// anchor took explores since the set was formed (at explore count `formed`), the phrase is
+    /// grounded again from where the robot now is; and "the X closest to the Y" presupposes
+    /// several Xs, so with fewer than two the agent explores once for the phrase and grounds again.
+    async fn gathered(
+        &mut self,
+        e: &RefExpr,
+        anchor: &RefExpr,
+        mut set: Vec<Known>,
+        formed: u32,
+        avoid: &[String],
+    ) -> Result<Vec<Known>, Stop> {
+        let a = Box::pin(self.resolve_one(anchor, avoid)).await?;
+        if self.explored != formed {
+            add_new(&mut set, self.ground_or_class(e).await?);
+        }
+        self.widen(e, &mut set, &a.handle, avoid).await?;
+        Ok(set)
+    }
+
+    /// With fewer than two candidates besides `except` where the phrase presupposes several
+    /// (a comparative, a size word), explore once for the phrase (an episode) and ground again.
+    async fn widen(
+        &mut self,
+        e: &RefExpr,
+        set: &mut Vec<Known>,
+        except: &str,
+        avoid: &[String],
+    ) -> Result<(), Stop> {
+        let others = set.iter().filter(|k| k.handle != except).count();
+        if others >= 2
+            || self.keep_out_pass
+            || !self.params.explore_for_comparatives
+            || !self.widened.insert(e.phrase.clone())
+        {
+            return Ok(());
+        }
+        if self.explore(avoid).await? {
+            let more = self.ground_or_class(e).await?;
+            add_new(set, more);
+        }
+        Ok(())
     }
 
     /// The one referent of `e` (the first of several: in view before seen earlier). When no
@@ -602,7 +835,10 @@ impl Scripted<'_> {
                     let x = self.resolve_one(x, &avoid).await?;
                     self.resolve_keep_outs(&mut pending, &mut avoid, &mut tried)
                         .await?;
-                    self.drive(&x.handle, &avoid).await?;
+                    // A keep-out that took every candidate of its phrase may hold the destination.
+                    let keep_out: Vec<String> =
+                        avoid.iter().filter(|h| **h != x.handle).cloned().collect();
+                    self.drive(&x.handle, &keep_out).await?;
                 }
                 (action, objects) => {
                     return Err(Stop::GaveUp(format!(
@@ -672,14 +908,23 @@ impl Scripted<'_> {
                     _ => Ok(false),
                 }
             }
-            (Action::AvoidNear, [x]) => match unresolved_is_none(self.resolve_one(x, avoid).await)?
-            {
-                Some(x) => {
-                    avoid.push(x.handle);
-                    Ok(true)
+            (Action::AvoidNear, [x]) => {
+                let Some(k) = unresolved_is_none(self.resolve_one(x, avoid).await)? else {
+                    return Ok(false);
+                };
+                let mut keep_out = vec![k];
+                if x.relations.is_empty() && self.params.avoid_every_candidate {
+                    // The same phrase from the same place: the answer already had.
+                    let set = unresolved_is_none_set(self.narrowed(x, avoid).await)?;
+                    add_new(&mut keep_out, set);
                 }
-                None => Ok(false),
-            },
+                for k in keep_out {
+                    if !avoid.contains(&k.handle) {
+                        avoid.push(k.handle);
+                    }
+                }
+                Ok(true)
+            }
             // Not a keep-out this agent knows how to honour: nothing to retry.
             _ => Ok(true),
         }
@@ -726,8 +971,13 @@ impl Scripted<'_> {
                 }
             }
         };
-        if self.params.approach_before_publish && !self.session.options.model_metric {
-            self.drive(&target.handle, &[]).await?;
+        if self.params.approach_before_publish
+            && !self.session.options.model_metric
+            && let Err(stop) = self.drive(&target.handle, &[]).await
+        {
+            // The closer look failed (navigation cut off, budget spent): the referent stands.
+            self.publish_object(&target).await?;
+            return Err(stop);
         }
         self.publish_object(&target).await
     }
@@ -855,6 +1105,27 @@ fn add_new(seen: &mut Vec<Known>, more: Vec<Known>) {
     }
 }
 
+/// Order `set` as a size word asks (stable: the order results gave breaks ties); records without
+/// a box last.
+fn rank_by_size(set: &mut [Known], size: SizeSense) {
+    let measure = |k: &Known| {
+        k.bbox.map(|b| {
+            let m = if size.by_height {
+                b.size.z
+            } else {
+                b.size.x * b.size.y * b.size.z
+            };
+            if size.largest { -m } else { m }
+        })
+    };
+    set.sort_by(|a, b| match (measure(a), measure(b)) {
+        (Some(x), Some(y)) => x.total_cmp(&y),
+        (Some(_), None) => std::cmp::Ordering::Less,
+        (None, Some(_)) => std::cmp::Ordering::Greater,
+        (None, None) => std::cmp::Ordering::Equal,
+    });
+}
+
 /// The object of the first clause with `action`.
 fn first_object(clauses: &[Clause], action: Action) -> Option<&RefExpr> {
     clauses
@@ -915,6 +1186,47 @@ mod tests {
 
     fn cube(x: f64, y: f64, z: f64, s: f64) -> OrientedBox {
         OrientedBox::new(Vec3::new(x, y, z), Vec3::new(s, s, s), 0.0)
+    }
+
+    #[test]
+    fn size_words_rank_by_volume_or_height() {
+        let k = |h: &str, size: [f64; 3]| Known {
+            handle: h.into(),
+            label: "lamp".into(),
+            bbox: Some(OrientedBox::new(
+                Vec3::new(0.0, 0.0, 1.0),
+                Vec3::new(size[0], size[1], size[2]),
+                0.0,
+            )),
+        };
+        let none = Known {
+            bbox: None,
+            ..k("none", [1.0; 3])
+        };
+        // a: 0.5 m3, 0.5 tall; b: 0.2 m3, 2 tall; c: 0.008 m3, 0.2 tall.
+        let set = vec![
+            none.clone(),
+            k("c", [0.2, 0.2, 0.2]),
+            k("a", [1.0, 1.0, 0.5]),
+            k("b", [0.1, 1.0, 2.0]),
+        ];
+        let order = |word: &str| {
+            let mut s = set.clone();
+            rank_by_size(&mut s, size_sense(word).unwrap());
+            s.into_iter().map(|k| k.handle).collect::<Vec<_>>()
+        };
+        assert_eq!(order("large"), ["a", "b", "c", "none"]);
+        assert_eq!(order("smallest"), ["c", "b", "a", "none"]);
+        assert_eq!(order("tall"), ["b", "a", "c", "none"]);
+        assert_eq!(order("shorter"), ["c", "a", "b", "none"]);
+        assert_eq!(size_sense("blue"), None);
+        assert_eq!(
+            size_sense("Tiny"),
+            Some(SizeSense {
+                largest: false,
+                by_height: false
+            })
+        );
     }
 
     #[test]
