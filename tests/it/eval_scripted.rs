@@ -210,6 +210,33 @@ fn a_phrase_that_grounds_nothing_is_verified_once_before_exploring() {
     });
 }
 
+/// "Find the unicorn" with ten explores allowed for it: once an explore reports that nothing
+/// unseen is left within reach (a coverage plateau, the robot unmoved), no more are sent, and the
+/// agent gives up with budget to spare instead of spending it on explores that cannot move.
+#[test]
+fn explores_stop_once_nothing_is_left_to_see() {
+    let rt = runtime();
+    rt.block_on(async {
+        let server = serve_sim("flat.json", &["--think-time", "30"]).await;
+        let mut s = AgentSession::new(server, AgentOptions::default());
+        let params = ScriptedParams {
+            explores_per_phrase: 10,
+            ..ScriptedParams::default()
+        };
+        let out = run_plan(&mut s, &find(np("unicorn", "unicorn")), &params).await;
+        no_ground_repeated_at_rest(&s);
+        assert!(
+            matches!(out.ending, Ending::GaveUp { .. }),
+            "{:?} {:?}",
+            out.ending,
+            tools(&s)
+        );
+        let explores = tools(&s).iter().filter(|t| **t == "explore").count();
+        assert!((2..10).contains(&explores), "{:?}", tools(&s));
+        s.server.shutdown().await.unwrap();
+    });
+}
+
 /// "Avoid the chair and stop at the coffee table": several chairs are in view from the spawn and
 /// the phrase does not say which; the drive keeps away from every one the phrase grounded to.
 #[test]

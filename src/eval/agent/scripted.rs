@@ -168,6 +168,7 @@ pub async fn run_plan(
         verified: Default::default(),
         widened: Default::default(),
         only_guesses: false,
+        explore_exhausted: false,
         pose: None,
         grounded: BTreeMap::new(),
         answer: Answer::default(),
@@ -227,6 +228,8 @@ struct Scripted<'s> {
     /// Whether the latest `ground` gave only guesses: records seen earlier whose label is a
     /// coarser or finer class than the phrase's head.
     only_guesses: bool,
+    /// An explore stopped on a coverage plateau without moving: no more explores are sent.
+    explore_exhausted: bool,
     /// Classes already passed to `verify_present`.
     verified: std::collections::BTreeSet<String>,
     /// The robot's pose in the latest result that gave one (x, y m; yaw deg); `None` after a
@@ -445,8 +448,10 @@ impl Scripted<'_> {
     }
 
     /// `explore` once, avoiding `avoid`; whether it could run.
+    /// Once an explore has stopped on a coverage plateau without moving (nothing unseen is left
+    /// within reach), later explores are not sent: each would cost think time to say the same.
     async fn explore(&mut self, avoid: &[String]) -> Result<bool, Stop> {
-        if !self.session.allows("explore") {
+        if !self.session.allows("explore") || self.explore_exhausted {
             return Ok(false);
         }
         self.explored += 1;
@@ -459,6 +464,9 @@ impl Scripted<'_> {
             for n in new {
                 self.learn(n);
             }
+        }
+        if v["stopped"] == "coverage_plateau" && v["elapsed_s"].as_f64() == Some(0.0) {
+            self.explore_exhausted = true;
         }
         Ok(v["stopped"] != "navigation_cutoff")
     }
