@@ -52,6 +52,23 @@ fn no_ground_repeated_at_rest(s: &AgentSession) {
     }
 }
 
+/// "Avoid the X and stop at the Y".
+fn avoid_and_stop_at(avoid: RefExpr, stop: RefExpr) -> Plan {
+    Plan {
+        kind: QuestionKind::InstructionFollowing,
+        clauses: vec![
+            Clause {
+                action: Action::AvoidNear,
+                objects: vec![avoid],
+            },
+            Clause {
+                action: Action::StopAt,
+                objects: vec![stop],
+            },
+        ],
+    }
+}
+
 fn find(target: RefExpr) -> Plan {
     Plan {
         kind: QuestionKind::ObjectReference,
@@ -149,19 +166,7 @@ fn an_object_only_to_avoid_costs_no_explore() {
     rt.block_on(async {
         let server = serve_sim("flat.json", &["--think-time", "30"]).await;
         let mut s = AgentSession::new(server, AgentOptions::default());
-        let plan = Plan {
-            kind: QuestionKind::InstructionFollowing,
-            clauses: vec![
-                Clause {
-                    action: Action::AvoidNear,
-                    objects: vec![np("unicorn", "unicorn")],
-                },
-                Clause {
-                    action: Action::StopAt,
-                    objects: vec![np("coffee table", "coffee table")],
-                },
-            ],
-        };
+        let plan = avoid_and_stop_at(np("unicorn", "unicorn"), np("coffee table", "coffee table"));
         let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
         assert_eq!(out.ending, Ending::Agent, "calls {:?}", s.calls);
         let unicorn_grounds = s
@@ -245,19 +250,7 @@ fn an_ambiguous_keep_out_avoids_every_candidate() {
     rt.block_on(async {
         let server = serve_sim("flat.json", &["--think-time", "30"]).await;
         let mut s = AgentSession::new(server, AgentOptions::default());
-        let plan = Plan {
-            kind: QuestionKind::InstructionFollowing,
-            clauses: vec![
-                Clause {
-                    action: Action::AvoidNear,
-                    objects: vec![np("chair", "chair")],
-                },
-                Clause {
-                    action: Action::StopAt,
-                    objects: vec![np("coffee table", "coffee table")],
-                },
-            ],
-        };
+        let plan = avoid_and_stop_at(np("chair", "chair"), np("coffee table", "coffee table"));
         let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
         no_ground_repeated_at_rest(&s);
         assert_eq!(out.ending, Ending::Agent, "calls {:?}", s.calls);
