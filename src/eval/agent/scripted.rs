@@ -240,15 +240,6 @@ struct Scripted<'s> {
     answer: Answer,
 }
 
-/// [`unresolved_is_none`] for a set: nothing when nothing resolved.
-fn unresolved_is_none_set(r: Result<Vec<Known>, Stop>) -> Result<Vec<Known>, Stop> {
-    match r {
-        Ok(v) => Ok(v),
-        Err(Stop::Budget) => Err(Stop::Budget),
-        Err(Stop::GaveUp(_)) => Ok(Vec::new()),
-    }
-}
-
 /// The tools that move the robot.
 const MOTION_TOOLS: &[&str] = &["drive_to", "explore", "orbit"];
 
@@ -257,13 +248,17 @@ fn pose_of(v: &Value) -> Option<[f64; 3]> {
     Some([v["x"].as_f64()?, v["y"].as_f64()?, v["yaw_deg"].as_f64()?])
 }
 
-/// A referent that did not resolve is `None`; a spent budget still stops the episode.
-fn unresolved_is_none(r: Result<Known, Stop>) -> Result<Option<Known>, Stop> {
+/// A referent that did not resolve is `fallback`; a spent budget still stops the episode.
+fn unresolved_or<T>(r: Result<T, Stop>, fallback: T) -> Result<T, Stop> {
     match r {
-        Ok(k) => Ok(Some(k)),
-        Err(Stop::Budget) => Err(Stop::Budget),
-        Err(Stop::GaveUp(_)) => Ok(None),
+        Err(Stop::GaveUp(_)) => Ok(fallback),
+        other => other,
     }
+}
+
+/// A referent that did not resolve is `None`.
+fn unresolved_is_none(r: Result<Known, Stop>) -> Result<Option<Known>, Stop> {
+    unresolved_or(r.map(Some), None)
 }
 
 /// A result's structured content (refusals included).
@@ -300,7 +295,7 @@ impl Scripted<'_> {
         if r.is_error == Some(true) && refusal_code(&r) == "question_budget_spent" {
             return Err(Stop::Budget);
         }
-        let v = content(&r);
+        let v = r.structured_content.as_ref().unwrap_or(&Value::Null);
         let reported = pose_of(&v["pose"]).or_else(|| pose_of(&v["robot"]));
         if reported.is_some() || MOTION_TOOLS.contains(&tool) {
             self.pose = reported;
@@ -506,7 +501,7 @@ impl Scripted<'_> {
         let k = Known {
             handle: handle.to_string(),
             label: label.to_string(),
-            bbox: box_of(&v["bbox"]).or_else(|| box_of(&v["box"])),
+            bbox: box_of(&v["bbox"]),
         };
         if k.bbox.is_none() {
             return Ok(Vec::new());
@@ -923,7 +918,7 @@ impl Scripted<'_> {
                 let mut keep_out = vec![k];
                 if x.relations.is_empty() && self.params.avoid_every_candidate {
                     // The same phrase from the same place: the answer already had.
-                    let set = unresolved_is_none_set(self.narrowed(x, avoid).await)?;
+                    let set = unresolved_or(self.narrowed(x, avoid).await, Vec::new())?;
                     add_new(&mut keep_out, set);
                 }
                 for k in keep_out {
@@ -1126,12 +1121,8 @@ fn rank_by_size(set: &mut [Known], size: SizeSense) {
             if size.largest { -m } else { m }
         })
     };
-    set.sort_by(|a, b| match (measure(a), measure(b)) {
-        (Some(x), Some(y)) => x.total_cmp(&y),
-        (Some(_), None) => std::cmp::Ordering::Less,
-        (None, Some(_)) => std::cmp::Ordering::Greater,
-        (None, None) => std::cmp::Ordering::Equal,
-    });
+    let key = |k: &Known| measure(k).unwrap_or(f64::INFINITY);
+    set.sort_by(|a, b| key(a).total_cmp(&key(b)));
 }
 
 /// The object of the first clause with `action`.
