@@ -206,6 +206,9 @@ impl TerrainAnalysis {
 
     fn accumulate(&mut self, scan: &RegisteredScan, pose: &Pose, stamp_ns: u64) {
         let inv_voxel = 1.0 / self.params.scan_voxel_size_m;
+        // The voxel of the previous return, and its slot: consecutive returns along a ring often
+        // share one, and this answers them without even the recent slots.
+        let mut last: Option<(u64, u32)> = None;
         for q in &scan.points {
             if !(q.x.is_finite() && q.y.is_finite() && q.z.is_finite()) {
                 continue;
@@ -233,10 +236,13 @@ impl TerrainAnalysis {
             };
             // Consecutive returns along a ring often share a voxel, and a sweep from about the
             // same place hits the last one's: the recent slots answer those without the map.
-            let slot = self
-                .recent
-                .get(key)
-                .or_else(|| self.index.get(&key).copied());
+            let slot = match last {
+                Some((k, slot)) if k == key => Some(slot),
+                _ => self
+                    .recent
+                    .get(key)
+                    .or_else(|| self.index.get(&key).copied()),
+            };
             match slot {
                 Some(slot) => {
                     let v = &mut self.points[slot as usize];
@@ -252,13 +258,17 @@ impl TerrainAnalysis {
                         *v = fresh;
                         self.dead -= 1;
                     }
-                    self.recent.put(key, slot);
+                    if last.is_none_or(|(k, _)| k != key) {
+                        self.recent.put(key, slot);
+                    }
+                    last = Some((key, slot));
                 }
                 None => {
                     let slot = self.points.len() as u32;
                     self.index.insert(key, slot);
                     self.points.push(fresh);
                     self.recent.put(key, slot);
+                    last = Some((key, slot));
                 }
             }
         }
