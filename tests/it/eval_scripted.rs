@@ -157,6 +157,45 @@ fn chairs_near_the_dining_table_are_counted() {
     });
 }
 
+/// "How many chairs are near the wardrobe?": none is (the red chair, the nearest, stands 1.5 m
+/// off). Nothing near the anchor taken makes the agent doubt it: it looks once more (an explore
+/// after the orbit) for another wardrobe with chairs round it, finds none, and answers zero,
+/// which is an answer, where giving up is none.
+#[test]
+fn a_count_that_finds_nothing_looks_again_and_answers_zero() {
+    let rt = runtime();
+    rt.block_on(async {
+        let server = serve_sim("flat.json", &["--think-time", "30"]).await;
+        let mut s = AgentSession::new(server, AgentOptions::default());
+        let mut chairs = with(
+            np("chairs", "chair"),
+            Relation::Near {
+                anchor: np("wardrobe", "wardrobe"),
+            },
+        );
+        chairs.plural = true;
+        let plan = Plan {
+            kind: QuestionKind::Numerical,
+            clauses: vec![Clause {
+                action: Action::Count,
+                objects: vec![chairs],
+            }],
+        };
+        let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
+        no_ground_repeated_at_rest(&s);
+        let called = tools(&s);
+        assert_eq!(out.ending, Ending::Agent, "calls {called:?}");
+        assert_eq!(out.answer.count, Some(0), "calls {:?}", s.calls);
+        assert_eq!(called.last(), Some(&"publish"));
+        let orbit = called.iter().position(|t| *t == "orbit");
+        assert!(
+            orbit.is_some_and(|o| called[o..].contains(&"explore")),
+            "no second look after the orbit: {called:?}"
+        );
+        s.server.shutdown().await.unwrap();
+    });
+}
+
 /// "Avoid the unicorn and stop at the coffee table": the object to avoid is in no scene. The
 /// agent grounds it from where it stands, but spends no explore on it: the question's budget goes
 /// to the destination (in view from the spawn), which it drives to.

@@ -109,6 +109,13 @@ pub struct ScriptedParams {
     /// (the detector's "cabinet" for "the vanity cabinet", not confirmed by the VLM in view),
     /// `verify_present` the phrase and explore once before settling for them. On.
     pub look_past_guesses: bool,
+    /// A count whose spatial relation to a singular anchor leaves nothing ("How many chairs are
+    /// near the bowl?" with no chair near the bowl taken) tries the anchor phrase's other
+    /// candidates, then explores once (after a `verify_present` of the anchor's class) and
+    /// grounds the anchor and the counted phrase again. The question presupposes an anchor with
+    /// something round it; a VLM false positive or a wrong-colour box taken as the anchor has
+    /// nothing. On.
+    pub recount_over_other_anchors: bool,
 }
 
 impl Default for ScriptedParams {
@@ -131,6 +138,7 @@ impl Default for ScriptedParams {
             explore_for_comparatives: true,
             avoid_every_candidate: true,
             look_past_guesses: true,
+            recount_over_other_anchors: true,
         }
     }
 }
@@ -740,27 +748,7 @@ impl Scripted<'_> {
                 } else {
                     Box::pin(self.resolve_set(anchor, avoid)).await?
                 };
-                let boxes: Vec<(String, OrientedBox)> = anchors
-                    .iter()
-                    .filter_map(|k| Some((k.handle.clone(), k.bbox?)))
-                    .collect();
-                let mut scored: Vec<(f64, Known)> = set
-                    .into_iter()
-                    .filter_map(|k| {
-                        let kb = k.bbox?;
-                        let best = boxes
-                            .iter()
-                            .filter(|(h, _)| *h != k.handle)
-                            .filter_map(|(_, ab)| {
-                                let (cost, holds) = spatial(rel, &kb, ab, &p)?;
-                                (holds || soft).then_some(cost)
-                            })
-                            .fold(f64::INFINITY, f64::min);
-                        best.is_finite().then_some((best, k))
-                    })
-                    .collect();
-                scored.sort_by(|x, y| x.0.total_cmp(&y.0));
-                Ok(scored.into_iter().map(|(_, k)| k).collect())
+                Ok(related_to(set, rel, &anchors, soft, &p))
             }
             Relation::With { object } => {
                 let things = Box::pin(self.resolve_set(object, avoid)).await?;
@@ -1013,6 +1001,55 @@ impl Scripted<'_> {
         Ok(())
     }
 
+    /// A count that related nothing to its anchor (see
+    /// [`ScriptedParams::recount_over_other_anchors`]): the instances of `seen` related to the
+    /// first other candidate of the anchor phrase that has any, looking once more (verify, explore,
+    /// ground both phrases again) when none has.
+    async fn recount(
+        &mut self,
+        bare: &RefExpr,
+        rel: &Relation,
+        anchor: &RefExpr,
+        mut seen: Vec<Known>,
+    ) -> Result<Vec<Known>, Stop> {
+        let p = self.params.clone();
+        let first_with_any = |seen: &[Known], anchors: &[Known]| {
+            anchors
+                .iter()
+                .map(|a| {
+                    one_per_object(related_to(
+                        seen.to_vec(),
+                        rel,
+                        std::slice::from_ref(a),
+                        false,
+                        &p,
+                    ))
+                })
+                .find(|s| !s.is_empty())
+                .unwrap_or_default()
+        };
+        // The latest boxes: later looks may have refitted them.
+        let latest = |ks: Vec<Known>, known: &BTreeMap<String, Known>| -> Vec<Known> {
+            ks.into_iter()
+                .map(|k| known.get(&k.handle).cloned().unwrap_or(k))
+                .collect()
+        };
+        seen = latest(seen, &self.known);
+        let mut anchors = self.ground_or_class(anchor).await?;
+        let set = first_with_any(&seen, &anchors);
+        if !set.is_empty() {
+            return Ok(set);
+        }
+        add_new(&mut anchors, self.verify(anchor).await?);
+        if !self.explore(&[]).await? {
+            return Ok(first_with_any(&seen, &anchors));
+        }
+        add_new(&mut seen, self.ground(bare).await?);
+        add_new(&mut anchors, self.ground_or_class(anchor).await?);
+        let (seen, anchors) = (latest(seen, &self.known), latest(anchors, &self.known));
+        Ok(first_with_any(&seen, &anchors))
+    }
+
     /// Numerical: every instance of the phrase, seen now or after one more look round, narrowed by
     /// the relations, published as a count.
     async fn count(&mut self, clauses: &[Clause]) -> Result<(), Stop> {
@@ -1057,7 +1094,13 @@ impl Scripted<'_> {
                 add_new(&mut seen, more);
             }
         }
-        let mut set = seen;
+        // Each record's latest box (the orbit refits what it circles).
+        for k in &mut seen {
+            if let Some(latest) = self.known.get(&k.handle) {
+                k.bbox = latest.bbox;
+            }
+        }
+        let mut set = seen.clone();
         self.counting = true;
         for rel in &e.relations {
             if set.is_empty() {
@@ -1067,10 +1110,16 @@ impl Scripted<'_> {
         }
         self.counting = false;
         // Between keeps the nearest to the segment first; a count keeps every one inside it.
-        let set = one_per_object(set);
-        if set.is_empty() {
-            return Err(Stop::GaveUp(format!("no {} to count", e.head)));
+        let mut set = one_per_object(set);
+        if set.is_empty()
+            && !seen.is_empty()
+            && self.params.recount_over_other_anchors
+            && let [rel] = e.relations.as_slice()
+            && let Some(anchor) = singular_spatial_anchor(rel)
+        {
+            set = self.recount(&bare, rel, anchor, seen).await?;
         }
+        // Nothing found is an answer too (zero), and a published answer may be right.
         let handles: Vec<&str> = set.iter().map(|k| k.handle.as_str()).collect();
         let v = self
             .publish(json!({ "handles": handles, "mode": "count" }))
@@ -1080,16 +1129,42 @@ impl Scripted<'_> {
     }
 }
 
+/// A counted record this many times shorter than another instance of its class, floating above
+/// its lower [`FRAGMENT_FLOAT_FRACTION`], is a piece of an object (see [`one_per_object`]). 2.5:
+/// ours.
+const FRAGMENT_HEIGHT_RATIO: f64 = 2.5;
+/// See [`FRAGMENT_HEIGHT_RATIO`]: 0.3 of the taller instance's height (a chair's seat is at about
+/// 0.45 of its height, a stool's top at its top). Ours.
+const FRAGMENT_FLOAT_FRACTION: f64 = 0.3;
+
+/// The anchor of an on / near / under / above relation to one object ("near the bowl").
+fn singular_spatial_anchor(rel: &Relation) -> Option<&RefExpr> {
+    match rel {
+        Relation::On { anchor }
+        | Relation::Near { anchor }
+        | Relation::Under { anchor }
+        | Relation::Above { anchor } => (!anchor.plural).then_some(anchor),
+        _ => None,
+    }
+}
+
 /// A count's records, one per object: a record whose box centre lies inside a larger record's box
 /// (a chair's back fused apart from its seat, seen from another side) is that record's object, not
-/// a second one. Stacked things (books on books) keep their centres outside each other's boxes.
+/// a second one; so is a flat piece floating above the lower [`FRAGMENT_FLOAT_FRACTION`] of
+/// another instance of its class that is [`FRAGMENT_HEIGHT_RATIO`] times taller (a seat, a back
+/// or a top measured apart, from afar).
+/// Stacked things (books on books) keep their centres outside each other's boxes and their
+/// heights alike.
 fn one_per_object(set: Vec<Known>) -> Vec<Known> {
     let inside_larger = |k: &Known| {
         let Some(kb) = k.bbox else { return false };
         set.iter().any(|o| {
             o.handle != k.handle
-                && o.bbox
-                    .is_some_and(|ob| ob.volume() > kb.volume() && ob.contains(kb.centre))
+                && o.bbox.is_some_and(|ob| {
+                    (ob.volume() > kb.volume() && ob.contains(kb.centre))
+                        || (ob.size.z >= FRAGMENT_HEIGHT_RATIO * kb.size.z
+                            && kb.z_min() >= ob.z_min() + FRAGMENT_FLOAT_FRACTION * ob.size.z)
+                })
         })
     };
     let keep: Vec<bool> = set.iter().map(|k| !inside_larger(k)).collect();
@@ -1099,11 +1174,13 @@ fn one_per_object(set: Vec<Known>) -> Vec<Known> {
         .collect()
 }
 
-/// Append the records of `more` not already in `seen`.
+/// Append the records of `more` not already in `seen`; one already there takes `more`'s box (the
+/// later result's: a closer look or an orbit refits it).
 fn add_new(seen: &mut Vec<Known>, more: Vec<Known>) {
     for k in more {
-        if !seen.iter().any(|s| s.handle == k.handle) {
-            seen.push(k);
+        match seen.iter_mut().find(|s| s.handle == k.handle) {
+            Some(s) => *s = k,
+            None => seen.push(k),
         }
     }
 }
@@ -1131,6 +1208,38 @@ fn first_object(clauses: &[Clause], action: Action) -> Option<&RefExpr> {
         .iter()
         .find(|c| c.action == action)
         .and_then(|c| c.objects.first())
+}
+
+/// The members of `set` standing in the spatial relation `rel` to some anchor in `anchors` (other
+/// than themselves), best first; with `soft`, every measured member, ranked by how nearly it holds.
+fn related_to(
+    set: Vec<Known>,
+    rel: &Relation,
+    anchors: &[Known],
+    soft: bool,
+    p: &ScriptedParams,
+) -> Vec<Known> {
+    let boxes: Vec<(&str, OrientedBox)> = anchors
+        .iter()
+        .filter_map(|k| Some((k.handle.as_str(), k.bbox?)))
+        .collect();
+    let mut scored: Vec<(f64, Known)> = set
+        .into_iter()
+        .filter_map(|k| {
+            let kb = k.bbox?;
+            let best = boxes
+                .iter()
+                .filter(|(h, _)| *h != k.handle)
+                .filter_map(|(_, ab)| {
+                    let (cost, holds) = spatial(rel, &kb, ab, p)?;
+                    (holds || soft).then_some(cost)
+                })
+                .fold(f64::INFINITY, f64::min);
+            best.is_finite().then_some((best, k))
+        })
+        .collect();
+    scored.sort_by(|x, y| x.0.total_cmp(&y.0));
+    scored.into_iter().map(|(_, k)| k).collect()
 }
 
 /// How far `c` lies from the segment `a`-`b`, when it projects inside it (strictly between the
@@ -1249,8 +1358,20 @@ mod tests {
             known("lower", lower),
             known("upper", upper),
         ];
-        let kept: Vec<String> = one_per_object(set).into_iter().map(|k| k.handle).collect();
+        let kept: Vec<String> = one_per_object(set.clone())
+            .into_iter()
+            .map(|k| k.handle)
+            .collect();
         assert_eq!(kept, ["seat", "beside", "lower", "upper"]);
+        // A flat piece at seat height beside a whole chair: the seat of another chair measured
+        // apart, not an instance. A short chair standing on the floor stays.
+        let piece = OrientedBox::new(Vec3::new(5.0, 0.0, 0.8), Vec3::new(0.8, 0.25, 0.28), 0.0);
+        let stool = OrientedBox::new(Vec3::new(7.0, 0.0, 0.2), Vec3::new(0.4, 0.4, 0.35), 0.0);
+        let mut more = set;
+        more.push(known("piece", piece));
+        more.push(known("stool", stool));
+        let kept: Vec<String> = one_per_object(more).into_iter().map(|k| k.handle).collect();
+        assert_eq!(kept, ["seat", "beside", "lower", "upper", "stool"]);
     }
 
     #[test]
