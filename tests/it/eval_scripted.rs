@@ -69,6 +69,24 @@ fn avoid_and_stop_at(avoid: RefExpr, stop: RefExpr) -> Plan {
     }
 }
 
+/// "How many <plural> are near the <anchor>?"
+fn count_near(plural: &str, head: &str, anchor: &str) -> Plan {
+    let mut counted = with(
+        np(plural, head),
+        Relation::Near {
+            anchor: np(anchor, anchor),
+        },
+    );
+    counted.plural = true;
+    Plan {
+        kind: QuestionKind::Numerical,
+        clauses: vec![Clause {
+            action: Action::Count,
+            objects: vec![counted],
+        }],
+    }
+}
+
 fn find(target: RefExpr) -> Plan {
     Plan {
         kind: QuestionKind::ObjectReference,
@@ -134,20 +152,7 @@ fn chairs_near_the_dining_table_are_counted() {
     rt.block_on(async {
         let server = serve_sim("flat.json", &["--think-time", "30"]).await;
         let mut s = AgentSession::new(server, AgentOptions::default());
-        let mut chairs = with(
-            np("chairs", "chair"),
-            Relation::Near {
-                anchor: np("dining table", "dining table"),
-            },
-        );
-        chairs.plural = true;
-        let plan = Plan {
-            kind: QuestionKind::Numerical,
-            clauses: vec![Clause {
-                action: Action::Count,
-                objects: vec![chairs],
-            }],
-        };
+        let plan = count_near("chairs", "chair", "dining table");
         let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
         no_ground_repeated_at_rest(&s);
         assert_eq!(out.ending, Ending::Agent, "calls {:?}", tools(&s));
@@ -167,20 +172,7 @@ fn a_count_that_finds_nothing_looks_again_and_answers_zero() {
     rt.block_on(async {
         let server = serve_sim("flat.json", &["--think-time", "30"]).await;
         let mut s = AgentSession::new(server, AgentOptions::default());
-        let mut chairs = with(
-            np("chairs", "chair"),
-            Relation::Near {
-                anchor: np("wardrobe", "wardrobe"),
-            },
-        );
-        chairs.plural = true;
-        let plan = Plan {
-            kind: QuestionKind::Numerical,
-            clauses: vec![Clause {
-                action: Action::Count,
-                objects: vec![chairs],
-            }],
-        };
+        let plan = count_near("chairs", "chair", "wardrobe");
         let out = run_plan(&mut s, &plan, &ScriptedParams::default()).await;
         no_ground_repeated_at_rest(&s);
         let called = tools(&s);
