@@ -206,8 +206,7 @@ impl TerrainAnalysis {
 
     fn accumulate(&mut self, scan: &RegisteredScan, pose: &Pose, stamp_ns: u64) {
         let inv_voxel = 1.0 / self.params.scan_voxel_size_m;
-        // The voxel of the previous return, and its slot: consecutive returns along a ring often
-        // share one, and this answers them without even the recent slots.
+        // The previous return's voxel and slot.
         let mut last: Option<(u64, u32)> = None;
         for q in &scan.points {
             if !(q.x.is_finite() && q.y.is_finite() && q.z.is_finite()) {
@@ -234,10 +233,12 @@ impl TerrainAnalysis {
                 last_seen_ns: stamp_ns,
                 alive: true,
             };
-            // Consecutive returns along a ring often share a voxel, and a sweep from about the
-            // same place hits the last one's: the recent slots answer those without the map.
+            // Consecutive returns along a ring often share a voxel: the previous one's slot
+            // answers those without a lookup. A sweep from about the same place hits the last
+            // sweep's voxels: the recent slots answer those without the map.
+            let repeat = last.is_some_and(|(k, _)| k == key);
             let slot = match last {
-                Some((k, slot)) if k == key => Some(slot),
+                Some((_, slot)) if repeat => Some(slot),
                 _ => self
                     .recent
                     .get(key)
@@ -258,7 +259,7 @@ impl TerrainAnalysis {
                         *v = fresh;
                         self.dead -= 1;
                     }
-                    if last.is_none_or(|(k, _)| k != key) {
+                    if !repeat {
                         self.recent.put(key, slot);
                     }
                     last = Some((key, slot));

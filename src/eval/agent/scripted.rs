@@ -1004,7 +1004,7 @@ impl Scripted<'_> {
     /// A count that related nothing to its anchor (see
     /// [`ScriptedParams::recount_over_other_anchors`]): the instances of `seen` related to the
     /// first other candidate of the anchor phrase that has any, looking once more (verify, explore,
-    /// ground both phrases again) when none has.
+    /// ground both phrases again) when none has. `seen` holds the latest boxes.
     async fn recount(
         &mut self,
         bare: &RefExpr,
@@ -1028,13 +1028,6 @@ impl Scripted<'_> {
                 .find(|s| !s.is_empty())
                 .unwrap_or_default()
         };
-        // The latest boxes: later looks may have refitted them.
-        let latest = |ks: Vec<Known>, known: &BTreeMap<String, Known>| -> Vec<Known> {
-            ks.into_iter()
-                .map(|k| known.get(&k.handle).cloned().unwrap_or(k))
-                .collect()
-        };
-        seen = latest(seen, &self.known);
         let mut anchors = self.ground_or_class(anchor).await?;
         let set = first_with_any(&seen, &anchors);
         if !set.is_empty() {
@@ -1046,8 +1039,16 @@ impl Scripted<'_> {
         }
         add_new(&mut seen, self.ground(bare).await?);
         add_new(&mut anchors, self.ground_or_class(anchor).await?);
-        let (seen, anchors) = (latest(seen, &self.known), latest(anchors, &self.known));
+        let (seen, anchors) = (self.latest(seen), self.latest(anchors));
         Ok(first_with_any(&seen, &anchors))
+    }
+
+    /// Each record as the agent knows it now: its latest box (a closer look or an orbit refits
+    /// what it measures).
+    fn latest(&self, ks: Vec<Known>) -> Vec<Known> {
+        ks.into_iter()
+            .map(|k| self.known.get(&k.handle).cloned().unwrap_or(k))
+            .collect()
     }
 
     /// Numerical: every instance of the phrase, seen now or after one more look round, narrowed by
@@ -1094,12 +1095,7 @@ impl Scripted<'_> {
                 add_new(&mut seen, more);
             }
         }
-        // Each record's latest box (the orbit refits what it circles).
-        for k in &mut seen {
-            if let Some(latest) = self.known.get(&k.handle) {
-                k.bbox = latest.bbox;
-            }
-        }
+        let seen = self.latest(seen);
         let mut set = seen.clone();
         self.counting = true;
         for rel in &e.relations {
