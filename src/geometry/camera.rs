@@ -188,13 +188,26 @@ impl ResampleMap {
     /// The face's RGB pixels from `rgb` (row-major RGB8 of the panorama this map was built for).
     pub fn apply(&self, rgb: &[u8]) -> Vec<u8> {
         let mut out = vec![0u8; self.size * self.size * 3];
-        for (i, (t, &(au, av))) in self.taps.iter().zip(&self.weights).enumerate() {
-            let (au, av) = (au as u32, av as u32);
+        // One bounds check a tap, not one a channel; a byte past the end reads as 0.
+        let pixel = |offset: u32| -> [u32; 3] {
+            let o = offset as usize;
+            match rgb.get(o..o + 3) {
+                Some(p) => [p[0].into(), p[1].into(), p[2].into()],
+                None => std::array::from_fn(|ch| rgb.get(o + ch).copied().unwrap_or(0).into()),
+            }
+        };
+        for ((t, &(au, av)), px) in self
+            .taps
+            .iter()
+            .zip(&self.weights)
+            .zip(out.chunks_exact_mut(3))
+        {
+            let (au, av) = (u32::from(au), u32::from(av));
+            let (p0, p1, p2, p3) = (pixel(t[0]), pixel(t[1]), pixel(t[2]), pixel(t[3]));
             for ch in 0..3 {
-                let p = |k: usize| rgb.get(t[k] as usize + ch).copied().unwrap_or(0) as u32;
-                let top = p(0) * (256 - au) + p(1) * au;
-                let bot = p(2) * (256 - au) + p(3) * au;
-                out[i * 3 + ch] = ((top * (256 - av) + bot * av + (1 << 15)) >> 16) as u8;
+                let top = p0[ch] * (256 - au) + p1[ch] * au;
+                let bot = p2[ch] * (256 - au) + p3[ch] * au;
+                px[ch] = ((top * (256 - av) + bot * av + (1 << 15)) >> 16) as u8;
             }
         }
         out

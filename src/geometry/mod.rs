@@ -21,6 +21,7 @@ mod convert;
 mod iou;
 pub mod metric;
 mod obb;
+pub mod order;
 mod vec;
 pub mod voxel;
 

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::order::{f64_from_key, f64_key};
 use super::vec::{Vec2, Vec3};
 
 /// A box rotated about +z. `size.x` is the length along `yaw_rad`, `size.y` the width across it,
@@ -214,13 +215,14 @@ pub fn fit_box(points: &[Vec3]) -> OrientedBox {
 /// d0 is 1 cm).
 const CLOSENESS_FLOOR_M: f64 = 0.02;
 
-/// The `k`-th smallest and `k`-th largest of `v` (reorders `v`); `v` must not be empty.
-fn trimmed_range(v: &mut [f64], k: usize) -> (f64, f64) {
-    let n = v.len();
+/// The `k`-th smallest and `k`-th largest of the floats whose [`f64_key`]s `keys` holds (reorders
+/// `keys`, which must not be empty): the values a selection with `f64::total_cmp` finds.
+fn trimmed_range(keys: &mut [i64], k: usize) -> (f64, f64) {
+    let n = keys.len();
     let k = k.min((n - 1) / 2);
-    let lo = *v.select_nth_unstable_by(k, f64::total_cmp).1;
-    let hi = *v.select_nth_unstable_by(n - 1 - k, f64::total_cmp).1;
-    (lo, hi)
+    let lo = *keys.select_nth_unstable(k).1;
+    let hi = *keys.select_nth_unstable(n - 1 - k).1;
+    (f64_from_key(lo), f64_from_key(hi))
 }
 
 /// Oriented box of a point set that a few stray points cannot stretch: as [`fit_box`], but every
@@ -242,6 +244,10 @@ pub fn fit_box_trimmed(points: &[Vec3], trim_fraction: f64, min_points: usize) -
     let ks = ((sample.len() as f64) * trim_fraction.min(0.25)).floor() as usize;
     let mut u = vec![0.0; sample.len()];
     let mut w = vec![0.0; sample.len()];
+    let (mut us, mut ws) = (
+        Vec::with_capacity(sample.len()),
+        Vec::with_capacity(sample.len()),
+    );
     // The yaw whose rectangle the points hug: each point scores by its nearness to the nearest
     // edge ("closeness", Zhang et al. 2017, L-shape fitting), the edges at the trimmed quantiles.
     // A minimum-area search prefers the diagonal of a partly seen L (its trimmed area ties or
@@ -252,8 +258,10 @@ pub fn fit_box_trimmed(points: &[Vec3], trim_fraction: f64, min_points: usize) -
             u[i] = p.x * c + p.y * s;
             w[i] = -p.x * s + p.y * c;
         }
-        let mut us = u.clone();
-        let mut ws = w.clone();
+        us.clear();
+        us.extend(u.iter().map(|&x| f64_key(x)));
+        ws.clear();
+        ws.extend(w.iter().map(|&y| f64_key(y)));
         let (a, b) = trimmed_range(&mut us, ks);
         let (e, f) = trimmed_range(&mut ws, ks);
         u.iter()
@@ -270,9 +278,9 @@ pub fn fit_box_trimmed(points: &[Vec3], trim_fraction: f64, min_points: usize) -
     };
     let yaw = search_yaw(score, Best::Most);
     let (c, s) = (yaw.cos(), yaw.sin());
-    let mut u: Vec<f64> = points.iter().map(|p| p.x * c + p.y * s).collect();
-    let mut w: Vec<f64> = points.iter().map(|p| -p.x * s + p.y * c).collect();
-    let mut z: Vec<f64> = points.iter().map(|p| p.z).collect();
+    let mut u: Vec<i64> = points.iter().map(|p| f64_key(p.x * c + p.y * s)).collect();
+    let mut w: Vec<i64> = points.iter().map(|p| f64_key(-p.x * s + p.y * c)).collect();
+    let mut z: Vec<i64> = points.iter().map(|p| f64_key(p.z)).collect();
     let (u0, u1) = trimmed_range(&mut u, k);
     let (w0, w1) = trimmed_range(&mut w, k);
     let (z0, z1) = trimmed_range(&mut z, k);

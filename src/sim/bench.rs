@@ -104,6 +104,21 @@ pub fn figures(scene: &Scene, reps: usize) -> Vec<Figure> {
         stamp_ns += 200_000_000;
         std::hint::black_box(terrain.update(&scan, &pose, stamp_ns));
     }));
+    // At rest, as through an agent's think time: one cast, a fresh noise draw per sweep at 5 Hz,
+    // so the accumulated cloud and its lookups are the platform's, not one scan folded again.
+    // The sweeps are drawn first: the figure times the update alone.
+    let hits = lidar.cast(scene, &pose);
+    let sweeps = reps.max(10) * 5;
+    let scans: Vec<_> = (0..=sweeps as u64)
+        .map(|k| lidar.returns(&hits, &pose, k))
+        .collect();
+    let mut parked = TerrainAnalysis::new(TerrainParams::default());
+    let mut k = 0usize;
+    out.push(time_it("terrain update, parked", sweeps, None, || {
+        k += 1;
+        let scan = &scans[k % scans.len()];
+        std::hint::black_box(parked.update(scan, &pose, k as u64 * 200_000_000));
+    }));
     out.push(time_it("traversable area", reps.min(5), None, || {
         std::hint::black_box(traversable::compute(
             scene,

@@ -49,6 +49,7 @@
 
 use crate::contract::{PointXyzi, RegisteredScan, TerrainMap};
 use crate::geometry::Pose;
+use crate::geometry::order::{f32_from_key, f32_key};
 use crate::geometry::voxel::{RecentSlots, VoxelMap, floor_i64, pack_voxel_key};
 
 /// Parameters of terrain analysis; defaults are the challenge's `terrain_analysis.launch` values.
@@ -145,7 +146,7 @@ pub struct TerrainAnalysis {
     own_fill: Vec<u32>,
     /// The z of the points in the output band, widened cell after widened cell.
     own_samples: Vec<f32>,
-    /// One window cell's 3 x 3 neighbourhood of samples as [`total_order_key`]s, gathered for the
+    /// One window cell's 3 x 3 neighbourhood of samples as [`f32_key`]s, gathered for the
     /// quantile.
     gathered: Vec<i32>,
     /// Per planar cell: how many z samples its 3 x 3 neighbourhood holds.
@@ -371,7 +372,7 @@ impl TerrainAnalysis {
                         self.own_start[row + iy as usize + 3] as usize,
                     );
                     self.gathered
-                        .extend(self.own_samples[a..b].iter().map(|&z| total_order_key(z)));
+                        .extend(self.own_samples[a..b].iter().map(|&z| f32_key(z)));
                 }
                 let n = self.gathered.len();
                 self.cell_count[c] = n as u32;
@@ -381,7 +382,7 @@ impl TerrainAnalysis {
                 // The platform sorts and takes element int(quantileZ * n); selection gives the same.
                 let at = ((quantile * n as f64) as usize).min(n - 1);
                 let (_, q, _) = self.gathered.select_nth_unstable(at);
-                self.cell_ground[c] = from_total_order_key(*q);
+                self.cell_ground[c] = f32_from_key(*q);
             }
         }
     }
@@ -416,18 +417,6 @@ impl TerrainAnalysis {
         }
         TerrainMap { points }
     }
-}
-
-/// `z` as an integer whose order is `f32::total_cmp`'s: selecting on these picks the same element
-/// as selecting on the floats with `total_cmp`, on plain integer comparisons.
-fn total_order_key(z: f32) -> i32 {
-    let b = z.to_bits() as i32;
-    b ^ (((b >> 31) as u32) >> 1) as i32
-}
-
-/// The inverse of [`total_order_key`].
-fn from_total_order_key(k: i32) -> f32 {
-    f32::from_bits((k ^ (((k >> 31) as u32) >> 1) as i32) as u32)
 }
 
 /// The planar cell (column, row) packed by `estimate_ground`, which may lie one cell outside.
@@ -616,35 +605,6 @@ mod tests {
         // 12 m away the patch is beyond the rolling grid's reach.
         t.update(&scan(vec![]), &Pose::new(12.0, 0.0, 0.75, 0.0), S / 5);
         assert_eq!(t.accumulated_len(), 0);
-    }
-
-    #[test]
-    fn total_order_keys_order_as_total_cmp_and_invert() {
-        let zs = [
-            -2.5f32,
-            -0.0,
-            0.0,
-            1e-30,
-            -1e-30,
-            0.75,
-            3.0,
-            f32::MAX,
-            f32::MIN,
-            -1.5,
-        ];
-        for &a in &zs {
-            assert_eq!(
-                from_total_order_key(total_order_key(a)).to_bits(),
-                a.to_bits()
-            );
-            for &b in &zs {
-                assert_eq!(
-                    total_order_key(a).cmp(&total_order_key(b)),
-                    a.total_cmp(&b),
-                    "{a} {b}"
-                );
-            }
-        }
     }
 
     #[test]

@@ -1,0 +1,93 @@
+//! Floats as integers that sort the way `total_cmp` sorts them. A selection (a median, a
+//! quantile, a trimmed range) over the keys picks the element the same selection over the floats
+//! with `total_cmp` picks, on plain integer comparisons: the order-statistic loops of terrain
+//! analysis and box fitting run a few times faster and give bit-identical values.
+//!
+//! ```
+//! use embodied_nav_mcp::geometry::order::{f64_from_key, f64_key};
+//! let mut keys: Vec<i64> = [0.5, -2.0, 3.0, -0.0].iter().map(|&x| f64_key(x)).collect();
+//! keys.sort_unstable();
+//! assert_eq!(f64_from_key(keys[0]), -2.0);
+//! ```
+
+/// `z` as an integer whose order is `f32::total_cmp`'s.
+#[inline]
+pub fn f32_key(z: f32) -> i32 {
+    let b = z.to_bits() as i32;
+    b ^ (((b >> 31) as u32) >> 1) as i32
+}
+
+/// The inverse of [`f32_key`].
+#[inline]
+pub fn f32_from_key(k: i32) -> f32 {
+    // The map flips the low 31 bits of negative values only, so it is its own inverse.
+    f32::from_bits(f32_key(f32::from_bits(k as u32)) as u32)
+}
+
+/// `x` as an integer whose order is `f64::total_cmp`'s.
+#[inline]
+pub fn f64_key(x: f64) -> i64 {
+    let b = x.to_bits() as i64;
+    b ^ (((b >> 63) as u64) >> 1) as i64
+}
+
+/// The inverse of [`f64_key`].
+#[inline]
+pub fn f64_from_key(k: i64) -> f64 {
+    f64::from_bits(f64_key(f64::from_bits(k as u64)) as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn f32_keys_order_as_total_cmp_and_invert() {
+        let zs = [
+            -2.5f32,
+            -0.0,
+            0.0,
+            1e-30,
+            -1e-30,
+            0.75,
+            3.0,
+            f32::MAX,
+            f32::MIN,
+            -1.5,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        for &a in &zs {
+            assert_eq!(f32_from_key(f32_key(a)).to_bits(), a.to_bits());
+            for &b in &zs {
+                assert_eq!(f32_key(a).cmp(&f32_key(b)), a.total_cmp(&b), "{a} {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn f64_keys_order_as_total_cmp_and_invert() {
+        let xs = [
+            -2.5f64,
+            -0.0,
+            0.0,
+            1e-300,
+            -1e-300,
+            0.75,
+            3.0,
+            f64::MAX,
+            f64::MIN,
+            -1.5,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+        ];
+        for &a in &xs {
+            assert_eq!(f64_from_key(f64_key(a)).to_bits(), a.to_bits());
+            for &b in &xs {
+                assert_eq!(f64_key(a).cmp(&f64_key(b)), a.total_cmp(&b), "{a} {b}");
+            }
+        }
+    }
+}
