@@ -225,3 +225,64 @@ fn the_smoke_corpus_runs_end_to_end_and_reruns_byte_identical() {
     // A rerun into a finished folder resumes: nothing left to run, the same report.
     assert_eq!(smoke_run(&a), first);
 }
+
+/// "Find the armchair closest to the tv remote" (the committed corpus's `living_room-4`): the
+/// remote is a 0.18 m box on the floor that the VLM misses from everywhere the explores go, so
+/// the agent looks for it from beside the armchairs, finds it there, and publishes the armchair
+/// nearest it. Before, it gave up on the remote ("nothing resolved") and published no hit.
+#[test]
+fn a_small_anchor_missed_from_afar_is_looked_for_beside_the_referents() {
+    let dir = scratch("look-near");
+    let corpus = dir.join("corpus");
+    std::fs::create_dir_all(&corpus).unwrap();
+    let source = format!(
+        "{}/fixtures/corpus/living_room.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let mut scene: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(source).unwrap()).unwrap();
+    let questions = scene["questions"].as_array_mut().unwrap();
+    questions.retain(|q| q["id"] == "living_room-4");
+    assert_eq!(questions.len(), 1);
+    std::fs::write(
+        corpus.join("living_room.json"),
+        serde_json::to_string(&scene).unwrap(),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let status = bin()
+        .args(["eval", "--corpus"])
+        .arg(&corpus)
+        .args([
+            "--arms", "full", "--seed", "0", "--jobs", "1", "--no-png", "--out",
+        ])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success(), "eval exited with {status}");
+    let episode: Episode = serde_json::from_str(
+        &std::fs::read_to_string(out.join("episodes/living_room-4__full__r0.json")).unwrap(),
+    )
+    .unwrap();
+    let calls: Vec<String> = episode
+        .calls
+        .iter()
+        .map(|c| format!("{} {}", c.tool, c.arguments))
+        .collect();
+    let Score::ObjectReference(score) = &episode.score else {
+        panic!("not an object-reference score: {:?}", episode.score);
+    };
+    assert!(score.hit, "{score:?}\n{calls:#?}");
+    // The look beside an armchair: a drive_to, then the remote grounded again from there.
+    let last_remote = calls
+        .iter()
+        .rposition(|c| c.starts_with("ground") && c.contains("tv remote"))
+        .unwrap();
+    assert!(
+        calls[..last_remote]
+            .last()
+            .is_some_and(|c| c.starts_with("drive_to")),
+        "{calls:#?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

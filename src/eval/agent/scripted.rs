@@ -12,7 +12,11 @@
 //!   and grounds again, at most [`ScriptedParams::explores_per_phrase`] times. Records seen earlier
 //!   only under a coarser or finer label are a guess, taken when that search finds nothing. A
 //!   phrase is not grounded twice from the same pose (the answer had is reused). An expression
-//!   resolved once keeps its referent.
+//!   resolved once keeps its referent. A phrase still without candidates (a small object the VLM
+//!   misses from afar) is looked for from beside what the question places it by: the agent drives
+//!   to the nearest [`ScriptedParams::look_near_places`] referents it relates to ("the armchair
+//!   closest to the remote"), or anchors it is related by ("the binder near the printer stand"),
+//!   and grounds it at each.
 //! - A comparative or a size word presupposes several instances: with fewer than two candidates
 //!   the agent explores once more and grounds again before ranking (size words rank by the
 //!   measured boxes' volume or height).
@@ -116,6 +120,13 @@ pub struct ScriptedParams {
     /// something round it; a VLM false positive or a wrong-colour box taken as the anchor has
     /// nothing. On.
     pub recount_over_other_anchors: bool,
+    /// A phrase that grounds nothing after its explores (a mug, a remote: small, and missed by
+    /// the VLM from across the room) is looked for from beside the objects the question places
+    /// it by: the referents of "the desk with a mug on it", "the armchair closest to the remote",
+    /// "the bowl between the vase and the cup", or the anchors of "the binder near the printer
+    /// stand". The agent drives to the nearest of them, up to this many, and grounds the phrase
+    /// at each. 2: ours (a visit costs two calls, about a minute of think time). 0 turns it off.
+    pub look_near_places: usize,
 }
 
 impl Default for ScriptedParams {
@@ -139,6 +150,7 @@ impl Default for ScriptedParams {
             avoid_every_candidate: true,
             look_past_guesses: true,
             recount_over_other_anchors: true,
+            look_near_places: 2,
         }
     }
 }
@@ -174,6 +186,7 @@ pub async fn run_plan(
         keep_out_pass: false,
         explored: 0,
         verified: Default::default(),
+        looked_near: Default::default(),
         widened: Default::default(),
         only_guesses: false,
         explore_exhausted: false,
@@ -240,6 +253,9 @@ struct Scripted<'s> {
     explore_exhausted: bool,
     /// Classes already passed to `verify_present`.
     verified: std::collections::BTreeSet<String>,
+    /// Phrases already looked for beside the objects the question places them by
+    /// ([`ScriptedParams::look_near_places`]).
+    looked_near: std::collections::BTreeSet<String>,
     /// The robot's pose in the latest result that gave one (x, y m; yaw deg); `None` after a
     /// motion call whose result gave none.
     pose: Option<[f64; 3]>,
@@ -550,10 +566,93 @@ impl Scripted<'_> {
                 add_new(&mut guesses, std::mem::take(&mut found));
             }
         }
+        if found.is_empty()
+            && self.may_look_near(e)
+            && let Some(anchor) = e.relations.iter().find_map(placing_anchor)
+        {
+            let places = Box::pin(self.resolve_set(anchor, avoid)).await?;
+            found = self.look_near(e, &places, avoid).await?;
+        }
         if found.is_empty() {
             found = guesses;
         }
         Ok(found)
+    }
+
+    /// Look for `e` from beside `places` ([`ScriptedParams::look_near_places`]), nearest to the
+    /// robot first, once a phrase: the candidates the first visit that grounds any finds.
+    async fn look_near(
+        &mut self,
+        e: &RefExpr,
+        places: &[Known],
+        avoid: &[String],
+    ) -> Result<Vec<Known>, Stop> {
+        if !self.may_look_near(e) {
+            return Ok(Vec::new());
+        }
+        self.looked_near.insert(e.phrase.clone());
+        let here = self.pose.map(|p| Vec2::new(p[0], p[1]));
+        let mut by_distance: Vec<(f64, &Known)> = places
+            .iter()
+            .filter_map(|k| {
+                let c = k.bbox?.centre.xy();
+                Some((here.map_or(0.0, |h| h.distance(c)), k))
+            })
+            .collect();
+        by_distance.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (_, place) in by_distance.into_iter().take(self.params.look_near_places) {
+            self.drive(&place.handle, avoid).await?;
+            let found = self.ground_or_class(e).await?;
+            if !found.is_empty() {
+                return Ok(found);
+            }
+        }
+        Ok(Vec::new())
+    }
+
+    /// The anchor of a comparative over `set`: looked for beside the set's members when it
+    /// resolves to nothing for "closest to", not for "farthest from" (which is not beside them).
+    async fn comparative_anchor(
+        &mut self,
+        rel: &Relation,
+        anchor: &RefExpr,
+        set: &[Known],
+        avoid: &[String],
+    ) -> Result<Known, Stop> {
+        if matches!(rel, Relation::Closest { .. }) {
+            self.resolve_anchor(anchor, set, avoid).await
+        } else {
+            Box::pin(self.resolve_one(anchor, avoid)).await
+        }
+    }
+
+    /// Whether `e` may still be looked for beside other objects: on, not resolving keep-outs,
+    /// `drive_to` allowed, not done for the phrase yet.
+    fn may_look_near(&self, e: &RefExpr) -> bool {
+        self.params.look_near_places > 0
+            && !self.keep_out_pass
+            && self.session.allows("drive_to")
+            && !self.looked_near.contains(&e.phrase)
+    }
+
+    /// The one referent of anchor `e` of a relation over `set`; when it resolves to nothing, `e`
+    /// is looked for beside the members of `set` ([`Self::look_near`]).
+    async fn resolve_anchor(
+        &mut self,
+        e: &RefExpr,
+        set: &[Known],
+        avoid: &[String],
+    ) -> Result<Known, Stop> {
+        match Box::pin(self.resolve_one(e, avoid)).await {
+            Err(Stop::GaveUp(why)) => {
+                let found = self.look_near(e, set, avoid).await?;
+                let k = found.into_iter().next().ok_or(Stop::GaveUp(why))?;
+                let key = serde_json::to_string(e).unwrap_or_else(|_| e.phrase.clone());
+                self.resolved.insert(key, k.clone());
+                Ok(k)
+            }
+            other => other,
+        }
     }
 
     /// `ground` the phrase; when its colour or size words leave nothing (the VLM could not
@@ -600,11 +699,11 @@ impl Scripted<'_> {
             self.widen(e, &mut set, "", avoid).await?;
             rank_by_size(&mut set, size);
         }
-        if let Some(Relation::Closest { anchor } | Relation::Farthest { anchor }) =
+        if let Some(rel @ (Relation::Closest { anchor } | Relation::Farthest { anchor })) =
             e.relations.first()
             && !set.is_empty()
         {
-            set = self.gathered(e, anchor, set, formed, avoid).await?;
+            set = self.gathered(e, rel, anchor, set, formed, avoid).await?;
         }
         for rel in &e.relations {
             if set.is_empty() {
@@ -623,12 +722,13 @@ impl Scripted<'_> {
     async fn gathered(
         &mut self,
         e: &RefExpr,
+        rel: &Relation,
         anchor: &RefExpr,
         mut set: Vec<Known>,
         formed: u32,
         avoid: &[String],
     ) -> Result<Vec<Known>, Stop> {
-        let a = Box::pin(self.resolve_one(anchor, avoid)).await?;
+        let a = self.comparative_anchor(rel, anchor, &set, avoid).await?;
         if self.explored != formed {
             add_new(&mut set, self.ground_or_class(e).await?);
         }
@@ -696,7 +796,7 @@ impl Scripted<'_> {
         let soft = self.soft;
         match rel {
             Relation::Closest { anchor } | Relation::Farthest { anchor } => {
-                let a = self.resolve_one(anchor, avoid).await?;
+                let a = self.comparative_anchor(rel, anchor, &set, avoid).await?;
                 let set: Vec<Known> = set.into_iter().filter(|k| k.handle != a.handle).collect();
                 if set.len() <= 1 {
                     return Ok(set);
@@ -719,8 +819,8 @@ impl Scripted<'_> {
                 })
             }
             Relation::Between { a, b } => {
-                let a = self.resolve_one(a, avoid).await?;
-                let b = self.resolve_one(b, avoid).await?;
+                let a = self.resolve_anchor(a, &set, avoid).await?;
+                let b = self.resolve_anchor(b, &set, avoid).await?;
                 let (Some(ba), Some(bb)) = (a.bbox, b.bbox) else {
                     return Ok(set);
                 };
@@ -742,16 +842,23 @@ impl Scripted<'_> {
             | Relation::Above { anchor }
             | Relation::Near { anchor } => {
                 let anchors = if self.counting && !anchor.plural {
-                    let a = Box::pin(self.resolve_one(anchor, avoid)).await?;
+                    let a = self.resolve_anchor(anchor, &set, avoid).await?;
                     // Its latest box (an orbit refits it).
                     vec![self.known.get(&a.handle).cloned().unwrap_or(a)]
                 } else {
-                    Box::pin(self.resolve_set(anchor, avoid)).await?
+                    let mut anchors = Box::pin(self.resolve_set(anchor, avoid)).await?;
+                    if anchors.is_empty() {
+                        anchors = self.look_near(anchor, &set, avoid).await?;
+                    }
+                    anchors
                 };
                 Ok(related_to(set, rel, &anchors, soft, &p))
             }
             Relation::With { object } => {
-                let things = Box::pin(self.resolve_set(object, avoid)).await?;
+                let mut things = Box::pin(self.resolve_set(object, avoid)).await?;
+                if things.is_empty() {
+                    things = self.look_near(object, &set, avoid).await?;
+                }
                 let on = Relation::On {
                     anchor: object.clone(),
                 };
@@ -1132,6 +1239,20 @@ const FRAGMENT_HEIGHT_RATIO: f64 = 2.5;
 /// See [`FRAGMENT_HEIGHT_RATIO`]: 0.3 of the taller instance's height (a chair's seat is at about
 /// 0.45 of its height, a stool's top at its top). Ours.
 const FRAGMENT_FLOAT_FRACTION: f64 = 0.3;
+
+/// The anchor of a relation that places its referent beside the anchor (on, under, above, near,
+/// closest to, between: the first of the pair), where a referent not found from afar is looked for.
+fn placing_anchor(rel: &Relation) -> Option<&RefExpr> {
+    match rel {
+        Relation::On { anchor }
+        | Relation::Under { anchor }
+        | Relation::Above { anchor }
+        | Relation::Near { anchor }
+        | Relation::Closest { anchor } => Some(anchor),
+        Relation::Between { a, .. } => Some(a),
+        Relation::Farthest { .. } | Relation::With { .. } => None,
+    }
+}
 
 /// The anchor of an on / near / under / above relation to one object ("near the bowl").
 fn singular_spatial_anchor(rel: &Relation) -> Option<&RefExpr> {
