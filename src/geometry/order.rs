@@ -10,32 +10,27 @@
 //! assert_eq!(f64_from_key(keys[0]), -2.0);
 //! ```
 
-/// `z` as an integer whose order is `f32::total_cmp`'s.
-#[inline]
-pub fn f32_key(z: f32) -> i32 {
-    let b = z.to_bits() as i32;
-    b ^ (((b >> 31) as u32) >> 1) as i32
+/// A float type's key and its inverse: flipping the low bits of a negative value's bit pattern
+/// (those below the sign) makes signed integer order `total_cmp`'s, and the flip is its own inverse.
+macro_rules! total_order_key {
+    ($float:ty, $bits:ty, $int:ty, $key:ident, $from_key:ident) => {
+        #[doc = concat!("`x` as an integer whose order is `", stringify!($float), "::total_cmp`'s.")]
+        #[inline]
+        pub fn $key(x: $float) -> $int {
+            let b = x.to_bits() as $int;
+            b ^ (((b >> (<$int>::BITS - 1)) as $bits) >> 1) as $int
+        }
+
+        #[doc = concat!("The inverse of [`", stringify!($key), "`].")]
+        #[inline]
+        pub fn $from_key(k: $int) -> $float {
+            <$float>::from_bits($key(<$float>::from_bits(k as $bits)) as $bits)
+        }
+    };
 }
 
-/// The inverse of [`f32_key`].
-#[inline]
-pub fn f32_from_key(k: i32) -> f32 {
-    // The map flips the low 31 bits of negative values only, so it is its own inverse.
-    f32::from_bits(f32_key(f32::from_bits(k as u32)) as u32)
-}
-
-/// `x` as an integer whose order is `f64::total_cmp`'s.
-#[inline]
-pub fn f64_key(x: f64) -> i64 {
-    let b = x.to_bits() as i64;
-    b ^ (((b >> 63) as u64) >> 1) as i64
-}
-
-/// The inverse of [`f64_key`].
-#[inline]
-pub fn f64_from_key(k: i64) -> f64 {
-    f64::from_bits(f64_key(f64::from_bits(k as u64)) as u64)
-}
+total_order_key!(f32, u32, i32, f32_key, f32_from_key);
+total_order_key!(f64, u64, i64, f64_key, f64_from_key);
 
 #[cfg(test)]
 mod tests {
