@@ -555,9 +555,8 @@ impl Perception {
                         );
                         obs.bearing = Some(l.bearing);
                         obs.view = Some(l.view);
-                        let prior = priors.range_for(&d.label);
-                        obs.max_depth_m = prior.depth_max_m;
-                        obs.max_size_m = Some(prior.footprint_max_m.unwrap_or(prior.max_m));
+                        (obs.max_depth_m, obs.max_size_m) =
+                            priors.range_for(&d.label).fusion_limits();
                         pass.push((obs, d.label.clone(), d.score));
                     }
                     Err(MaskReject::TooFewReturns { .. }) => self.stats.too_few_returns += 1,

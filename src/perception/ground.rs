@@ -138,6 +138,10 @@ pub fn lift_answers(
                     );
                     obs.bearing = Some(l.bearing);
                     obs.view = Some(m.view);
+                    // The class's limits, as the detector's observations carry them: fusion
+                    // pools no supports spanning more than the class can.
+                    (obs.max_depth_m, obs.max_size_m) =
+                        ctx.priors.range_for(&b.label).fusion_limits();
                     (graph.observe(obs), Some(m.range_m), None)
                 }
                 other => {

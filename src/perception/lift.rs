@@ -46,7 +46,8 @@ pub struct LiftParams {
     /// Farthest return considered (m). 30: ours (the VLP-16 itself reaches 100 m).
     pub max_range_m: f64,
     /// Points within this distance of the cone median (along the range) belong to the object when
-    /// fitting its box (m). 0.6: ours.
+    /// fitting its box (m), and within the largest dimension of its class's size prior when that is
+    /// less. 0.6: ours.
     pub depth_window_m: f64,
     /// Points less than this above the floor are floor: never a range sample nor part of a box (m).
     /// 0.05: ours, above the VLP-16's +-3 cm range noise.
@@ -268,17 +269,20 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
         });
     }
 
-    // Box fit: scan points whose direction projects inside the 2D box, near the median range.
+    // Box fit: scan points whose direction projects inside the 2D box, near the median range: no
+    // farther from it than the class can span (a cup's returns cannot lie 0.6 m apart along the
+    // range, so the table top or the shelf behind it is not the cup).
+    let window_m = params.depth_window_m.min(prior.max_m);
     let support: Vec<Vec3> = frustum_points(
         map,
         face,
         pose,
         origin,
         input.bbox_px,
-        (range_m + params.depth_window_m).min(params.max_range_m),
+        (range_m + window_m).min(params.max_range_m),
     )
     .into_iter()
-    .filter(|f| (f.range_m - range_m).abs() <= params.depth_window_m && f.point.z >= floor_z)
+    .filter(|f| (f.range_m - range_m).abs() <= window_m && f.point.z >= floor_z)
     .map(|f| f.point)
     .collect();
     let view = view_extent(face, origin, input.bbox_px, range_m, bearing.elevation_rad);
@@ -584,6 +588,39 @@ mod tests {
             "iou {} fitted {fitted:?}",
             iou_3d(&fitted, &chair)
         );
+    }
+
+    #[test]
+    fn a_small_object_keeps_its_box_off_what_stands_behind_it() {
+        // A cup on a shelf 2.5 m ahead, the shelf's back 0.4 m behind it: the VLM's box (the
+        // cup's, grown by a fifth) takes in the back along the same bearings.
+        let cup = OrientedBox::new(Vec3::new(2.5, 0.0, 0.81), Vec3::new(0.09, 0.09, 0.12), 0.0);
+        let back = OrientedBox::new(Vec3::new(2.92, 0.0, 1.0), Vec3::new(0.03, 1.2, 0.5), 0.0);
+        let (mut map, face, pose) = setup(&cup);
+        sample_box(&mut map, &back);
+        let [x0, y0, x1, y1] = project_box(&face, &pose, &cup, 0.235);
+        let (gx, gy) = ((x1 - x0) * 0.1, (y1 - y0) * 0.1);
+        let bbox_px = [x0 - gx, y0 - gy, x1 + gx, y1 + gy];
+        let fitted = |label: &str| {
+            let input = LiftInput {
+                face: &face,
+                bbox_px,
+                sensor_pose: pose,
+                camera_offset_z_m: 0.235,
+                label,
+            };
+            match lift(&map, &SizePriors::builtin(), &LiftParams::default(), &input).outcome {
+                LiftOutcome::Measured(m) => m.bbox.expect("a box"),
+                other => panic!("gated: {other:?}"),
+            }
+        };
+        let plan = |b: &OrientedBox| b.size.x.max(b.size.y);
+        let as_cup = fitted("cup");
+        assert!(plan(&as_cup) < 0.3, "cup's box {as_cup:?}");
+        assert!(cup.distance_xy(as_cup.centre.xy()) < 0.1, "{as_cup:?}");
+        // A class without a prior (the default's 3 m) keeps the whole window, and the back in it.
+        let unknown = fitted("gizmo");
+        assert!(plan(&unknown) > 0.35, "unknown's box {unknown:?}");
     }
 
     #[test]

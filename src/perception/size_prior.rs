@@ -29,6 +29,18 @@ pub struct SizeRange {
     pub footprint_max_m: Option<f64>,
 }
 
+impl SizeRange {
+    /// What an observation of the class carries into fusion: the most depth and the most plan
+    /// size (the footprint for a class whose largest dimension is its height) it may be fused to
+    /// (`world::graph::Observation::max_depth_m`, `max_size_m`).
+    pub fn fusion_limits(&self) -> (Option<f64>, Option<f64>) {
+        (
+            self.depth_max_m,
+            Some(self.footprint_max_m.unwrap_or(self.max_m)),
+        )
+    }
+}
+
 #[derive(Debug, Deserialize)]
 struct File {
     default: SizeRange,
