@@ -76,7 +76,8 @@ pub fn in_keep_out(keep_outs: &[KeepOut], p: Vec2, margin_m: f64) -> bool {
 }
 
 impl RouteField {
-    /// Dijkstra from `start` over `grid`. A keep-out the robot stands in is left at 10 x cost.
+    /// Dijkstra from `start` over `grid`. A keep-out the robot stands in is left at 10 x cost; one
+    /// whose margin it stands in keeps its core closed.
     pub fn new(grid: &ObstacleGrid, start: Vec2, keep_outs: &[KeepOut], p: &RouteParams) -> Self {
         let n = grid.side();
         let area_m = area_distance(grid);
@@ -93,16 +94,18 @@ impl RouteField {
         for (o, &d) in f.off_area.iter_mut().zip(&area_m) {
             *o = d > reach_m;
         }
-        let inside_start: Vec<KeepOut> = keep_outs
-            .iter()
-            .filter(|k| in_keep_out(std::slice::from_ref(k), start, p.keep_out_margin_m))
-            .copied()
-            .collect();
-        let blocking: Vec<KeepOut> = keep_outs
-            .iter()
-            .filter(|k| !inside_start.contains(k))
-            .copied()
-            .collect();
+        // A keep-out the robot stands in is left at 10 x cost (it may leave); one whose margin
+        // it stands in keeps its core closed and its margin at 10 x cost (the robot may leave
+        // the margin, never cut through what it was told to keep out of); the rest are closed
+        // with their margins.
+        let with =
+            |k: &KeepOut, margin_m: f64| in_keep_out(std::slice::from_ref(k), start, margin_m);
+        let pick = |f: &dyn Fn(&KeepOut) -> bool| -> Vec<KeepOut> {
+            keep_outs.iter().filter(|k| f(k)).copied().collect()
+        };
+        let inside_start = pick(&|k| with(k, 0.0));
+        let margin_start = pick(&|k| !with(k, 0.0) && with(k, p.keep_out_margin_m));
+        let blocking = pick(&|k| !with(k, p.keep_out_margin_m));
         // Per-cell step factor; infinity = impassable.
         let factor: Vec<f32> = (0..n * n)
             .map(|i| {
@@ -111,6 +114,7 @@ impl RouteField {
                 if clear < p.min_clearance_m
                     || f.off_area[i]
                     || in_keep_out(&blocking, c, p.keep_out_margin_m)
+                    || in_keep_out(&margin_start, c, 0.0)
                 {
                     return f32::INFINITY;
                 }
@@ -121,7 +125,9 @@ impl RouteField {
                 if !grid.traversable_at(i) {
                     k += p.off_area_cost;
                 }
-                if in_keep_out(&inside_start, c, p.keep_out_margin_m) {
+                if in_keep_out(&inside_start, c, p.keep_out_margin_m)
+                    || in_keep_out(&margin_start, c, p.keep_out_margin_m)
+                {
                     k *= 10.0;
                 }
                 k as f32
@@ -320,6 +326,7 @@ pub fn split_legs(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::{OrientedBox, Vec3};
     use crate::motion::occupancy::GridParams;
 
     fn params() -> RouteParams {
@@ -417,5 +424,31 @@ mod tests {
             "the route takes the other end"
         );
         assert!(f.cost(&g, Vec2::new(8.0, 0.0)) >= open.cost(&g, Vec2::new(8.0, 0.0)));
+    }
+
+    #[test]
+    fn a_robot_in_a_keep_outs_margin_leaves_it_without_cutting_through() {
+        // An open floor; a thin keep-out 0.2 m ahead of the robot, closed to the floor's edge at
+        // y = -5 and open past y = 4. Through it at 10 x cost is cheaper than round it.
+        let floor = (0..200)
+            .flat_map(|i| (0..200).map(move |j| Vec2::new(i as f64 * 0.05, j as f64 * 0.05 - 5.0)));
+        let gp = GridParams {
+            half_extent_m: 6.0,
+            ..GridParams::default()
+        };
+        let g = ObstacleGrid::from_points(Vec2::new(5.0, 0.0), &gp, 0.0, [], floor);
+        let zone = OrientedBox::new(Vec3::new(2.45, -0.75, 0.5), Vec3::new(0.1, 9.5, 1.0), 0.0);
+        let keep = [KeepOut::near(&zone, 0.0)];
+        let (start, goal) = (Vec2::new(2.2, 0.0), Vec2::new(4.0, 0.0));
+        assert!(in_keep_out(&keep, start, params().keep_out_margin_m) && !keep[0].contains(start));
+        let f = RouteField::new(&g, start, &keep, &params());
+        let r = f.route(&g, goal);
+        assert!(!r.is_empty(), "a way round");
+        assert!(r.iter().all(|p| !keep[0].contains(*p)), "{r:?}");
+        assert!(r.iter().any(|p| p.y > 4.0), "round the open end: {r:?}");
+        // Standing inside it, the robot may cross it.
+        let inside = RouteField::new(&g, Vec2::new(2.45, 0.0), &keep, &params());
+        assert!(inside.cost(&g, goal).is_finite());
+        assert!(inside.cost(&g, goal) < f.cost(&g, goal));
     }
 }
