@@ -94,18 +94,18 @@ impl RouteField {
         for (o, &d) in f.off_area.iter_mut().zip(&area_m) {
             *o = d > reach_m;
         }
-        // A keep-out the robot stands in is left at 10 x cost (it may leave); one whose margin
-        // it stands in keeps its core closed and its margin at 10 x cost (the robot may leave
-        // the margin, never cut through what it was told to keep out of); the rest are closed
-        // with their margins.
-        let with =
-            |k: &KeepOut, margin_m: f64| in_keep_out(std::slice::from_ref(k), start, margin_m);
-        let pick = |f: &dyn Fn(&KeepOut) -> bool| -> Vec<KeepOut> {
-            keep_outs.iter().filter(|k| f(k)).copied().collect()
-        };
-        let inside_start = pick(&|k| with(k, 0.0));
-        let margin_start = pick(&|k| !with(k, 0.0) && with(k, p.keep_out_margin_m));
-        let blocking = pick(&|k| !with(k, p.keep_out_margin_m));
+        // A keep-out whose margin the robot stands in is soft (10 x cost), so the robot may leave
+        // it; its core stays closed unless the robot stands inside it (never cut through what it
+        // was told to keep out of). The rest are closed with their margins.
+        let (soft, blocking): (Vec<KeepOut>, Vec<KeepOut>) = keep_outs
+            .iter()
+            .copied()
+            .partition(|k| in_keep_out(std::slice::from_ref(k), start, p.keep_out_margin_m));
+        let closed_cores: Vec<KeepOut> = soft
+            .iter()
+            .filter(|k| !k.contains(start))
+            .copied()
+            .collect();
         // Per-cell step factor; infinity = impassable.
         let factor: Vec<f32> = (0..n * n)
             .map(|i| {
@@ -114,7 +114,7 @@ impl RouteField {
                 if clear < p.min_clearance_m
                     || f.off_area[i]
                     || in_keep_out(&blocking, c, p.keep_out_margin_m)
-                    || in_keep_out(&margin_start, c, 0.0)
+                    || in_keep_out(&closed_cores, c, 0.0)
                 {
                     return f32::INFINITY;
                 }
@@ -125,9 +125,7 @@ impl RouteField {
                 if !grid.traversable_at(i) {
                     k += p.off_area_cost;
                 }
-                if in_keep_out(&inside_start, c, p.keep_out_margin_m)
-                    || in_keep_out(&margin_start, c, p.keep_out_margin_m)
-                {
+                if in_keep_out(&soft, c, p.keep_out_margin_m) {
                     k *= 10.0;
                 }
                 k as f32
