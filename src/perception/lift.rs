@@ -6,7 +6,8 @@
 //!
 //! The gates, each a named reason:
 //! - *elevation floor*: the bearing points below the scanner's lowest ray (-15 degrees on a VLP-16),
-//!   where a cone would only sample floor;
+//!   where a cone would only sample floor (not applied to a flat class, a rug or a mat, whose
+//!   returns are the floor's: see `SizeRange::height_max_m`);
 //! - *empty cone*: too few returns in the cone to trust a median;
 //! - *implied size*: the box's angular extent at the measured range implies a size the noun cannot
 //!   have (a "cup" 2 m wide, a "sofa" 5 cm long).
@@ -36,7 +37,8 @@ pub struct LiftParams {
     /// Fewest cone returns for a median (the empty-cone gate). 5: ours.
     pub min_cone_returns: usize,
     /// Lowest bearing elevation accepted (rad; `elevation_floor_deg` in the file): the VLP-16's
-    /// lowest ring, -15 degrees (platform fact).
+    /// lowest ring, -15 degrees (platform fact). Not applied to a flat class (a size prior with
+    /// `height_max_m`): it lies on the floor, which the accumulated map holds from farther poses.
     #[serde(rename = "elevation_floor_deg", with = "super::degrees")]
     #[schemars(with = "f64")]
     pub elevation_floor_rad: f64,
@@ -49,8 +51,9 @@ pub struct LiftParams {
     /// fitting its box (m), and within the largest dimension of its class's size prior when that is
     /// less. 0.6: ours.
     pub depth_window_m: f64,
-    /// Points less than this above the floor are floor: never a range sample nor part of a box (m).
-    /// 0.05: ours, above the VLP-16's +-3 cm range noise.
+    /// Points less than this above the floor are floor: never a range sample nor part of a box (m),
+    /// except for a flat class, whose returns are those within this of the floor and of the
+    /// class's height above it. 0.05: ours, above the VLP-16's +-3 cm range noise.
     pub floor_clearance_m: f64,
     /// Height of the sensor above the floor (m): the floor lies at `sensor z - this`. 0.75: the
     /// challenge's `vehicleHeight` (platform fact).
@@ -170,7 +173,8 @@ pub struct Measured {
     pub range_m: f64,
     /// The bearing at the median range.
     pub point: Vec3,
-    /// Returns on the nearest surface in the cone (the median's sample).
+    /// Returns on the nearest surface in the cone (the median's sample; for a flat class, the
+    /// returns at its heights in the whole box).
     pub cone_returns: usize,
     /// Box fitted to the frustum points near the median; `None` when too few points support one.
     pub bbox: Option<OrientedBox>,
@@ -215,34 +219,63 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
         outcome: LiftOutcome::Gated(g),
     };
 
-    if bearing.elevation_rad < params.elevation_floor_rad {
+    let prior = priors.range_for(input.label);
+    // A flat class (a rug, a bath mat) lies on the floor: its returns are the floor's, up to the
+    // class's height, and a bearing below the scanner's lowest ray is where it is, not a reason to
+    // refuse (the accumulated map holds that floor from farther poses). Every other class keeps
+    // only what stands clear of the floor, as the detector's mask lift does
+    // (`perception::builder::mask_lift`).
+    let floor = pose.z - params.sensor_height_m;
+    let flat_height_m = prior.height_max_m;
+    let (z_lo, z_hi) = match flat_height_m {
+        Some(h) => (
+            floor - params.floor_clearance_m,
+            floor + h + params.floor_clearance_m,
+        ),
+        None => (floor + params.floor_clearance_m, f64::INFINITY),
+    };
+    let off_floor = |p: &Vec3| (z_lo..=z_hi).contains(&p.z);
+    if flat_height_m.is_none() && bearing.elevation_rad < params.elevation_floor_rad {
         return gated(Gate::ElevationFloor {
             elevation_rad: bearing.elevation_rad,
             floor_rad: params.elevation_floor_rad,
         });
     }
-    let cone = map.cone_returns(&ConeQuery {
-        origin,
-        azimuth_rad: bearing.azimuth_rad,
-        elevation_rad: bearing.elevation_rad,
-        half_angle_rad: params.cone_half_angle_rad,
-        max_range_m: params.max_range_m,
-    });
-    // An accumulated map holds what lies behind the object too (seen from other poses), and the cone
-    // runs on into the floor: drop floor returns, split the rest into surfaces along the range, and
-    // take the median of the nearest surface with enough returns.
-    let floor_z = pose.z - params.sensor_height_m + params.floor_clearance_m;
-    let mut ranges: Vec<f64> = cone
-        .points
-        .iter()
-        .zip(&cone.ranges_m)
-        .filter(|(p, _)| p.z >= floor_z)
-        .map(|(_, r)| *r)
-        .collect();
+    let mut ranges: Vec<f64> = if flat_height_m.is_some() {
+        // A flat object covers its image box's floor, where the lowest rings leave streaks a narrow
+        // cone misses: its range samples are every return in the box at the class's heights.
+        frustum_points(map, face, pose, origin, input.bbox_px, params.max_range_m)
+            .into_iter()
+            .filter(|f| off_floor(&f.point))
+            .map(|f| f.range_m)
+            .collect()
+    } else {
+        // An accumulated map holds what lies behind the object too (seen from other poses), and
+        // the cone runs on into the floor: keep the class's heights (above), split them into
+        // surfaces along the range, and take the median of the nearest surface with enough
+        // returns.
+        let cone = map.cone_returns(&ConeQuery {
+            origin,
+            azimuth_rad: bearing.azimuth_rad,
+            elevation_rad: bearing.elevation_rad,
+            half_angle_rad: params.cone_half_angle_rad,
+            max_range_m: params.max_range_m,
+        });
+        cone.points
+            .iter()
+            .zip(&cone.ranges_m)
+            .filter(|(p, _)| off_floor(p))
+            .map(|(_, r)| *r)
+            .collect()
+    };
     ranges.sort_by(f64::total_cmp);
     let returns = ranges.len();
-    let Some(surface) = nearest_surface(&ranges, params.surface_gap_m, params.min_cone_returns)
-    else {
+    // The floor under a flat object is one surface however the rings streak it.
+    let gap_m = match flat_height_m {
+        Some(_) => f64::INFINITY,
+        None => params.surface_gap_m,
+    };
+    let Some(surface) = nearest_surface(&ranges, gap_m, params.min_cone_returns) else {
         return gated(Gate::EmptyCone {
             returns,
             needed: params.min_cone_returns,
@@ -256,7 +289,6 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
     let ang_w = angle_between(dir(x0, cy), dir(x1, cy));
     let ang_h = angle_between(dir(cx, y0), dir(cx, y1));
     let implied_m = 2.0 * range_m * (ang_w.max(ang_h) / 2.0).tan();
-    let prior = priors.range_for(input.label);
     let n = face.size as f64;
     let touches_border = x0 <= 1.0 || y0 <= 1.0 || x1 >= n - 1.0 || y1 >= n - 1.0;
     let too_big = implied_m > prior.max_m * params.size_slack;
@@ -272,7 +304,11 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
     // Box fit: scan points whose direction projects inside the 2D box, near the median range: no
     // farther from it than the class can span (a cup's returns cannot lie 0.6 m apart along the
     // range, so the table top or the shelf behind it is not the cup).
-    let window_m = params.depth_window_m.min(prior.max_m);
+    // A flat object spans up to its class's size along the floor, whatever the depth window.
+    let window_m = match flat_height_m {
+        Some(_) => prior.max_m,
+        None => params.depth_window_m.min(prior.max_m),
+    };
     let support: Vec<Vec3> = frustum_points(
         map,
         face,
@@ -282,11 +318,16 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
         (range_m + window_m).min(params.max_range_m),
     )
     .into_iter()
-    .filter(|f| (f.range_m - range_m).abs() <= window_m && f.point.z >= floor_z)
+    .filter(|f| (f.range_m - range_m).abs() <= window_m && off_floor(&f.point))
     .map(|f| f.point)
     .collect();
-    let view = view_extent(face, origin, input.bbox_px, range_m, bearing.elevation_rad);
-    let floor = pose.z - params.sensor_height_m;
+    let mut view = view_extent(face, origin, input.bbox_px, range_m, bearing.elevation_rad);
+    if let Some(h) = flat_height_m {
+        // A flat object's image box spans the floor it lies on: its edge rays say nothing of its
+        // height, which the class bounds.
+        view.z_min = view.z_min.clamp(floor, floor + h);
+        view.z_max = view.z_max.clamp(floor, floor + h);
+    }
     let bbox = (support.len() >= params.min_fit_points).then(|| {
         complete_box(
             &fit_box(&support),
@@ -499,7 +540,7 @@ mod tests {
         let (l, w, h) = (b.size.x, b.size.y, b.size.z);
         let nx = (l / step) as i32;
         let ny = (w / step) as i32;
-        let nz = (h / step) as i32;
+        let nz = ((h / step) as i32).max(1);
         for i in 0..=nx {
             for j in 0..=ny {
                 for k in 0..=nz {
@@ -621,6 +662,39 @@ mod tests {
         // A class without a prior (the default's 3 m) keeps the whole window, and the back in it.
         let unknown = fitted("gizmo");
         assert!(plan(&unknown) > 0.35, "unknown's box {unknown:?}");
+    }
+
+    #[test]
+    fn a_flat_object_on_the_floor_is_measured_below_the_lowest_ring() {
+        // A bath mat 2.2 m ahead: its centre is 24 degrees below the camera's horizon, under the
+        // scanner's lowest ring, and its returns are the floor's. A non-flat class there is refused
+        // (elevation floor); the mat is measured from the floor the map holds.
+        let mat = OrientedBox::new(Vec3::new(2.2, 0.3, 0.005), Vec3::new(0.8, 0.5, 0.01), 0.2);
+        let (map, face, pose) = setup(&mat);
+        let bbox_px = project_box(&face, &pose, &mat, 0.235);
+        let run = |label: &str| {
+            let input = LiftInput {
+                face: &face,
+                bbox_px,
+                sensor_pose: pose,
+                camera_offset_z_m: 0.235,
+                label,
+            };
+            lift(&map, &SizePriors::builtin(), &LiftParams::default(), &input)
+        };
+        let l = run("bath mat");
+        assert!(l.bearing.elevation_rad < LiftParams::default().elevation_floor_rad);
+        let LiftOutcome::Measured(m) = l.outcome else {
+            panic!("gated: {:?}", l.outcome)
+        };
+        let b = m.bbox.expect("a box");
+        assert!(mat.distance_xy(b.centre.xy()) < 0.15, "{b:?}");
+        assert!(b.z_max() < 0.1 && b.size.x < 1.0, "{b:?}");
+        assert!(iou_3d(&b, &mat) > 0.1, "iou {} {b:?}", iou_3d(&b, &mat));
+        assert!(matches!(
+            run("box").outcome,
+            LiftOutcome::Gated(Gate::ElevationFloor { .. })
+        ));
     }
 
     #[test]
