@@ -176,6 +176,12 @@ pub trait LabelMatcher: Send + Sync {
     /// A short name for traces ("minilm", "lexical").
     fn name(&self) -> &str;
 
+    /// The model file a learned matcher runs, for the record (a run's report names it: two
+    /// matchers, or two models, are two instruments); `None` for a rule-based one.
+    fn model(&self) -> Option<&ModelFile> {
+        None
+    }
+
     /// Similarity of two phrases in [0, 1]; symmetric; 1 for phrases that name the same thing.
     fn similarity(&self, a: &str, b: &str) -> f64;
 
@@ -198,6 +204,41 @@ pub trait LabelMatcher: Send + Sync {
     /// Whether the two phrases name the same class.
     fn same(&self, a: &str, b: &str) -> bool {
         self.similarity(a, b) >= self.threshold()
+    }
+}
+
+/// A model file as a record names it: its file name and the SHA-256 of its bytes (lowercase hex).
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+pub struct ModelFile {
+    pub file: String,
+    pub sha256: String,
+}
+
+impl ModelFile {
+    /// Name and hash the file at `path` (read once, in blocks).
+    pub fn read(path: &std::path::Path) -> std::io::Result<Self> {
+        use sha2::Digest;
+        use std::io::Read;
+        let mut f = std::fs::File::open(path)?;
+        let mut hasher = sha2::Sha256::new();
+        let mut buf = vec![0u8; 1 << 16];
+        loop {
+            let n = f.read(&mut buf)?;
+            if n == 0 {
+                break;
+            }
+            hasher.update(&buf[..n]);
+        }
+        let sha256 = hasher
+            .finalize()
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        let file = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        Ok(ModelFile { file, sha256 })
     }
 }
 

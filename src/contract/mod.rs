@@ -12,7 +12,7 @@ pub mod sensors;
 pub mod vlm;
 
 pub use detect::{
-    Detection, Detector, DetectorError, LabelMatcher, Mask, Segmenter, SharedMatcher,
+    Detection, Detector, DetectorError, LabelMatcher, Mask, ModelFile, Segmenter, SharedMatcher,
 };
 pub use platform::{Marker, Platform, PlatformError, Sensor, TopicStatus};
 pub use sensors::{

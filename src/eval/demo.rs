@@ -166,6 +166,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         waypoints: digest.waypoints,
         settles: digest.settles,
         platform_s: digest.platform_s,
+        matcher: digest.matcher,
         ending: outcome.ending,
         score,
     };

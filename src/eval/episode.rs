@@ -7,6 +7,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::contract::ModelFile;
+
 pub use super::score::{Answer, AnswerBox};
 use super::score::{Sample, Score};
 
@@ -44,6 +46,32 @@ pub enum Ending {
     GaveUp { reason: String },
 }
 
+/// The label matcher the server ran (its trace's `matcher` event): part of the instrument, since
+/// two matchers place phrases on different classes and so run different episodes.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct MatcherRecord {
+    /// "minilm", "lexical", ...
+    pub name: String,
+    /// The model file a learned matcher runs, by name and SHA-256; `None` for a rule-based one.
+    pub model: Option<ModelFile>,
+}
+
+impl std::fmt::Display for MatcherRecord {
+    /// `minilm (minilm-l6-v2-int8.onnx, sha256 1a2b3c4d5e6f)`, or the bare name.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.model {
+            Some(m) => write!(
+                f,
+                "{} ({}, sha256 {})",
+                self.name,
+                m.file,
+                m.sha256.get(..12).unwrap_or(&m.sha256)
+            ),
+            None => write!(f, "{}", self.name),
+        }
+    }
+}
+
 /// One episode.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Episode {
@@ -60,6 +88,9 @@ pub struct Episode {
     pub settles: Vec<Settle>,
     /// Platform time the episode used (s).
     pub platform_s: f64,
+    /// The label matcher the server ran; `None` in records made before the trace named it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub matcher: Option<MatcherRecord>,
     pub ending: Ending,
     pub score: Score,
 }

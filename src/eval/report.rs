@@ -18,7 +18,7 @@ use anyhow::Context;
 
 use crate::eval::arms::{ARM_NAMES, BASELINE_ARM};
 use crate::eval::corpus::QuestionKind;
-use crate::eval::episode::{Ending, Episode};
+use crate::eval::episode::{Ending, Episode, MatcherRecord};
 use crate::eval::score::Score;
 
 use crate::eval::stats;
@@ -239,6 +239,33 @@ fn calls_per_question(p: &Pairs) -> String {
 
 const DESTINATIONS: [&str; 3] = ["go_to", "go_near", "stop_at"];
 
+/// Which label matcher the episodes ran: one line, loud when they differ (two matchers are two
+/// instruments: an arm compared across them measures the matchers too).
+fn matcher_line(eps: &[Episode]) -> String {
+    let mut by: BTreeMap<Option<&MatcherRecord>, usize> = BTreeMap::new();
+    for e in eps {
+        *by.entry(e.matcher.as_ref()).or_default() += 1;
+    }
+    let name = |m: Option<&MatcherRecord>| match m {
+        Some(m) => format!("`{m}`"),
+        None => "not recorded".to_string(),
+    };
+    match by.len() {
+        0 => "Label matcher: no episodes.".to_string(),
+        1 => format!(
+            "Label matcher: {}.",
+            name(by.keys().next().copied().flatten())
+        ),
+        _ => format!(
+            "**The episodes ran with different label matchers** ({}): an arm compared across them measures the matchers too.",
+            by.iter()
+                .map(|(m, n)| format!("{n} with {}", name(*m)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
 /// The report as Markdown.
 pub fn render_markdown(episodes: &[Episode]) -> String {
     let mut eps = episodes.to_vec();
@@ -263,6 +290,7 @@ pub fn render_markdown(episodes: &[Episode]) -> String {
         g.arms.join(", "),
         repeats
     );
+    let _ = writeln!(md, "{}\n", matcher_line(&eps));
     let _ = writeln!(
         md,
         "Each arm is compared with `{BASELINE_ARM}` on the same question and repeat (the same seed): Δ is the mean paired difference in percentage points of the question's worth, t the paired t statistic, t crit its two-sided 5% critical value (df = pairs - 1); |t| > t crit is a difference this run resolves.\n"
@@ -689,6 +717,7 @@ mod tests {
             waypoints: Vec::new(),
             settles: Vec::new(),
             platform_s: 60.0,
+            matcher: None,
             ending: Ending::Agent,
             score,
         }
@@ -905,6 +934,35 @@ mod tests {
             super::super::plot::draw_summary(&summary_data(&b)),
         );
         assert_eq!(pa.as_raw(), pb.as_raw());
+    }
+
+    #[test]
+    fn the_report_names_the_label_matcher_and_says_when_they_differ() {
+        let mut eps = hand_made();
+        assert!(render_markdown(&eps).contains("Label matcher: not recorded."));
+        let lexical = MatcherRecord {
+            name: "lexical".into(),
+            model: None,
+        };
+        for e in &mut eps {
+            e.matcher = Some(lexical.clone());
+        }
+        assert!(render_markdown(&eps).contains("Label matcher: `lexical`."));
+        eps[0].matcher = Some(MatcherRecord {
+            name: "minilm".into(),
+            model: Some(crate::contract::ModelFile {
+                file: "m.onnx".into(),
+                sha256: "0123456789abcdef".into(),
+            }),
+        });
+        let md = render_markdown(&eps);
+        let n = eps.len() - 1;
+        assert!(
+            md.contains(&format!(
+                "**The episodes ran with different label matchers** ({n} with `lexical`, 1 with `minilm (m.onnx, sha256 0123456789ab)`)"
+            )),
+            "{md}"
+        );
     }
 
     #[test]

@@ -31,7 +31,7 @@ use crate::eval::arms::{self, Arm};
 use crate::eval::client::SpawnedServer;
 use crate::eval::corpus::{Constraint, LoadedScene, Question, Truth, load_corpus};
 use crate::eval::episode::write_atomic;
-use crate::eval::episode::{Answer, AnswerBox, Ending, Episode, Settle};
+use crate::eval::episode::{Answer, AnswerBox, Ending, Episode, MatcherRecord, Settle};
 use crate::eval::score::{
     InstructionScore, NumericalScore, ReferenceScore, Sample, Score, ScoreParams,
 };
@@ -197,6 +197,8 @@ pub struct TraceDigest {
     pub marker: Option<AnswerBox>,
     /// The last count sent.
     pub count: Option<i64>,
+    /// The label matcher the server named (its `matcher` event).
+    pub matcher: Option<MatcherRecord>,
 }
 
 /// Why a trace could not be read.
@@ -260,6 +262,11 @@ pub fn parse_trace(text: &str) -> Result<TraceDigest, TraceError> {
     let t = |stamp: u64| stamp.saturating_sub(start_ns) as f64 / 1e9;
     let mut d = TraceDigest::default();
     for (kind, stamp, body) in &events {
+        if kind == "matcher" {
+            // Named when the server starts, before any question.
+            d.matcher = serde_json::from_value(body.clone()).ok();
+            continue;
+        }
         if *stamp < start_ns {
             continue;
         }
@@ -690,6 +697,7 @@ async fn run_episode(ctx: Arc<Ctx>, spec: EpisodeSpec) -> (String, bool) {
         waypoints: digest.waypoints,
         settles: digest.settles,
         platform_s: digest.platform_s,
+        matcher: digest.matcher,
         ending,
         score: zero_score(&question.truth, &ctx.score),
     };
@@ -1033,7 +1041,8 @@ mod tests {
         std::fs::remove_dir_all(&out).ok();
     }
 
-    const TRACE: &str = r#"{"kind":"frame","stamp_ns":0,"body":{"type":"odometry","count":1,"pose":[0.0,0.0,0.0]}}
+    const TRACE: &str = r#"{"kind":"matcher","stamp_ns":0,"body":{"name":"minilm","model":{"file":"m.onnx","sha256":"00ff"}}}
+{"kind":"frame","stamp_ns":0,"body":{"type":"odometry","count":1,"pose":[0.0,0.0,0.0]}}
 {"kind":"call","stamp_ns":30000000000,"body":{"tool":"drive_to","arguments":{"target":"obj_1"}}}
 {"kind":"pose2d","stamp_ns":30000000000,"body":{"x":2.0,"y":1.0,"theta":0.0}}
 {"kind":"frame","stamp_ns":30500000000,"body":{"type":"image"}}
@@ -1048,6 +1057,8 @@ mod tests {
     #[test]
     fn a_hand_written_trace_gives_the_trajectory_waypoints_settles_and_answers() {
         let d = parse_trace(TRACE).unwrap();
+        let m = d.matcher.as_ref().expect("the matcher event");
+        assert_eq!(m.to_string(), "minilm (m.onnx, sha256 00ff)");
         assert_eq!(
             d.trajectory,
             vec![

@@ -147,6 +147,12 @@ impl Navigator {
         matcher: SharedMatcher,
     ) -> Self {
         self.robot.world.graph.set_matcher(matcher.clone());
+        // The matcher is part of the instrument: the trace names it (and its model's hash), so
+        // an evaluation's report can say which one ran.
+        self.trace(
+            "matcher",
+            json!({ "name": matcher.name(), "model": matcher.model() }),
+        );
         self.matcher = matcher;
         self.robot.perception = perception;
         self.sync();

@@ -36,6 +36,7 @@ fn numerical(question: &str, arm: &str, exact: bool) -> Episode {
         waypoints: Vec::new(),
         settles: Vec::new(),
         platform_s: 30.0,
+        matcher: None,
         ending: Ending::Agent,
         score: Score::Numerical(NumericalScore {
             answer: Some(2),

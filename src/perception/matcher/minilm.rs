@@ -19,7 +19,7 @@ use ort::session::{Session, SessionInputValue};
 use ort::value::Tensor;
 use tokenizers::{Tokenizer, TruncationParams};
 
-use crate::contract::LabelMatcher;
+use crate::contract::{LabelMatcher, ModelFile};
 use crate::perception::onnx::runtime;
 
 use super::lexical::LexicalMatcher;
@@ -76,6 +76,7 @@ type Embedding = Arc<[f32]>;
 /// The MiniLM matcher (see the module doc).
 pub struct MiniLmMatcher {
     params: MiniLmParams,
+    model_file: ModelFile,
     tokenizer: Tokenizer,
     session: Mutex<Session>,
     names: InputNames,
@@ -163,8 +164,10 @@ impl MiniLmMatcher {
             token_type_ids: find(&inputs, "token_type_ids"),
             hidden_state,
         };
+        let model_file = ModelFile::read(model).map_err(|e| model_err(e.to_string()))?;
         let matcher = Self {
             params,
+            model_file,
             tokenizer: tok,
             session: Mutex::new(session),
             names,
@@ -173,6 +176,11 @@ impl MiniLmMatcher {
         };
         matcher.embed("chair")?;
         Ok(matcher)
+    }
+
+    /// The model file this matcher runs: its name and SHA-256.
+    pub fn model_file(&self) -> &ModelFile {
+        &self.model_file
     }
 
     pub fn params(&self) -> &MiniLmParams {
@@ -279,6 +287,10 @@ impl MiniLmMatcher {
 impl LabelMatcher for MiniLmMatcher {
     fn name(&self) -> &str {
         "minilm"
+    }
+
+    fn model(&self) -> Option<&ModelFile> {
+        Some(&self.model_file)
     }
 
     fn similarity(&self, a: &str, b: &str) -> f64 {
