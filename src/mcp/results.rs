@@ -63,6 +63,12 @@ pub struct Candidate {
     pub gate: Option<String>,
     /// Which camera face it was seen in (0 = forward, counter-clockwise).
     pub face: u32,
+    /// How many views the object graph has fused into this record (detector frames, `ground`
+    /// looks, `orbit` views), this one included. One view, from `ground` alone, rests on one VLM
+    /// box: look again from closer before relying on it.
+    pub views: u32,
+    /// What saw it: "detector" (the perception loop), "ground", "orbit".
+    pub seen_by: Vec<String>,
 }
 
 /// An object seen earlier and not in the current view.
@@ -78,6 +84,10 @@ pub struct EarlierSeen {
     pub distance_m: Option<f64>,
     /// Seconds of platform time since it was last seen.
     pub last_seen_s_ago: f64,
+    /// How many views the object graph has fused into this record.
+    pub views: u32,
+    /// What saw it: "detector" (the perception loop), "ground", "orbit".
+    pub seen_by: Vec<String>,
 }
 
 /// `ground`.
@@ -356,6 +366,8 @@ impl From<&Grounding> for GroundResult {
                     bbox: c.bbox.as_ref().map(BoxOut::from),
                     gate: c.gate.map(str::to_string),
                     face: c.face,
+                    views: c.seen.views,
+                    seen_by: c.seen.sources.iter().map(|s| s.to_string()).collect(),
                 })
                 .collect(),
             earlier_seen: g
@@ -368,6 +380,8 @@ impl From<&Grounding> for GroundResult {
                     bbox: r.bbox.as_ref().map(BoxOut::from),
                     distance_m: r.distance_m.map(|d| round(d, 100.0)),
                     last_seen_s_ago: seconds(r.last_seen_ago_ns, 10.0),
+                    views: r.seen.views,
+                    seen_by: r.seen.sources.iter().map(|s| s.to_string()).collect(),
                 })
                 .collect(),
             robot: RobotPose::from(&g.robot),

@@ -60,8 +60,9 @@ use crate::world::state::{StateParams, WorldState};
 use budget::{Question, think_time_ns};
 use error::ComparativeMessage;
 use outcome::{
-    Comparison, Drive, DriveStatus, Exploration, Found, Grounding, NewRecord, Orbit, PassageMinted,
-    Published, SeenBefore, Sighted, Verification, ViewpointVisit, VocabularyExpanded,
+    Comparison, Corroboration, Drive, DriveStatus, Exploration, Found, Grounding, NewRecord, Orbit,
+    PassageMinted, Published, SeenBefore, Sighted, Verification, ViewpointVisit,
+    VocabularyExpanded,
 };
 use robot::Robot;
 use trace::Trace;
@@ -437,6 +438,7 @@ impl Navigator {
                 bbox: rec.bbox,
                 gate: s.gate,
                 face: s.face,
+                seen: Corroboration::of(rec),
             });
         }
         let now = self.now_ns();
@@ -451,6 +453,7 @@ impl Navigator {
                     bbox: r.bbox,
                     distance_m: r.bbox.map(|b| b.distance_xy(pose.xy())),
                     last_seen_ago_ns: now.saturating_sub(r.last_seen_ns),
+                    seen: Corroboration::of(r),
                 })
                 .collect();
         if candidates.is_empty() && earlier_seen.is_empty() {

@@ -29,6 +29,25 @@ pub struct Sighted {
     pub gate: Option<&'static str>,
     /// The camera face it was seen in (0 = forward, counter-clockwise).
     pub face: u32,
+    /// How its record was seen (see [`Corroboration`]).
+    pub seen: Corroboration,
+}
+
+/// How many views the graph fused into a record, and by which sources: a record seen once, by
+/// one `ground` look, rests on one VLM box (which may be another object boxed as the phrase).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Corroboration {
+    pub views: u32,
+    pub sources: Vec<&'static str>,
+}
+
+impl Corroboration {
+    pub fn of(r: &crate::world::graph::ObjectRecord) -> Self {
+        Corroboration {
+            views: r.observations,
+            sources: r.provenance.iter().map(|p| p.code()).collect(),
+        }
+    }
 }
 
 /// A record of the phrase's class seen earlier and not in the current view.
@@ -42,6 +61,7 @@ pub struct SeenBefore {
     pub distance_m: Option<f64>,
     /// Platform time since it was last seen (ns).
     pub last_seen_ago_ns: u64,
+    pub seen: Corroboration,
 }
 
 /// `ground`: what the camera sees of a phrase now, and what was seen of it before.

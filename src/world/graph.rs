@@ -42,6 +42,17 @@ pub enum Provenance {
     Orbit,
 }
 
+impl Provenance {
+    /// Stable name for results ("detector", "ground", "orbit").
+    pub fn code(&self) -> &'static str {
+        match self {
+            Provenance::Detector => "detector",
+            Provenance::Ground => "ground",
+            Provenance::Orbit => "orbit",
+        }
+    }
+}
+
 /// Fusion thresholds; the configuration's `[graph]` section. Defaults follow the open-vocabulary
 /// mapping literature: ConceptGraphs merges at a spatial-overlap ratio of about 0.1 to 0.2 together
 /// with semantic agreement; we take 3D IoU 0.1 or a centroid within 0.5 m, with the labels agreeing.

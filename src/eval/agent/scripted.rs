@@ -6,7 +6,8 @@
 //!   its candidates: those in view, and, when the phrase has no colour or size words (which only the
 //!   VLM can judge), those seen earlier; a box the VLM drew that the server could not measure
 //!   names the measured record of the class in its bearing. A phrase whose colour or size words
-//!   leave nothing is grounded again as its bare class. When none is measured, the agent first
+//!   leave nothing is grounded again as its bare class, records seen earlier before those in view
+//!   (the VLM has just declined these under the phrase's words). When none is measured, the agent first
 //!   `verify_present`s the class (once an episode: it enters the detector's vocabulary, so that
 //!   exploring records it), then `explore`s (it stops when the question's phrases have been seen)
 //!   and grounds again, at most [`ScriptedParams::explores_per_phrase`] times. Records seen earlier
@@ -29,6 +30,11 @@
 //!   phrase); then each clause in order: `drive_to` the object, or the
 //!   passage of "pass between", every drive avoiding the keep-outs known by then; a drive that
 //!   reports `moved` is continued.
+//! - A destination or referent reached that rests on one VLM box, or was taken as its bare class,
+//!   is grounded again from beside it (one look, the phrase with its colour and size words): a
+//!   record the look does not see again was a false sighting (a VLM box of another object, or a
+//!   same-class object of another colour), is dropped, and the phrase resolved again
+//!   ([`ScriptedParams::confirm_on_arrival`]).
 //! - Object reference: the referent is driven to (a closer look refines its box), then published.
 //!   Numerical: the phrase is grounded, the scene explored once more for instances out of view, the
 //!   anchor of an on / near / under / above relation orbited (instances round it are seen from
@@ -74,6 +80,10 @@ pub struct ScriptedParams {
     pub approach_before_publish: bool,
     /// When a phrase with colour or size words grounds nothing, ground its bare class.
     pub drop_attributes_when_empty: bool,
+    /// Of a bare class grounded that way, take the records seen earlier (whose colour nobody has
+    /// judged) before those in view: the VLM just looked at those in the same image and did not
+    /// box them under the phrase's words. On.
+    pub prefer_unjudged: bool,
     /// Numerical with an on / near / under / above relation: `orbit` the anchor before counting,
     /// so that instances round it are seen (and measured) from several sides.
     pub orbit_anchor_before_count: bool,
@@ -127,6 +137,25 @@ pub struct ScriptedParams {
     /// stand". The agent drives to the nearest of them, up to this many, and grounds the phrase
     /// at each. 2: ours (a visit costs two calls, about a minute of think time). 0 turns it off.
     pub look_near_places: usize,
+    /// A destination or referent reached that rests on one VLM box (a record of one view, seen
+    /// by `ground` alone: it may be another object boxed as the phrase) or that was taken as the
+    /// phrase's bare class when its colour or size words found nothing from afar is grounded
+    /// again from beside it: from close by the real one is in plain view. When the phrase (with
+    /// its colour and size words) does not see it again (no box on its record, within
+    /// [`ScriptedParams::confirm_gap_m`] of it, or in its direction), the record is dropped for
+    /// the episode and the phrase resolved again (exploring if need be), at most this many
+    /// times a clause. 1: ours (a look costs a `ground`, 30 s of think time). 0 turns it off.
+    pub confirm_on_arrival: u32,
+    /// A box seen from beside the target within this footprint gap of its record is the target
+    /// seen again (fusion may have given the new view another handle) (m). 0.3: ours.
+    pub confirm_gap_m: f64,
+    /// Only a target whose box centre lies within this horizontal distance of the robot, and whose
+    /// top stands at least [`ScriptedParams::confirm_min_top_m`] high, is judged by the look: a low
+    /// object close by can sit under the camera's view, and a drive that ended far off sees little
+    /// (m). 4.0: ours.
+    pub confirm_within_m: f64,
+    /// See [`ScriptedParams::confirm_within_m`] (m, map z). 0.3: ours.
+    pub confirm_min_top_m: f64,
 }
 
 impl Default for ScriptedParams {
@@ -141,6 +170,7 @@ impl Default for ScriptedParams {
             model_metric_cube_m: 0.5,
             approach_before_publish: true,
             drop_attributes_when_empty: true,
+            prefer_unjudged: true,
             explore_for_keep_outs: false,
             orbit_anchor_before_count: true,
             bearing_match_deg: 8.0,
@@ -151,6 +181,10 @@ impl Default for ScriptedParams {
             look_past_guesses: true,
             recount_over_other_anchors: true,
             look_near_places: 2,
+            confirm_on_arrival: 1,
+            confirm_gap_m: 0.3,
+            confirm_within_m: 4.0,
+            confirm_min_top_m: 0.3,
         }
     }
 }
@@ -192,6 +226,11 @@ pub async fn run_plan(
         explore_exhausted: false,
         pose: None,
         grounded: BTreeMap::new(),
+        in_view: Vec::new(),
+        live_bearings_deg: Vec::new(),
+        words_unjudged: Default::default(),
+        confirmed: Default::default(),
+        rejected: Default::default(),
         answer: Answer::default(),
     };
     let result = match plan.kind {
@@ -225,6 +264,9 @@ struct Known {
     handle: String,
     label: String,
     bbox: Option<OrientedBox>,
+    /// Seen in more than one view, or by the detector or `orbit` (the result's `views` and
+    /// `seen_by`; a server that does not say is trusted): not a lone VLM box.
+    corroborated: bool,
 }
 
 struct Scripted<'s> {
@@ -261,6 +303,19 @@ struct Scripted<'s> {
     pose: Option<[f64; 3]>,
     /// The latest `ground` answer per phrase, with the pose it was taken from.
     grounded: BTreeMap<String, ([f64; 3], CallToolResult)>,
+    /// The records the latest `ground` saw in view (its measured candidates and the records its
+    /// unmeasured boxes point at), whatever their labels.
+    in_view: Vec<String>,
+    /// The bearings (from the robot's heading, degrees) of every box the latest `ground` answered,
+    /// measured or not.
+    live_bearings_deg: Vec<f64>,
+    /// Records taken as a phrase's bare class when its colour or size words found nothing: the
+    /// VLM has not judged those words on them.
+    words_unjudged: std::collections::BTreeSet<String>,
+    /// Targets already looked at from beside them ([`ScriptedParams::confirm_on_arrival`]).
+    confirmed: std::collections::BTreeSet<String>,
+    /// Records a look from beside them did not see again: never a candidate again this episode.
+    rejected: std::collections::BTreeSet<String>,
     answer: Answer,
 }
 
@@ -270,6 +325,37 @@ const MOTION_TOOLS: &[&str] = &["drive_to", "explore", "orbit"];
 /// A result's pose object (`{"x", "y", "yaw_deg"}`) as [x, y, yaw].
 fn pose_of(v: &Value) -> Option<[f64; 3]> {
     Some([v["x"].as_f64()?, v["y"].as_f64()?, v["yaw_deg"].as_f64()?])
+}
+
+/// Whether any of `bearings_deg` (boxes of a `ground` answer, from the heading of the robot at
+/// `pose` = [x, y, yaw deg]) points at `b`: within its angular half-width from there plus
+/// `tolerance_deg`. A box the lift could not measure, in the target's direction, is the VLM seeing
+/// it too.
+fn boxed_towards(
+    b: &OrientedBox,
+    pose: [f64; 3],
+    bearings_deg: &[f64],
+    tolerance_deg: f64,
+) -> bool {
+    let here = Vec2::new(pose[0], pose[1]);
+    let d = b.centre.xy().distance(here);
+    let to = (b.centre.xy() - here).angle().to_degrees() - pose[2];
+    let half = (b.size.x.max(b.size.y) / 2.0)
+        .atan2(d.max(0.1))
+        .to_degrees();
+    bearings_deg
+        .iter()
+        .any(|bd| ((to - bd + 180.0).rem_euclid(360.0) - 180.0).abs() <= half + tolerance_deg)
+}
+
+/// The expression's bare class: its head without colour or size words or relations.
+fn bare(e: &RefExpr) -> RefExpr {
+    RefExpr {
+        phrase: e.head.clone(),
+        attributes: Vec::new(),
+        relations: Vec::new(),
+        ..e.clone()
+    }
 }
 
 /// A referent that did not resolve is `fallback`; a spent budget still stops the episode.
@@ -334,15 +420,23 @@ impl Scripted<'_> {
         ) else {
             return;
         };
-        if v.get("measured").and_then(Value::as_bool) != Some(true) {
+        if v.get("measured").and_then(Value::as_bool) != Some(true)
+            || self.rejected.contains(handle)
+        {
             return;
         }
+        let views = v.get("views").and_then(Value::as_u64);
+        let by_ground_alone = v
+            .get("seen_by")
+            .and_then(Value::as_array)
+            .is_some_and(|s| s.iter().all(|x| x.as_str() == Some("ground")));
         self.known.insert(
             handle.to_string(),
             Known {
                 handle: handle.to_string(),
                 label: label.to_string(),
                 bbox: v.get("box").and_then(box_of),
+                corroborated: !(views == Some(1) && by_ground_alone),
             },
         );
     }
@@ -398,6 +492,11 @@ impl Scripted<'_> {
         let mut out = pick(&live, &self.known);
         add_new(&mut out, self.by_bearing(&v, &live, &e.head));
         let in_view: Vec<String> = out.iter().map(|k| k.handle.clone()).collect();
+        self.in_view = in_view.clone();
+        self.live_bearings_deg = live
+            .iter()
+            .filter_map(|c| c.get("bearing_deg").and_then(Value::as_f64))
+            .collect();
         if e.attributes.is_empty() {
             // Seen earlier is the detector's label alone (the VLM has not confirmed the phrase):
             // only a label naming the class counts ("coffee table" is no "side table").
@@ -526,8 +625,10 @@ impl Scripted<'_> {
             handle: handle.to_string(),
             label: label.to_string(),
             bbox: box_of(&v["bbox"]),
+            // The detector's re-check found it.
+            corroborated: true,
         };
-        if k.bbox.is_none() {
+        if k.bbox.is_none() || self.rejected.contains(&k.handle) {
             return Ok(Vec::new());
         }
         self.known.insert(k.handle.clone(), k.clone());
@@ -656,20 +757,23 @@ impl Scripted<'_> {
     }
 
     /// `ground` the phrase; when its colour or size words leave nothing (the VLM could not
-    /// confirm them from here), the bare class's candidates: a same-class object in view is a
-    /// better bet than minutes of exploring.
+    /// confirm them from here), the bare class's candidates: a same-class object is a better bet
+    /// than minutes of exploring. Those seen earlier come first
+    /// ([`ScriptedParams::prefer_unjudged`]): the ones in view are in the image the VLM just
+    /// declined under the phrase's words.
     async fn ground_or_class(&mut self, e: &RefExpr) -> Result<Vec<Known>, Stop> {
         let found = self.ground(e).await?;
         if !found.is_empty() || e.attributes.is_empty() || !self.params.drop_attributes_when_empty {
             return Ok(found);
         }
-        let bare = RefExpr {
-            phrase: e.head.clone(),
-            attributes: Vec::new(),
-            relations: Vec::new(),
-            ..e.clone()
-        };
-        self.ground(&bare).await
+        let mut found = self.ground(&bare(e)).await?;
+        self.words_unjudged
+            .extend(found.iter().map(|k| k.handle.clone()));
+        if self.params.prefer_unjudged {
+            // Stable: each group keeps the order ground gave it.
+            found.sort_by_key(|k| self.in_view.contains(&k.handle));
+        }
+        Ok(found)
     }
 
     /// Every referent of `e`: its candidates, narrowed by each relation in turn. When the
@@ -878,8 +982,9 @@ impl Scripted<'_> {
         }
     }
 
-    /// Drive to `handle` avoiding `avoid`, continuing while it reports `moved`.
-    async fn drive(&mut self, handle: &str, avoid: &[String]) -> Result<(), Stop> {
+    /// Drive to `handle` avoiding `avoid`, continuing while it reports `moved`; whether it
+    /// arrived.
+    async fn drive(&mut self, handle: &str, avoid: &[String]) -> Result<bool, Stop> {
         for _ in 0..self.params.drive_continues.max(1) {
             let r = self
                 .call("drive_to", json!({ "handle": handle, "avoid": avoid }))
@@ -889,13 +994,94 @@ impl Scripted<'_> {
                 if code == "navigation_cutoff" {
                     return Err(Stop::GaveUp("navigation cutoff".into()));
                 }
-                return Ok(());
+                return Ok(false);
             }
-            if content(&r)["status"] != "moved" {
-                return Ok(());
+            let status = &content(&r)["status"];
+            if status != "moved" {
+                return Ok(status == "arrived");
             }
         }
-        Ok(())
+        Ok(false)
+    }
+
+    /// Drive to the referent of `e` (first `target`), looking at it from beside it on arrival
+    /// ([`ScriptedParams::confirm_on_arrival`]): a target the look does not see again is dropped
+    /// and `e` resolved again. `avoid_for` gives the keep-outs of a drive to a handle. Returns
+    /// the referent last driven to.
+    async fn reach(
+        &mut self,
+        e: &RefExpr,
+        mut target: Known,
+        avoid: &[String],
+        avoid_for: impl Fn(&str) -> Vec<String>,
+    ) -> Result<Known, Stop> {
+        for attempt in 0..=self.params.confirm_on_arrival {
+            let arrived = self
+                .drive(&target.handle, &avoid_for(&target.handle))
+                .await?;
+            if attempt == self.params.confirm_on_arrival
+                || !arrived
+                || self.confirm(e, &target).await?
+            {
+                break;
+            }
+            self.reject(&target.handle);
+            match unresolved_is_none(self.resolve_one(e, avoid).await)? {
+                Some(k) => target = k,
+                None => break,
+            }
+        }
+        Ok(target)
+    }
+
+    /// Whether a look from where the robot stands sees `target` again (see
+    /// [`ScriptedParams::confirm_on_arrival`]); `true` when it cannot judge.
+    async fn confirm(&mut self, e: &RefExpr, target: &Known) -> Result<bool, Stop> {
+        let (Some(p), Some(b)) = (self.pose, target.bbox) else {
+            return Ok(true);
+        };
+        // Judged: a lone VLM box, or a record whose colour or size words nobody confirmed.
+        let lone = self
+            .known
+            .get(&target.handle)
+            .is_some_and(|k| !k.corroborated);
+        let words = !e.attributes.is_empty() && self.words_unjudged.contains(&target.handle);
+        let here = Vec2::new(p[0], p[1]);
+        let d = b.centre.xy().distance(here);
+        if !(lone || words)
+            || d > self.params.confirm_within_m
+            || b.z_max() < self.params.confirm_min_top_m
+            || !self.session.allows("ground")
+            || !self.confirmed.insert(target.handle.clone())
+        {
+            return Ok(true);
+        }
+        // The phrase as the question gives it: from close by the VLM judges its colour and size
+        // words too, so a same-class object of another colour is not the referent either.
+        self.ground(e).await?;
+        let gap = self.params.confirm_gap_m;
+        let fused = self.in_view.iter().any(|h| {
+            *h == target.handle
+                || self
+                    .known
+                    .get(h)
+                    .and_then(|k| k.bbox)
+                    .is_some_and(|kb| footprint_gap_m(&kb, &b) <= gap)
+        });
+        let towards = boxed_towards(
+            &b,
+            p,
+            &self.live_bearings_deg,
+            self.params.bearing_match_deg,
+        );
+        Ok(fused || towards)
+    }
+
+    /// Drop a record a look did not see again: never a candidate again this episode.
+    fn reject(&mut self, handle: &str) {
+        self.rejected.insert(handle.to_string());
+        self.known.remove(handle);
+        self.resolved.retain(|_, k| k.handle != handle);
     }
 
     /// Instruction following: keep-outs, then each clause in order; keep-outs not resolved at the
@@ -929,14 +1115,20 @@ impl Scripted<'_> {
                         }
                     }
                 }
-                (_, [x]) => {
-                    let x = self.resolve_one(x, &avoid).await?;
+                (_, [e]) => {
+                    let x = self.resolve_one(e, &avoid).await?;
                     self.resolve_keep_outs(&mut pending, &mut avoid, &mut tried)
                         .await?;
                     // A keep-out that took every candidate of its phrase may hold the destination.
-                    let keep_out: Vec<String> =
-                        avoid.iter().filter(|h| **h != x.handle).cloned().collect();
-                    self.drive(&x.handle, &keep_out).await?;
+                    let keep_outs = avoid.clone();
+                    let keep_out = move |target: &str| -> Vec<String> {
+                        keep_outs
+                            .iter()
+                            .filter(|h| **h != target)
+                            .cloned()
+                            .collect()
+                    };
+                    self.reach(e, x, &avoid, keep_out).await?;
                 }
                 (action, objects) => {
                     return Err(Stop::GaveUp(format!(
@@ -1069,13 +1261,17 @@ impl Scripted<'_> {
                 }
             }
         };
-        if self.params.approach_before_publish
-            && !self.session.options.model_metric
-            && let Err(stop) = self.drive(&target.handle, &[]).await
-        {
-            // The closer look failed (navigation cut off, budget spent): the referent stands.
-            self.publish_object(&target).await?;
-            return Err(stop);
+        let mut target = target;
+        if self.params.approach_before_publish && !self.session.options.model_metric {
+            match self.reach(e, target.clone(), &[], |_| Vec::new()).await {
+                Ok(t) => target = t,
+                Err(stop) => {
+                    // The closer look failed (navigation cut off, budget spent): the referent
+                    // stands.
+                    self.publish_object(&target).await?;
+                    return Err(stop);
+                }
+            }
         }
         self.publish_object(&target).await
     }
@@ -1414,6 +1610,22 @@ mod tests {
     }
 
     #[test]
+    fn a_box_towards_the_target_counts_as_seeing_it() {
+        // A 2.4 m counter 1.5 m ahead and to the left of a robot facing +y: it spans about
+        // +-34 degrees about its bearing of +34 degrees (left of the heading), +-42 with the 8.
+        let counter = OrientedBox::new(Vec3::new(-1.0, 1.5, 0.45), Vec3::new(2.4, 0.6, 0.9), 0.0);
+        let pose = [0.0, 0.0, 90.0];
+        assert!(boxed_towards(&counter, pose, &[60.0], 8.0));
+        assert!(boxed_towards(&counter, pose, &[-5.0], 8.0));
+        assert!(!boxed_towards(&counter, pose, &[-40.0], 8.0));
+        assert!(!boxed_towards(&counter, pose, &[], 8.0));
+        // Wrapped: a target behind at -175 degrees and a box at +178 are 7 degrees apart.
+        let behind = OrientedBox::new(Vec3::new(-3.0, -0.26, 0.45), Vec3::new(0.2, 0.2, 0.9), 0.0);
+        assert!(boxed_towards(&behind, [0.0, 0.0, 0.0], &[178.0], 8.0));
+        assert!(!boxed_towards(&behind, [0.0, 0.0, 0.0], &[-150.0], 8.0));
+    }
+
+    #[test]
     fn size_words_rank_by_volume_or_height() {
         let k = |h: &str, size: [f64; 3]| Known {
             handle: h.into(),
@@ -1423,6 +1635,7 @@ mod tests {
                 Vec3::new(size[0], size[1], size[2]),
                 0.0,
             )),
+            corroborated: true,
         };
         let none = Known {
             bbox: None,
@@ -1460,6 +1673,7 @@ mod tests {
             handle: h.into(),
             label: "chair".into(),
             bbox: Some(b),
+            corroborated: true,
         };
         let seat = OrientedBox::new(Vec3::new(0.0, 0.0, 0.48), Vec3::new(0.6, 0.56, 0.97), 0.0);
         // The back fused apart: its centre inside the seat's box.
