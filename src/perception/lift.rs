@@ -583,6 +583,19 @@ mod tests {
         )
     }
 
+    /// `lift` with the built-in priors and the default parameters, the camera on the challenge's
+    /// mount.
+    fn lift_as(map: &ScanMap, face: &Gnomonic, pose: Pose, bbox_px: [f64; 4], label: &str) -> Lift {
+        let input = LiftInput {
+            face,
+            bbox_px,
+            sensor_pose: pose,
+            camera_offset_z_m: 0.235,
+            label,
+        };
+        lift(map, &SizePriors::builtin(), &LiftParams::default(), &input)
+    }
+
     /// The pixel box of an oriented box seen through a face.
     fn project_box(face: &Gnomonic, pose: &Pose, b: &OrientedBox, cam_z: f64) -> [f64; 4] {
         let origin = pose.position() + Vec3::new(0.0, 0.0, cam_z);
@@ -607,14 +620,7 @@ mod tests {
         let chair = OrientedBox::new(Vec3::new(4.0, 0.5, 0.48), Vec3::new(0.5, 0.5, 0.96), 0.3);
         let (map, face, pose) = setup(&chair);
         let bbox_px = project_box(&face, &pose, &chair, 0.235);
-        let input = LiftInput {
-            face: &face,
-            bbox_px,
-            sensor_pose: pose,
-            camera_offset_z_m: 0.235,
-            label: "chair",
-        };
-        let l = lift(&map, &SizePriors::builtin(), &LiftParams::default(), &input);
+        let l = lift_as(&map, &face, pose, bbox_px, "chair");
         let LiftOutcome::Measured(m) = l.outcome else {
             panic!("gated: {:?}", l.outcome)
         };
@@ -642,18 +648,9 @@ mod tests {
         let [x0, y0, x1, y1] = project_box(&face, &pose, &cup, 0.235);
         let (gx, gy) = ((x1 - x0) * 0.1, (y1 - y0) * 0.1);
         let bbox_px = [x0 - gx, y0 - gy, x1 + gx, y1 + gy];
-        let fitted = |label: &str| {
-            let input = LiftInput {
-                face: &face,
-                bbox_px,
-                sensor_pose: pose,
-                camera_offset_z_m: 0.235,
-                label,
-            };
-            match lift(&map, &SizePriors::builtin(), &LiftParams::default(), &input).outcome {
-                LiftOutcome::Measured(m) => m.bbox.expect("a box"),
-                other => panic!("gated: {other:?}"),
-            }
+        let fitted = |label: &str| match lift_as(&map, &face, pose, bbox_px, label).outcome {
+            LiftOutcome::Measured(m) => m.bbox.expect("a box"),
+            other => panic!("gated: {other:?}"),
         };
         let plan = |b: &OrientedBox| b.size.x.max(b.size.y);
         let as_cup = fitted("cup");
@@ -672,16 +669,7 @@ mod tests {
         let mat = OrientedBox::new(Vec3::new(2.2, 0.3, 0.005), Vec3::new(0.8, 0.5, 0.01), 0.2);
         let (map, face, pose) = setup(&mat);
         let bbox_px = project_box(&face, &pose, &mat, 0.235);
-        let run = |label: &str| {
-            let input = LiftInput {
-                face: &face,
-                bbox_px,
-                sensor_pose: pose,
-                camera_offset_z_m: 0.235,
-                label,
-            };
-            lift(&map, &SizePriors::builtin(), &LiftParams::default(), &input)
-        };
+        let run = |label: &str| lift_as(&map, &face, pose, bbox_px, label);
         let l = run("bath mat");
         assert!(l.bearing.elevation_rad < LiftParams::default().elevation_floor_rad);
         let LiftOutcome::Measured(m) = l.outcome else {
