@@ -229,20 +229,12 @@ pub fn mask_lift(
     let floor_m = pose.z - params.sensor_height_m;
     // A flat class (a rug) has its returns at the floor's height: for it the floor inside the mask
     // is the object, up to the class's height; for every other class the floor is discarded.
-    let flat_height_m = priors.range_for(&det.label).height_max_m;
-    let (z_lo, z_hi) = match flat_height_m {
-        Some(h) => (
-            floor_m - params.floor_clearance_m,
-            floor_m + h + params.floor_clearance_m,
-        ),
-        None => (floor_m + params.floor_clearance_m, f64::INFINITY),
-    };
+    let prior = priors.range_for(&det.label);
+    let heights = prior.return_heights(floor_m, params.floor_clearance_m);
     let in_mask: Vec<FrustumPoint> =
         frustum_points(map, face, pose, origin, det.bbox_px, params.max_range_m)
             .into_iter()
-            .filter(|f| {
-                (z_lo..=z_hi).contains(&f.point.z) && mask.contains(f.px.0 as i64, f.px.1 as i64)
-            })
+            .filter(|f| heights.contains(&f.point.z) && mask.contains(f.px.0 as i64, f.px.1 as i64))
             .collect();
     let mut pts: Vec<MaskReturn> =
         visible_from_camera(&in_mask, params.visible_cell_px, params.visible_depth_m)
@@ -261,7 +253,7 @@ pub fn mask_lift(
     let needed = params.min_surface_returns.max(1);
     // A surface also ends where it runs deeper than the class can be: a cup's returns cannot span
     // a metre of range, so the table top behind it is not the cup.
-    let max_depth_m = priors.range_for(&det.label).max_m;
+    let max_depth_m = prior.max_m;
     let mut start = 0;
     let mut surface: Option<&[MaskReturn]> = None;
     for i in 1..=pts.len() {
@@ -285,7 +277,7 @@ pub fn mask_lift(
     let support: Vec<Vec3> = surface.iter().map(|(_, p, _)| *p).collect();
     let fitted = fit_box(&support);
     let size_m = fitted.size.x.max(fitted.size.y);
-    let max_m = priors.range_for(&det.label).max_m * params.size_slack;
+    let max_m = prior.max_m * params.size_slack;
     if size_m > max_m {
         return Err(MaskReject::ImpliedSize { size_m, max_m });
     }
@@ -309,12 +301,7 @@ pub fn mask_lift(
     horizontal.sort_by(f64::total_cmp);
     let at = |q: f64| horizontal[((horizontal.len() - 1) as f64 * q).round() as usize];
     let mut view = view_extent_between(face, origin, det.bbox_px, at(0.05), at(0.95));
-    if let Some(h) = flat_height_m {
-        // A flat object's image box spans the floor it lies on: its edge rays say nothing of its
-        // height, which the class bounds.
-        view.z_min = view.z_min.clamp(floor_m, floor_m + h);
-        view.z_max = view.z_max.clamp(floor_m, floor_m + h);
-    }
+    prior.bound_flat_view(&mut view, floor_m);
     Ok(MaskLift {
         support,
         range_m,

@@ -226,22 +226,16 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
     // only what stands clear of the floor, as the detector's mask lift does
     // (`perception::builder::mask_lift`).
     let floor = pose.z - params.sensor_height_m;
-    let flat_height_m = prior.height_max_m;
-    let (z_lo, z_hi) = match flat_height_m {
-        Some(h) => (
-            floor - params.floor_clearance_m,
-            floor + h + params.floor_clearance_m,
-        ),
-        None => (floor + params.floor_clearance_m, f64::INFINITY),
-    };
-    let off_floor = |p: &Vec3| (z_lo..=z_hi).contains(&p.z);
-    if flat_height_m.is_none() && bearing.elevation_rad < params.elevation_floor_rad {
+    let flat = prior.height_max_m.is_some();
+    let heights = prior.return_heights(floor, params.floor_clearance_m);
+    let off_floor = |p: &Vec3| heights.contains(&p.z);
+    if !flat && bearing.elevation_rad < params.elevation_floor_rad {
         return gated(Gate::ElevationFloor {
             elevation_rad: bearing.elevation_rad,
             floor_rad: params.elevation_floor_rad,
         });
     }
-    let mut ranges: Vec<f64> = if flat_height_m.is_some() {
+    let mut ranges: Vec<f64> = if flat {
         // A flat object covers its image box's floor, where the lowest rings leave streaks a narrow
         // cone misses: its range samples are every return in the box at the class's heights.
         frustum_points(map, face, pose, origin, input.bbox_px, params.max_range_m)
@@ -271,9 +265,10 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
     ranges.sort_by(f64::total_cmp);
     let returns = ranges.len();
     // The floor under a flat object is one surface however the rings streak it.
-    let gap_m = match flat_height_m {
-        Some(_) => f64::INFINITY,
-        None => params.surface_gap_m,
+    let gap_m = if flat {
+        f64::INFINITY
+    } else {
+        params.surface_gap_m
     };
     let Some(surface) = nearest_surface(&ranges, gap_m, params.min_cone_returns) else {
         return gated(Gate::EmptyCone {
@@ -305,9 +300,10 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
     // farther from it than the class can span (a cup's returns cannot lie 0.6 m apart along the
     // range, so the table top or the shelf behind it is not the cup).
     // A flat object spans up to its class's size along the floor, whatever the depth window.
-    let window_m = match flat_height_m {
-        Some(_) => prior.max_m,
-        None => params.depth_window_m.min(prior.max_m),
+    let window_m = if flat {
+        prior.max_m
+    } else {
+        params.depth_window_m.min(prior.max_m)
     };
     let support: Vec<Vec3> = frustum_points(
         map,
@@ -322,12 +318,7 @@ pub fn lift(map: &ScanMap, priors: &SizePriors, params: &LiftParams, input: &Lif
     .map(|f| f.point)
     .collect();
     let mut view = view_extent(face, origin, input.bbox_px, range_m, bearing.elevation_rad);
-    if let Some(h) = flat_height_m {
-        // A flat object's image box spans the floor it lies on: its edge rays say nothing of its
-        // height, which the class bounds.
-        view.z_min = view.z_min.clamp(floor, floor + h);
-        view.z_max = view.z_max.clamp(floor, floor + h);
-    }
+    prior.bound_flat_view(&mut view, floor);
     let bbox = (support.len() >= params.min_fit_points).then(|| {
         complete_box(
             &fit_box(&support),

@@ -2,8 +2,11 @@
 //! `data/size_priors.json`, compiled in; a deployment can load its own with [`SizePriors::from_json`].
 
 use std::collections::BTreeMap;
+use std::ops::RangeInclusive;
 
 use serde::Deserialize;
+
+use crate::geometry::ViewExtent;
 
 /// Plausible largest dimension of one class, metres.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -30,6 +33,26 @@ pub struct SizeRange {
 }
 
 impl SizeRange {
+    /// The heights (map z) a lidar return of this class may have over a floor at `floor_m`: a
+    /// flat class's returns are the floor's, up to its height (within `clearance_m` either way);
+    /// every other class's stand more than `clearance_m` above it. Both lifts (`ground`'s and the
+    /// detector's mask lift) keep only these.
+    pub fn return_heights(&self, floor_m: f64, clearance_m: f64) -> RangeInclusive<f64> {
+        match self.height_max_m {
+            Some(h) => (floor_m - clearance_m)..=(floor_m + h + clearance_m),
+            None => (floor_m + clearance_m)..=f64::INFINITY,
+        }
+    }
+
+    /// A flat object's image box spans the floor it lies on: its edge rays say nothing of its
+    /// height, which the class bounds. Clamps `view` to that; other classes' views are unchanged.
+    pub fn bound_flat_view(&self, view: &mut ViewExtent, floor_m: f64) {
+        if let Some(h) = self.height_max_m {
+            view.z_min = view.z_min.clamp(floor_m, floor_m + h);
+            view.z_max = view.z_max.clamp(floor_m, floor_m + h);
+        }
+    }
+
     /// What an observation of the class carries into fusion: the most depth and the most plan
     /// size (the footprint for a class whose largest dimension is its height) it may be fused to
     /// (`world::graph::Observation::max_depth_m`, `max_size_m`).

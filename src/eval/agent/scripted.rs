@@ -491,8 +491,7 @@ impl Scripted<'_> {
         };
         let mut out = pick(&live, &self.known);
         add_new(&mut out, self.by_bearing(&v, &live, &e.head));
-        let in_view: Vec<String> = out.iter().map(|k| k.handle.clone()).collect();
-        self.in_view = in_view.clone();
+        self.in_view = out.iter().map(|k| k.handle.clone()).collect();
         self.live_bearings_deg = live
             .iter()
             .filter_map(|c| c.get("bearing_deg").and_then(Value::as_f64))
@@ -515,7 +514,7 @@ impl Scripted<'_> {
         self.only_guesses = !out.is_empty()
             && out
                 .iter()
-                .all(|k| !exact(k) && !in_view.contains(&k.handle));
+                .all(|k| !exact(k) && !self.in_view.contains(&k.handle));
         Ok(out)
     }
 
@@ -1004,21 +1003,23 @@ impl Scripted<'_> {
         Ok(false)
     }
 
-    /// Drive to the referent of `e` (first `target`), looking at it from beside it on arrival
-    /// ([`ScriptedParams::confirm_on_arrival`]): a target the look does not see again is dropped
-    /// and `e` resolved again. `avoid_for` gives the keep-outs of a drive to a handle. Returns
-    /// the referent last driven to.
+    /// Drive to the referent of `e` (first `target`) avoiding `avoid` (the target itself aside: a
+    /// keep-out that took every candidate of its phrase may hold the destination), looking at it
+    /// from beside it on arrival ([`ScriptedParams::confirm_on_arrival`]): a target the look does
+    /// not see again is dropped and `e` resolved again. Returns the referent last driven to.
     async fn reach(
         &mut self,
         e: &RefExpr,
         mut target: Known,
         avoid: &[String],
-        avoid_for: impl Fn(&str) -> Vec<String>,
     ) -> Result<Known, Stop> {
         for attempt in 0..=self.params.confirm_on_arrival {
-            let arrived = self
-                .drive(&target.handle, &avoid_for(&target.handle))
-                .await?;
+            let keep_out: Vec<String> = avoid
+                .iter()
+                .filter(|h| **h != target.handle)
+                .cloned()
+                .collect();
+            let arrived = self.drive(&target.handle, &keep_out).await?;
             if attempt == self.params.confirm_on_arrival
                 || !arrived
                 || self.confirm(e, &target).await?
@@ -1119,16 +1120,7 @@ impl Scripted<'_> {
                     let x = self.resolve_one(e, &avoid).await?;
                     self.resolve_keep_outs(&mut pending, &mut avoid, &mut tried)
                         .await?;
-                    // A keep-out that took every candidate of its phrase may hold the destination.
-                    let keep_outs = avoid.clone();
-                    let keep_out = move |target: &str| -> Vec<String> {
-                        keep_outs
-                            .iter()
-                            .filter(|h| **h != target)
-                            .cloned()
-                            .collect()
-                    };
-                    self.reach(e, x, &avoid, keep_out).await?;
+                    self.reach(e, x, &avoid).await?;
                 }
                 (action, objects) => {
                     return Err(Stop::GaveUp(format!(
@@ -1263,7 +1255,7 @@ impl Scripted<'_> {
         };
         let mut target = target;
         if self.params.approach_before_publish && !self.session.options.model_metric {
-            match self.reach(e, target.clone(), &[], |_| Vec::new()).await {
+            match self.reach(e, target.clone(), &[]).await {
                 Ok(t) => target = t,
                 Err(stop) => {
                     // The closer look failed (navigation cut off, budget spent): the referent
@@ -1360,13 +1352,13 @@ impl Scripted<'_> {
         let Some(e) = first_object(clauses, Action::Count) else {
             return Err(Stop::GaveUp("nothing to count".into()));
         };
-        let bare = RefExpr {
+        let unrelated = RefExpr {
             relations: Vec::new(),
             ..e.clone()
         };
-        let mut seen = self.candidates(&bare, &[]).await?;
+        let mut seen = self.candidates(&unrelated, &[]).await?;
         if self.explore(&[]).await? {
-            let more = self.ground(&bare).await?;
+            let more = self.ground(&unrelated).await?;
             add_new(&mut seen, more);
         }
         // Instances round an anchor ("chairs near the table", "pillows on the bed") are often not
@@ -1394,7 +1386,7 @@ impl Scripted<'_> {
                 if let Some(k) = self.known.get_mut(&a.handle) {
                     k.bbox = content(&r).get("box_after").and_then(box_of).or(k.bbox);
                 }
-                let more = self.ground(&bare).await?;
+                let more = self.ground(&unrelated).await?;
                 add_new(&mut seen, more);
             }
         }
@@ -1416,7 +1408,7 @@ impl Scripted<'_> {
             && let [rel] = e.relations.as_slice()
             && let Some(anchor) = singular_spatial_anchor(rel)
         {
-            set = self.recount(&bare, rel, anchor, seen).await?;
+            set = self.recount(&unrelated, rel, anchor, seen).await?;
         }
         // Nothing found is an answer too (zero), and a published answer may be right.
         let handles: Vec<&str> = set.iter().map(|k| k.handle.as_str()).collect();
